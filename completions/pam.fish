@@ -1,0 +1,97 @@
+# Print an optspec for argparse to handle cmd's options that are independent of any subcommand.
+function __fish_pam_global_optspecs
+    string join \n q/quiet h/help V/version
+end
+
+function __fish_pam_needs_command
+    # Figure out if the current invocation already has a command.
+    set -l cmd (commandline -opc)
+    set -e cmd[1]
+    argparse -s (__fish_pam_global_optspecs) -- $cmd 2>/dev/null
+    or return
+    if set -q argv[1]
+        # Also print the command, so this can be used to figure out what it is.
+        echo $argv[1]
+        return 1
+    end
+    return 0
+end
+
+function __fish_pam_using_subcommand
+    set -l cmd (__fish_pam_needs_command)
+    test -z "$cmd"
+    and return 1
+    contains -- $cmd[1] $argv
+end
+
+complete -c pam -n "__fish_pam_needs_command" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_needs_command" -s h -l help -d 'Print help'
+complete -c pam -n "__fish_pam_needs_command" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_needs_command" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_needs_command" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_needs_command" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_needs_command" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_needs_command" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_needs_command" -f -a "generate"
+complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l excite -d 'What drives the arm (see above)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l duration -d 'Length of the recording in seconds (default 60, or the reference\'s own length)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l gains -d 'PID gains for pid:REF (TOML: joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0], ...; joints not named keep the hand-tuned gains)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand record" -l seed -d 'Seed of every random choice (excitation, sensor noise): same seed, same bytes' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -s o -l output -d 'Output file; `-` or omitted writes stdout (csv unless --format says otherwise)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand record" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand record" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand record" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand filter" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand filter" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l columns -d 'Columns to filter (comma-separated; q_*, p_*, p_des_*, dq_* name their groups)' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l order -d 'Butterworth order (1-20; the thesis filters targets with order 10)' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l cutoff -d 'Cut-off frequency in Hz (below half the sampling rate)' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l suffix -d 'Keep the raw columns and add the filtered ones with this suffix' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l derivatives -d 'Add d<column> derivative columns of the (filtered) columns'
+complete -c pam -n "__fish_pam_using_subcommand filter" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand filter" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand filter" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand subsample" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l method -d 'Selection method' -r -f -a "random\t''
+equidistant\t''
+kmeans\t''"
+complete -c pam -n "__fish_pam_using_subcommand subsample" -s n -l count -d 'Number of rows to keep' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l columns -d 'Columns that span the space k-means clusters in (q_*, p_*, p_des_*, dq_* name groups)' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l seed -d 'Seed of random and k-means selection' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l max-iter -d 'Largest number of Lloyd iterations of k-means' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand subsample" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand subsample" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand plant" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset)' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'text (for people), toml (a plant file), json' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand plant" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand plant" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand convert" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand convert" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
+complete -c pam -n "__fish_pam_using_subcommand convert" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r
+complete -c pam -n "__fish_pam_using_subcommand convert" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand convert" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand convert" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand generate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand generate" -s h -l help -d 'Print help'
+complete -c pam -n "__fish_pam_using_subcommand generate" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "generate"
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

@@ -1,0 +1,89 @@
+//! `pam filter`: zero-phase Butterworth low-pass of chosen columns, and derivatives.
+//!
+//! ```text
+//! pam filter [INPUT] [--columns q_*,p_*] [--order 4] [--cutoff 5] [--suffix S]
+//!            [--derivatives] [-o FILE] [--format F]
+//! ```
+
+use anyhow::{anyhow, bail};
+
+use crate::cli::{command_line, IoArgs};
+use crate::cmd::{expand_columns, input_name, out_format, output_name};
+use pam::data::filter::{butter_lowpass_sos, central_difference, filtfilt};
+use pam::data::{read_table, write_table};
+
+/// Zero-phase low-pass filter columns of a time series, optionally adding derivatives.
+///
+/// Forward-backward (filtfilt) Butterworth in second-order sections: no phase lag, squared
+/// magnitude response. Edges as scipy's sosfiltfilt: the signal is extended at both ends by
+/// its odd reflection (3 x (2 x sections + 1) samples), and each pass starts from the filter's
+/// steady state for the first sample, so a constant stays constant up to the edges. The
+/// sampling rate is taken from the median step of `t`.
+///
+/// Filtered values replace their columns unless --suffix is given, in which case they are
+/// added as <column><suffix> next to the raw ones (e.g. to evaluate against filtered targets
+/// while keeping the raw). --derivatives adds d<column> by central differences over t
+/// (one-sided at the ends): dq_0 from q_0. Other columns pass through untouched.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:\n  pam filter slow.parquet --order 10 --cutoff 4 -o slow-f.parquet\n  pam record --excite fast --format csv | pam filter --columns q_* --suffix _f --derivatives --format csv")]
+pub struct Args {
+    #[command(flatten)]
+    pub io: IoArgs,
+    /// Columns to filter (comma-separated; q_*, p_*, p_des_*, dq_* name their groups).
+    #[arg(long, value_delimiter = ',', default_value = "q_*,p_*")]
+    pub columns: Vec<String>,
+    /// Butterworth order (1-20; the thesis filters targets with order 10).
+    #[arg(long, default_value_t = 4)]
+    pub order: usize,
+    /// Cut-off frequency in Hz (below half the sampling rate).
+    #[arg(long, default_value_t = 5.0)]
+    pub cutoff: f64,
+    /// Keep the raw columns and add the filtered ones with this suffix.
+    #[arg(long)]
+    pub suffix: Option<String>,
+    /// Add d<column> derivative columns of the (filtered) columns.
+    #[arg(long)]
+    pub derivatives: bool,
+}
+
+pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
+    let name = input_name(&args.io.input);
+    let mut table = read_table(args.io.input.as_deref(), args.io.input_format)?;
+    table.validate_contract().map_err(|e| anyhow!("{name}: {e}"))?;
+    let columns = expand_columns(&args.columns);
+    table.check_finite_f64(&columns).map_err(|e| anyhow!("{name}: {e}"))?;
+    if columns.is_empty() {
+        bail!("--columns names no column");
+    }
+    let dt = table.dt().ok_or_else(|| anyhow!("{name}: needs at least 2 rows to filter"))?;
+    let fs = 1.0 / dt;
+    let sos = butter_lowpass_sos(args.order, args.cutoff, fs).map_err(|e| anyhow!("{e}"))?;
+    let t = table.f64("t").expect("validated").to_vec();
+    for c in &columns {
+        let x = table.f64(c).expect("checked above");
+        let y = filtfilt(&sos, x).map_err(|e| anyhow!("{name}: column `{c}`: {e}"))?;
+        let out = match &args.suffix {
+            Some(s) => format!("{c}{s}"),
+            None => c.clone(),
+        };
+        if args.derivatives {
+            let d = central_difference(&y, &t).map_err(|e| anyhow!("{name}: {e}"))?;
+            table.set_f64(&format!("d{out}"), d);
+        }
+        table.set_f64(&out, y);
+    }
+    table.push_provenance(&command_line());
+    write_table(&table, args.io.output.as_deref(), out_format(&args.io.output, args.io.format))?;
+    if !quiet {
+        eprintln!(
+            "pam: filtered {} columns of {} rows (order {}, {} Hz at {:.4} Hz sampling) to {}",
+            columns.len(),
+            table.nrows(),
+            args.order,
+            args.cutoff,
+            fs,
+            output_name(&args.io.output)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,86 @@
+//! `pam plant`: print the physical effects of a plant (preset or file) with their
+//! parameters, units, defaults and sources.
+//!
+//! ```text
+//! pam plant [--preset ideal|realistic | --plant FILE] [--with E,..] [--without E,..]
+//!           [--format text|toml|json]
+//! ```
+
+use std::io::Write;
+
+use anyhow::bail;
+
+use crate::cli::PlantArgs;
+use pam::plant::config::{ParamSpec, ARM, EFFECTS};
+
+/// Print the plant's effects: what each does, whether it is on, its parameters.
+///
+/// `--format toml` prints a complete plant file (every field) to start your own from;
+/// `--format json` the same for scripts.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:\n  pam plant --preset ideal\n  pam plant --format toml > my-arm.toml   # edit, then: pam record --plant my-arm.toml")]
+pub struct Args {
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// text (for people), toml (a plant file), json.
+    #[arg(long, default_value = "text", value_name = "text|toml|json")]
+    pub format: String,
+}
+
+fn values(v: &[f64]) -> String {
+    if v.windows(2).all(|w| w[0] == w[1]) {
+        format!("{}", v[0])
+    } else {
+        format!("[{}]", v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "))
+    }
+}
+
+fn param_lines(out: &mut String, specs: &[ParamSpec], vals: &std::collections::BTreeMap<String, Vec<f64>>) {
+    for s in specs {
+        out.push_str(&format!(
+            "    {:<18} {:>24} {:<10} {} (range {} to {})\n",
+            s.name,
+            values(&vals[s.name]),
+            s.unit,
+            s.doc,
+            s.min,
+            s.max
+        ));
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = args.plant.load()?;
+    let text = match args.format.as_str() {
+        "toml" => cfg.to_toml(),
+        "json" => serde_json::to_string_pretty(&cfg)? + "\n",
+        "text" => {
+            let mut s = format!("plant: {} preset", cfg.preset);
+            if let Some(p) = &args.plant.plant {
+                s += &format!(" as modified by {}", p.display());
+            }
+            s += "\n\narm (always on):\n";
+            param_lines(&mut s, ARM, &cfg.arm);
+            s += "\neffects:\n";
+            for e in EFFECTS {
+                let c = &cfg.effects[e.name];
+                s += &format!(
+                    "  [{}] {:<15} scale {} ({})\n      {}\n      source: {}\n",
+                    if c.enabled { "on " } else { "off" },
+                    e.name,
+                    c.scale,
+                    e.scale_doc,
+                    e.summary,
+                    e.source
+                );
+                param_lines(&mut s, e.params, &c.params);
+            }
+            s
+        }
+        other => bail!("--format: unknown format `{other}` (text, toml, json)"),
+    };
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())?;
+    out.flush()?;
+    Ok(())
+}

@@ -1,0 +1,121 @@
+//! `pam record`: drive the simulated arm and record the time series of the contract.
+//!
+//! ```text
+//! pam record [--preset ideal|realistic | --plant FILE] [--with E,..] [--without E,..]
+//!            --excite slow|fast|mixed|steps|chirp|random|ballistic|sweep|pid:REF
+//!            [--duration S] [--seed N] [-o FILE] [--format parquet|mcap|csv]
+//! ```
+
+use anyhow::{anyhow, bail};
+
+use crate::cli::{command_line, OutArgs, PlantArgs};
+use crate::cmd::{out_format, output_name};
+use pam::control::{excite, pid, Driver, Excitation, Pid, Reference};
+use pam::data::{read_table, table::meta_keys, write_table};
+use pam::plant::{Plant, SimArm};
+
+/// Record a time series from the simulated arm.
+///
+/// Open-loop excitations (desired pressures mapped to each antagonistic pair by Eq. 2.6):
+/// slow and fast periodic pressure trajectories and mixed (slow, then fast) as the data sets
+/// of Fig. 3.2; steps (random holds), chirp (0.05 -> 3 Hz), random (broadband), ballistic
+/// (min/max pressure switching, Fig. 2.8), sweep (slow 0.05 Hz up and down). Closed loop: pid:REF tracks REF with PID +
+/// feedforward (Eqs. 2.2-2.4) and hand-tuned gains; REF is sine0.05, sine0.1, triangle,
+/// triangle-fast, hit (Fig. 2.10), or a file with t and q_ref_0..q_ref_3.
+///
+/// One row per control step (100 Hz): t, q_0..q_3, p_0..p_7, p_des_0..p_des_7, and q_ref_*
+/// when tracking. The plant configuration, seed and command go into the file's metadata.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:\n  pam record --excite slow --duration 60 --seed 1 -o slow.parquet\n  pam record --preset ideal --with delay --excite steps -o steps.mcap\n  pam record --excite pid:hit --format csv | head")]
+pub struct Args {
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// What drives the arm (see above).
+    #[arg(long, default_value = "slow", value_name = "KIND")]
+    pub excite: String,
+    /// Length of the recording in seconds (default 60, or the reference's own length).
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// PID gains for pid:REF (TOML: joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0], ...;
+    /// joints not named keep the hand-tuned gains).
+    #[arg(long, value_name = "FILE")]
+    pub gains: Option<std::path::PathBuf>,
+    /// Seed of every random choice (excitation, sensor noise): same seed, same bytes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub out: OutArgs,
+}
+
+pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
+    let cfg = args.plant.load()?;
+    let mut plant = SimArm::new(&cfg, args.seed);
+    let dt = plant.control_period();
+
+    let (mut driver, natural) = if let Some(r) = args.excite.strip_prefix("pid:") {
+        let reference = match Reference::named(r) {
+            Some(r) => r,
+            None => {
+                let path = std::path::Path::new(r);
+                if !path.exists() {
+                    bail!(
+                        "--excite pid:{r}: no such reference (named: {}) and no such file",
+                        Reference::NAMES.join(", ")
+                    );
+                }
+                let table = read_table(Some(path), None)?;
+                Reference::from_table(&table).map_err(|e| anyhow!("{r}: {e}"))?
+            }
+        };
+        let natural = reference.duration();
+        let gains = match &args.gains {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .map_err(|e| anyhow!("{}: cannot read: {e}", path.display()))?;
+                pid::gains_from_toml(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?
+            }
+            None => pid::hand_tuned(),
+        };
+        let pid = Pid::new(gains, plant.pressure_range(), dt);
+        (Driver::Track { pid, reference }, natural)
+    } else {
+        let d = args.duration.unwrap_or(60.0);
+        let e = Excitation::new(&args.excite, d, args.seed).ok_or_else(|| {
+            anyhow!(
+                "--excite: unknown excitation `{}` (known: {}, pid:REF)",
+                args.excite,
+                excite::KINDS.join(", ")
+            )
+        })?;
+        (Driver::OpenLoop(e), None)
+    };
+    let duration = args.duration.or(natural).unwrap_or(60.0);
+    if !(duration.is_finite() && duration > 0.0 && duration <= 1e6) {
+        bail!("--duration must be a number of seconds in (0, 1e6], got {duration}");
+    }
+    let steps = (duration / dt).round().max(1.0) as usize;
+
+    let bar = crate::progress::bar(steps as u64, quiet, "record");
+    let mut table = pam::control::run(&mut plant, &mut driver, steps, |k| bar.set_position(k as u64));
+    bar.finish_and_clear();
+
+    table.meta.insert(meta_keys::DT.into(), format!("{dt}"));
+    table.meta.insert(meta_keys::PLANT.into(), cfg.to_toml());
+    table.meta.insert(meta_keys::SEED.into(), args.seed.to_string());
+    table.meta.insert("excitation".into(), args.excite.clone());
+    table.push_provenance(&command_line());
+
+    let format = out_format(&args.out.output, args.out.format);
+    write_table(&table, args.out.output.as_deref(), format)?;
+    if !quiet {
+        eprintln!(
+            "pam: recorded {} rows ({duration} s at {} Hz, excitation {}, plant {}) to {}",
+            table.nrows(),
+            1.0 / dt,
+            args.excite,
+            args.plant.plant.as_ref().map_or(cfg.preset.clone(), |p| p.display().to_string()),
+            output_name(&args.out.output)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,87 @@
+//! `pam subsample`: pick N rows by random, equidistant or k-means selection (thesis 3.2.2).
+//!
+//! ```text
+//! pam subsample [INPUT] --method random|equidistant|kmeans -n N [--columns q_*,p_*]
+//!               [--seed S] [--max-iter 300] [-o FILE] [--format F]
+//! ```
+
+use anyhow::{anyhow, bail};
+
+use crate::cli::{command_line, IoArgs};
+use crate::cmd::{expand_columns, input_name, out_format, output_name};
+use pam::data::{read_table, subsample, write_table};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    Random,
+    Equidistant,
+    Kmeans,
+}
+
+/// Select N rows of a time series as a training set.
+///
+/// random: N distinct rows, uniformly (the baseline). equidistant: N rows equally spaced in
+/// time, first and last included. kmeans: k-means (k = N, greedy k-means++ initialisation,
+/// Lloyd iterations) over the chosen columns standardised to zero mean and unit variance, then
+/// the data row nearest each centre, no row twice. Rows keep their time order and all columns.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Example:\n  pam subsample mixed-f.parquet --method kmeans -n 100 --seed 3 -o train.parquet")]
+pub struct Args {
+    #[command(flatten)]
+    pub io: IoArgs,
+    /// Selection method.
+    #[arg(long, value_enum, default_value = "kmeans")]
+    pub method: Method,
+    /// Number of rows to keep.
+    #[arg(short = 'n', long = "count", value_name = "N")]
+    pub n: usize,
+    /// Columns that span the space k-means clusters in (q_*, p_*, p_des_*, dq_* name groups).
+    #[arg(long, value_delimiter = ',', default_value = "q_*,p_*")]
+    pub columns: Vec<String>,
+    /// Seed of random and k-means selection.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Largest number of Lloyd iterations of k-means.
+    #[arg(long, default_value_t = 300)]
+    pub max_iter: usize,
+}
+
+pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
+    let name = input_name(&args.io.input);
+    let table = read_table(args.io.input.as_deref(), args.io.input_format)?;
+    table.validate_contract().map_err(|e| anyhow!("{name}: {e}"))?;
+    let n_rows = table.nrows();
+    if args.n == 0 || args.n > n_rows {
+        bail!("{name}: cannot select {} rows of {n_rows} (-n must be 1 to {n_rows})", args.n);
+    }
+    let idx = match args.method {
+        Method::Random => subsample::random(n_rows, args.n, args.seed),
+        Method::Equidistant => subsample::equidistant(n_rows, args.n),
+        Method::Kmeans => {
+            let columns = expand_columns(&args.columns);
+            if columns.is_empty() {
+                bail!("--columns names no column");
+            }
+            table.check_finite_f64(&columns).map_err(|e| anyhow!("{name}: {e}"))?;
+            let cols: Vec<&[f64]> = columns.iter().map(|c| table.f64(c).expect("checked")).collect();
+            let mut x = Vec::with_capacity(n_rows * cols.len());
+            for i in 0..n_rows {
+                x.extend(cols.iter().map(|c| c[i]));
+            }
+            subsample::kmeans_select(&x, n_rows, cols.len(), args.n, args.seed, args.max_iter, 1e-4)
+        }
+    }
+    .map_err(|e| anyhow!("{name}: {e}"))?;
+    let mut out = table.take_rows(&idx);
+    out.push_provenance(&command_line());
+    write_table(&out, args.io.output.as_deref(), out_format(&args.io.output, args.io.format))?;
+    if !quiet {
+        eprintln!(
+            "pam: selected {} of {n_rows} rows ({:?}) to {}",
+            out.nrows(),
+            args.method,
+            output_name(&args.io.output)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,203 @@
+//! PID with feedforward (Eqs. 2.2-2.4) and the adapted symmetrical co-contraction mapping
+//! (Eq. 2.6), one independent controller per joint as in thesis 2.3.1.
+//!
+//! Sign convention: the thesis writes the feedback on q~ = q - q_des with gains that absorb
+//! the sign; here the error is e = q_des - q and all gains are positive for a stable loop,
+//! because joint j turns positive when its agonist (muscle 2j) is pressurised.
+
+use serde::{Deserialize, Serialize};
+
+use super::reference::RefPoint;
+use crate::data::{N_JOINTS, N_MUSCLES};
+
+/// theta_i = [kP, kD, kI, kpos, kvel, kacc, p0] of Eq. 2.20.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointGains {
+    pub kp: f64,
+    pub kd: f64,
+    pub ki: f64,
+    pub kpos: f64,
+    pub kvel: f64,
+    pub kacc: f64,
+    pub p0: f64,
+}
+
+impl JointGains {
+    pub fn to_array(self) -> [f64; 7] {
+        [self.kp, self.kd, self.ki, self.kpos, self.kvel, self.kacc, self.p0]
+    }
+
+    pub fn from_array(a: [f64; 7]) -> Self {
+        JointGains {
+            kp: a[0],
+            kd: a[1],
+            ki: a[2],
+            kpos: a[3],
+            kvel: a[4],
+            kacc: a[5],
+            p0: a[6],
+        }
+    }
+}
+
+/// Hand-tuned parameters (theta_man of Algorithm 1) for the simulated arm's default plant:
+/// stable on the sines, triangles and the hit with both presets (kP = 1.5 already makes the
+/// triangle references oscillate on the realistic plant: bounded instabilities).
+pub fn hand_tuned() -> [JointGains; N_JOINTS] {
+    let g = |kp, kd, ki, kpos, p0| JointGains {
+        kp,
+        kd,
+        ki,
+        kpos,
+        kvel: 0.03,
+        kacc: 0.0,
+        p0,
+    };
+    [
+        g(1.0, 0.04, 1.0, 0.7, 0.5),
+        g(1.0, 0.04, 1.0, 0.7, 0.5),
+        g(1.0, 0.04, 1.0, 0.7, 0.5),
+        g(1.0, 0.04, 1.0, 0.7, 0.5),
+    ]
+}
+
+/// Gains from TOML: `joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0]` ... `joint_3`; joints not
+/// named keep their hand-tuned values.
+pub fn gains_from_toml(text: &str) -> Result<[JointGains; N_JOINTS], String> {
+    let table: toml::Table = toml::from_str(text).map_err(|e| e.message().to_string())?;
+    let mut g = hand_tuned();
+    for (k, v) in &table {
+        let j = k
+            .strip_prefix("joint_")
+            .and_then(|j| j.parse::<usize>().ok())
+            .filter(|&j| j < N_JOINTS)
+            .ok_or_else(|| format!("unknown key `{k}` (expected joint_0 .. joint_3)"))?;
+        let a = v
+            .as_array()
+            .filter(|a| a.len() == 7)
+            .ok_or_else(|| format!("`{k}` must be [kP, kD, kI, kpos, kvel, kacc, p0]"))?;
+        let mut x = [0.0; 7];
+        for (i, e) in a.iter().enumerate() {
+            x[i] = e
+                .as_float()
+                .or_else(|| e.as_integer().map(|i| i as f64))
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("`{k}` must hold numbers"))?;
+        }
+        if !(0.0..=1.0).contains(&x[6]) {
+            return Err(format!("`{k}`: p0 must be in [0, 1]"));
+        }
+        g[j] = JointGains::from_array(x);
+    }
+    Ok(g)
+}
+
+/// sat(x, lo, hi) of Fig. 2.6.
+pub fn sat(x: f64, lo: f64, hi: f64) -> f64 {
+    x.clamp(lo, hi)
+}
+
+/// Eq. 2.6: the pressures of an antagonistic pair from a scalar control signal u and the
+/// co-contraction p0, within each muscle's range. Returns (p_a, p_b).
+pub fn co_contraction(u: f64, p0: f64, range_a: (f64, f64), range_b: (f64, f64)) -> (f64, f64) {
+    let c = 0.5 - sat((p0 - 0.5).abs(), 0.0, 0.5);
+    let s = sat(u, -1.0, 1.0);
+    let pa = (range_a.1 - range_a.0) * (p0 + c * s) + range_a.0;
+    let pb = (range_b.1 - range_b.0) * (p0 - c * s) + range_b.0;
+    (pa, pb)
+}
+
+/// Per-joint PID + feedforward state.
+#[derive(Debug, Clone)]
+pub struct Pid {
+    pub gains: [JointGains; N_JOINTS],
+    p_min: [f64; N_MUSCLES],
+    p_max: [f64; N_MUSCLES],
+    dt: f64,
+    integral: [f64; N_JOINTS],
+    prev_q: Option<[f64; N_JOINTS]>,
+    /// The scalar control signals u of the last step (before saturation), for L_act (Eq. 2.17).
+    pub last_u: [f64; N_JOINTS],
+}
+
+impl Pid {
+    pub fn new(
+        gains: [JointGains; N_JOINTS],
+        range: ([f64; N_MUSCLES], [f64; N_MUSCLES]),
+        dt: f64,
+    ) -> Self {
+        Pid {
+            gains,
+            p_min: range.0,
+            p_max: range.1,
+            dt,
+            integral: [0.0; N_JOINTS],
+            prev_q: None,
+            last_u: [0.0; N_JOINTS],
+        }
+    }
+
+    /// One control step from measured angles and the reference; returns desired pressures.
+    pub fn step(&mut self, q: &[f64; N_JOINTS], r: &RefPoint) -> [f64; N_MUSCLES] {
+        // Velocity from encoder angles by a backward difference: the robot measures no velocity.
+        let dq: [f64; N_JOINTS] = match self.prev_q {
+            Some(prev) => std::array::from_fn(|j| (q[j] - prev[j]) / self.dt),
+            None => [0.0; N_JOINTS],
+        };
+        self.prev_q = Some(*q);
+        let mut out = [0.0; N_MUSCLES];
+        for j in 0..N_JOINTS {
+            let g = &self.gains[j];
+            let e = r.q[j] - q[j];
+            self.integral[j] += e * self.dt;
+            let u_fb = g.kp * e + g.kd * (r.dq[j] - dq[j]) + g.ki * self.integral[j]; // Eq. 2.3
+            let u_ff = g.kpos * r.q[j] + g.kvel * r.dq[j] + g.kacc * r.ddq[j]; // Eq. 2.4
+            let u = u_fb + u_ff; // Eq. 2.2
+            self.last_u[j] = u;
+            let (a, b) = (2 * j, 2 * j + 1);
+            let (pa, pb) = co_contraction(
+                u,
+                g.p0,
+                (self.p_min[a], self.p_max[a]),
+                (self.p_min[b], self.p_max[b]),
+            );
+            out[a] = pa;
+            out[b] = pb;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn co_contraction_stays_in_range_and_matches_eq_2_6() {
+        for &p0 in &[0.0, 0.2, 0.5, 0.8, 1.0] {
+            for i in -30..=30 {
+                let u = i as f64 / 10.0;
+                let (pa, pb) = co_contraction(u, p0, (0.3, 3.0), (0.5, 2.5));
+                assert!((0.3..=3.0).contains(&pa) && (0.5..=2.5).contains(&pb), "{p0} {u}");
+            }
+        }
+        // p0 = 0.5 spans the full range: u = 1 gives (max, min).
+        assert_eq!(co_contraction(1.0, 0.5, (0.3, 3.0), (0.3, 3.0)), (3.0, 0.3));
+        // Hand computation: p0 = 0.7, c = 0.3, u = 0.5: pa = 2.7 (0.7 + 0.15) + 0.3 = 2.595.
+        let (pa, pb) = co_contraction(0.5, 0.7, (0.3, 3.0), (0.3, 3.0));
+        assert!((pa - 2.595).abs() < 1e-12 && (pb - 1.785).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pid_pushes_towards_the_reference() {
+        let mut pid = Pid::new(hand_tuned(), ([0.3; 8], [3.0; 8]), 0.01);
+        let r = RefPoint {
+            q: [0.5, -0.5, 0.0, 0.0],
+            dq: [0.0; 4],
+            ddq: [0.0; 4],
+        };
+        let p = pid.step(&[0.0; 4], &r);
+        assert!(p[0] > p[1], "joint 0 below target: agonist higher");
+        assert!(p[2] < p[3], "joint 1 above target: antagonist higher");
+    }
+}

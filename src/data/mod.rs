@@ -1,0 +1,13 @@
+//! The time-series layer: the table type, the file formats of the contract (Parquet, MCAP,
+//! CSV), and the signal processing that `pam filter` and `pam subsample` expose.
+
+pub mod csvio;
+pub mod filter;
+pub mod format;
+pub mod mcapio;
+pub mod parquet;
+pub mod subsample;
+pub mod table;
+
+pub use format::{decode, encode, read_table, write_table, DataError, Format};
+pub use table::{Column, ColumnData, ContractError, Table, N_JOINTS, N_MUSCLES};

@@ -1,0 +1,347 @@
+//! The in-memory time-series table: named, typed columns of equal length plus provenance
+//! metadata. Every reader produces one and every writer consumes one; subcommands that do not
+//! consume a column carry it through untouched.
+//!
+//! The column contract (DESIGN.md): `t`, `q_0..q_3`, `p_0..p_7`, `p_des_0..p_des_7` (all f64),
+//! optional `dq_i`, `q_ref_i`, `episode` and anything else.
+
+use std::collections::BTreeMap;
+
+/// Number of joints and muscles of the contract.
+pub const N_JOINTS: usize = 4;
+pub const N_MUSCLES: usize = 8;
+
+/// The values of one column. f64 is the contract's type; the others exist so that users'
+/// extra columns (an `episode` counter, a label) survive a round trip.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ColumnData {
+    F64(Vec<f64>),
+    I64(Vec<i64>),
+    U32(Vec<u32>),
+    Bool(Vec<bool>),
+    Str(Vec<String>),
+}
+
+impl ColumnData {
+    pub fn len(&self) -> usize {
+        match self {
+            ColumnData::F64(v) => v.len(),
+            ColumnData::I64(v) => v.len(),
+            ColumnData::U32(v) => v.len(),
+            ColumnData::Bool(v) => v.len(),
+            ColumnData::Str(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The rows at `idx`, in that order.
+    pub fn take(&self, idx: &[usize]) -> ColumnData {
+        fn pick<T: Clone>(v: &[T], idx: &[usize]) -> Vec<T> {
+            idx.iter().map(|&i| v[i].clone()).collect()
+        }
+        match self {
+            ColumnData::F64(v) => ColumnData::F64(pick(v, idx)),
+            ColumnData::I64(v) => ColumnData::I64(pick(v, idx)),
+            ColumnData::U32(v) => ColumnData::U32(pick(v, idx)),
+            ColumnData::Bool(v) => ColumnData::Bool(pick(v, idx)),
+            ColumnData::Str(v) => ColumnData::Str(pick(v, idx)),
+        }
+    }
+
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            ColumnData::F64(_) => "f64",
+            ColumnData::I64(_) => "i64",
+            ColumnData::U32(_) => "u32",
+            ColumnData::Bool(_) => "bool",
+            ColumnData::Str(_) => "string",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    pub name: String,
+    pub data: ColumnData,
+}
+
+/// Provenance keys written by pam (Parquet key-value metadata, MCAP metadata record `pam`).
+pub mod meta_keys {
+    pub const FORMAT_VERSION: &str = "format_version";
+    pub const DT: &str = "dt";
+    pub const PLANT: &str = "plant";
+    pub const SEED: &str = "seed";
+    pub const COMMAND: &str = "command";
+    pub const PAM_VERSION: &str = "pam_version";
+    /// Earlier commands of a pipeline, one per line, oldest first.
+    pub const HISTORY: &str = "history";
+}
+
+/// Version of the time-series contract written into every file.
+pub const FORMAT_VERSION: &str = "1";
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    pub columns: Vec<Column>,
+    pub meta: BTreeMap<String, String>,
+}
+
+/// Why a table breaks the contract. The reader adds the file name in front.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ContractError {
+    #[error("the table is empty (no rows)")]
+    Empty,
+    #[error("missing required column `{0}`")]
+    Missing(String),
+    #[error("column `{0}` must be f64, found {1}")]
+    WrongType(String, &'static str),
+    #[error("column `{name}` has a non-finite value ({value}) at row {row}")]
+    NonFinite { name: String, row: usize, value: f64 },
+    #[error("column `t` is not strictly increasing at row {row} ({prev} then {next})")]
+    NonIncreasingTime { row: usize, prev: f64, next: f64 },
+    #[error("columns have different lengths (`{0}` has {1} rows, `{2}` has {3})")]
+    Ragged(String, usize, String, usize),
+    #[error("duplicate column `{0}`")]
+    Duplicate(String),
+}
+
+impl Table {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn nrows(&self) -> usize {
+        self.columns.first().map_or(0, |c| c.data.len())
+    }
+
+    pub fn names(&self) -> Vec<&str> {
+        self.columns.iter().map(|c| c.name.as_str()).collect()
+    }
+
+    pub fn column(&self, name: &str) -> Option<&Column> {
+        self.columns.iter().find(|c| c.name == name)
+    }
+
+    /// The f64 values of a column, if it exists and is f64.
+    pub fn f64(&self, name: &str) -> Option<&[f64]> {
+        match self.column(name).map(|c| &c.data) {
+            Some(ColumnData::F64(v)) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// Adds a column, or replaces the one of the same name in place (keeping column order).
+    pub fn set(&mut self, name: &str, data: ColumnData) {
+        if let Some(c) = self.columns.iter_mut().find(|c| c.name == name) {
+            c.data = data;
+        } else {
+            self.columns.push(Column {
+                name: name.to_string(),
+                data,
+            });
+        }
+    }
+
+    pub fn set_f64(&mut self, name: &str, v: Vec<f64>) {
+        self.set(name, ColumnData::F64(v));
+    }
+
+    /// A table of the rows at `idx` (in that order), with the same metadata.
+    pub fn take_rows(&self, idx: &[usize]) -> Table {
+        Table {
+            columns: self
+                .columns
+                .iter()
+                .map(|c| Column {
+                    name: c.name.clone(),
+                    data: c.data.take(idx),
+                })
+                .collect(),
+            meta: self.meta.clone(),
+        }
+    }
+
+    /// The contract's required column names, in canonical order.
+    pub fn required_columns() -> Vec<String> {
+        let mut v = vec!["t".to_string()];
+        v.extend((0..N_JOINTS).map(|i| format!("q_{i}")));
+        v.extend((0..N_MUSCLES).map(|i| format!("p_{i}")));
+        v.extend((0..N_MUSCLES).map(|i| format!("p_des_{i}")));
+        v
+    }
+
+    /// Structural checks that hold for any table: equal lengths and unique names.
+    pub fn check_shape(&self) -> Result<(), ContractError> {
+        let mut seen = std::collections::HashSet::new();
+        for c in &self.columns {
+            if !seen.insert(c.name.as_str()) {
+                return Err(ContractError::Duplicate(c.name.clone()));
+            }
+        }
+        if let Some(first) = self.columns.first() {
+            for c in &self.columns[1..] {
+                if c.data.len() != first.data.len() {
+                    return Err(ContractError::Ragged(
+                        first.name.clone(),
+                        first.data.len(),
+                        c.name.clone(),
+                        c.data.len(),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that `names` exist, are f64 and finite.
+    pub fn check_finite_f64(&self, names: &[String]) -> Result<(), ContractError> {
+        for name in names {
+            let col = self
+                .column(name)
+                .ok_or_else(|| ContractError::Missing(name.clone()))?;
+            let ColumnData::F64(v) = &col.data else {
+                return Err(ContractError::WrongType(name.clone(), col.data.type_name()));
+            };
+            if let Some((row, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(ContractError::NonFinite {
+                    name: name.clone(),
+                    row,
+                    value,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The full time-series contract: shape, non-empty, required columns f64 and finite,
+    /// `t` strictly increasing.
+    pub fn validate_contract(&self) -> Result<(), ContractError> {
+        self.check_shape()?;
+        if self.nrows() == 0 {
+            // Name a missing column first if there is one: it is the more useful message.
+            for name in Self::required_columns() {
+                if self.column(&name).is_none() {
+                    return Err(ContractError::Missing(name));
+                }
+            }
+            return Err(ContractError::Empty);
+        }
+        self.check_finite_f64(&Self::required_columns())?;
+        let t = self.f64("t").expect("checked above");
+        for i in 1..t.len() {
+            if t[i] <= t[i - 1] {
+                return Err(ContractError::NonIncreasingTime {
+                    row: i,
+                    prev: t[i - 1],
+                    next: t[i],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Median sampling period of `t` (robust to a dropped sample in users' recordings).
+    pub fn dt(&self) -> Option<f64> {
+        let t = self.f64("t")?;
+        if t.len() < 2 {
+            return None;
+        }
+        let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        d.sort_by(|a, b| a.total_cmp(b));
+        Some(d[d.len() / 2])
+    }
+
+    /// Records this step of a pipeline in the provenance: the previous command moves into
+    /// `history`, `command` and `pam_version` become this run's.
+    pub fn push_provenance(&mut self, command: &str) {
+        if let Some(prev) = self.meta.remove(meta_keys::COMMAND) {
+            let h = self.meta.entry(meta_keys::HISTORY.to_string()).or_default();
+            if !h.is_empty() {
+                h.push('\n');
+            }
+            h.push_str(&prev);
+        }
+        self.meta
+            .insert(meta_keys::COMMAND.to_string(), command.to_string());
+        self.meta.insert(
+            meta_keys::PAM_VERSION.to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        );
+        self.meta.insert(
+            meta_keys::FORMAT_VERSION.to_string(),
+            FORMAT_VERSION.to_string(),
+        );
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A small valid contract table for unit tests.
+    pub fn sample(n: usize) -> Table {
+        let mut t = Table::new();
+        t.set_f64("t", (0..n).map(|i| i as f64 * 0.01).collect());
+        for i in 0..N_JOINTS {
+            t.set_f64(
+                &format!("q_{i}"),
+                (0..n).map(|k| (k as f64 * 0.1 + i as f64).sin()).collect(),
+            );
+        }
+        for i in 0..N_MUSCLES {
+            t.set_f64(&format!("p_{i}"), (0..n).map(|k| 1.0 + 0.01 * k as f64).collect());
+            t.set_f64(&format!("p_des_{i}"), vec![1.5; n]);
+        }
+        t
+    }
+
+    #[test]
+    fn contract_accepts_valid_and_names_problems() {
+        let t = sample(5);
+        assert_eq!(t.validate_contract(), Ok(()));
+
+        let mut bad = t.clone();
+        bad.columns.retain(|c| c.name != "p_3");
+        assert_eq!(
+            bad.validate_contract(),
+            Err(ContractError::Missing("p_3".into()))
+        );
+
+        let mut nan = t.clone();
+        if let ColumnData::F64(v) = &mut nan.columns[2].data {
+            v[3] = f64::NAN;
+        }
+        assert!(matches!(
+            nan.validate_contract(),
+            Err(ContractError::NonFinite { row: 3, .. })
+        ));
+
+        let mut back = t.clone();
+        if let ColumnData::F64(v) = &mut back.columns[0].data {
+            v[2] = v[1];
+        }
+        assert!(matches!(
+            back.validate_contract(),
+            Err(ContractError::NonIncreasingTime { row: 2, .. })
+        ));
+
+        assert_eq!(t.take_rows(&[]).validate_contract(), Err(ContractError::Empty));
+    }
+
+    #[test]
+    fn take_rows_and_provenance() {
+        let mut t = sample(4);
+        t.set("episode", ColumnData::U32(vec![0, 0, 1, 1]));
+        let s = t.take_rows(&[3, 1]);
+        assert_eq!(s.f64("t").unwrap(), &[0.03, 0.01]);
+        assert_eq!(s.column("episode").unwrap().data, ColumnData::U32(vec![1, 0]));
+
+        t.push_provenance("pam record");
+        t.push_provenance("pam filter");
+        assert_eq!(t.meta["command"], "pam filter");
+        assert_eq!(t.meta["history"], "pam record");
+    }
+}

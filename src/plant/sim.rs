@@ -1,0 +1,425 @@
+//! The simulated four-joint, eight-muscle arm. A fixed internal step (1 ms or finer) integrates
+//! pneumatics, muscle forces and joint dynamics; sensors are read and commands applied at the
+//! control rate. Every effect of `config::EFFECTS` is compiled into `Params` with its scale
+//! applied, and a switched-off effect is the exact identity (not a small value), so data can be
+//! made with any subset of effects.
+//!
+//! Conventions: joint `j` is driven by muscles `2j` (agonist: shortens as `q_j` grows) and
+//! `2j+1` (antagonist). Muscle shortening `x` in metres, contraction ratio `k = x / L`.
+//! Pressures in bar inside the state, converted to Pa for forces.
+
+use std::collections::VecDeque;
+
+use super::config::PlantConfig;
+use super::{Observation, Plant};
+use crate::data::{N_JOINTS, N_MUSCLES};
+use crate::rng::Rng;
+
+const BAR: f64 = 1e5;
+
+/// The configuration compiled for the inner loop: SI units, scales applied, off = neutral.
+#[derive(Debug, Clone)]
+struct Params {
+    h: f64,
+    substeps: usize,
+    period: f64,
+    inertia: [f64; N_JOINTS],
+    lever: [f64; N_JOINTS],
+    length: [f64; N_MUSCLES],
+    area: f64,
+    k0: [f64; N_MUSCLES],
+    p_min: [f64; N_MUSCLES],
+    p_max: [f64; N_MUSCLES],
+    limit: [f64; N_JOINTS],
+    delay: f64,
+    lag_on: bool,
+    lag_decay: [f64; N_MUSCLES],
+    max_rate: f64,
+    // McKibben: f(k) = a (1 - eps k)^2 - b, blended with f(k0) by `mck_scale`.
+    a: f64,
+    b: f64,
+    eps: f64,
+    mck_scale: f64,
+    rubber: f64,
+    stretch: f64,
+    fv_on: bool,
+    v_max: f64,
+    curvature: f64,
+    eccentric: f64,
+    hyst: f64,
+    hyst_len: f64,
+    slack: f64,
+    free_speed: f64,
+    slack_on: bool,
+    damping: [f64; N_JOINTS],
+    coulomb: [f64; N_JOINTS],
+    stiction: [f64; N_JOINTS],
+    stribeck: f64,
+    friction_on: bool,
+    mgl: [f64; N_JOINTS],
+    heating: f64,
+    cooling: f64,
+    thermal_coeff: f64,
+    coupling: f64,
+    resolution: [f64; N_JOINTS],
+    sigma: f64,
+}
+
+fn arr<const N: usize>(v: &[f64], f: impl Fn(f64) -> f64) -> [f64; N] {
+    std::array::from_fn(|i| f(v[i]))
+}
+
+impl Params {
+    fn new(c: &PlantConfig) -> Params {
+        let on = |e: &str| c.effects[e].enabled;
+        // A disabled effect contributes a zero scale: the code below is then the identity.
+        let sc = |e: &str| if on(e) { c.effects[e].scale } else { 0.0 };
+        let ep = |e: &str, k: &str| &c.effects[e].params[k];
+        let period = 1.0 / c.arm["control_hz"][0];
+        let substeps = (period / (c.arm["substep_ms"][0] * 1e-3) - 1e-9).ceil() as usize;
+        let h = period / substeps as f64;
+        let alpha = ep("mckibben", "braid_angle")[0].to_radians();
+        let lag_scale = c.effects["pressure_lag"].scale.max(1e-9);
+        let r = c.arm["muscle_radius"][0] * 1e-3;
+        Params {
+            h,
+            substeps,
+            period,
+            inertia: arr(&c.arm["inertia"], |x| x),
+            lever: arr(&c.arm["lever"], |x| x),
+            length: arr(&c.arm["muscle_length"], |x| x),
+            area: std::f64::consts::PI * r * r,
+            k0: arr(&c.arm["rest_contraction"], |x| x),
+            p_min: arr(&c.arm["p_min"], |x| x),
+            p_max: arr(&c.arm["p_max"], |x| x),
+            limit: arr(&c.arm["joint_limit"], f64::to_radians),
+            delay: sc("delay") * ep("delay", "delay_ms")[0] * 1e-3,
+            lag_on: on("pressure_lag"),
+            // Exact decay of a first-order lag over one substep.
+            lag_decay: arr(ep("pressure_lag", "tau_ms"), |tau| {
+                (-h / (tau * 1e-3 * lag_scale)).exp()
+            }),
+            max_rate: ep("pressure_lag", "max_rate")[0],
+            a: 3.0 / alpha.tan().powi(2),
+            b: 1.0 / alpha.sin().powi(2),
+            eps: ep("mckibben", "epsilon")[0],
+            mck_scale: sc("mckibben"),
+            rubber: sc("mckibben") * ep("mckibben", "rubber_stiffness")[0],
+            stretch: sc("mckibben") * ep("mckibben", "stretch_stiffness")[0],
+            fv_on: on("force_velocity") && c.effects["force_velocity"].scale > 0.0,
+            v_max: ep("force_velocity", "v_max")[0] / c.effects["force_velocity"].scale.max(1e-9),
+            curvature: ep("force_velocity", "curvature")[0],
+            eccentric: ep("force_velocity", "eccentric_gain")[0],
+            hyst: sc("hysteresis") * ep("hysteresis", "friction")[0],
+            hyst_len: ep("hysteresis", "length_scale")[0] * 1e-3,
+            slack: sc("slack") * ep("slack", "slack")[0] * 1e-3,
+            free_speed: ep("slack", "free_speed")[0] / c.effects["slack"].scale.max(1e-9),
+            slack_on: on("slack") && c.effects["slack"].scale > 0.0,
+            damping: arr(ep("viscous", "damping"), |x| sc("viscous") * x),
+            coulomb: arr(ep("friction", "coulomb"), |x| sc("friction") * x),
+            stiction: arr(ep("friction", "stiction"), |x| sc("friction") * x),
+            stribeck: ep("friction", "stribeck_velocity")[0],
+            friction_on: sc("friction") > 0.0,
+            mgl: arr(ep("gravity", "mgl"), |x| sc("gravity") * x),
+            heating: ep("thermal", "heating")[0],
+            cooling: 1.0 / ep("thermal", "time_constant")[0],
+            thermal_coeff: sc("thermal") * ep("thermal", "force_coefficient")[0],
+            coupling: sc("crosstalk") * ep("crosstalk", "coupling")[0],
+            resolution: arr(ep("quantization", "resolution"), |x| {
+                sc("quantization") * x.to_radians()
+            }),
+            sigma: sc("pressure_noise") * ep("pressure_noise", "sigma")[0],
+        }
+    }
+
+    /// Static muscle force (N) at pressure force scale `pa` = p A0 and contraction k:
+    /// Chou-Hannaford with Tondu-Lopez's eps, F = pa (a (1 - eps k)^2 - b), less the rubber's
+    /// elastic resistance to contraction, plus the locked braid's stiffness when stretched
+    /// (k < 0). The length dependence is blended towards the rest contraction k0 when the
+    /// effect is scaled down; off, the force is pa times its value at k0.
+    #[inline]
+    fn static_force(&self, pa: f64, k: f64, k0: f64) -> f64 {
+        let f = |k: f64| {
+            let s = 1.0 - self.eps * k;
+            self.a * s * s - self.b
+        };
+        let f0 = f(k0);
+        let law = pa * (f0 + self.mck_scale * (f(k) - f0));
+        let rubber = self.rubber * (k - k0);
+        let stretch = self.stretch * (-k).max(0.0);
+        (law - rubber + stretch).max(0.0)
+    }
+
+    /// Shortening (m) at which an unloaded muscle of length `len` at force scale `pa` rests:
+    /// where `static_force` falls to zero (bisection; only needed while a cable is slack).
+    fn free_shortening(&self, pa: f64, len: f64, k0: f64) -> f64 {
+        let (mut lo, mut hi) = (0.0f64, 1.0 / self.eps);
+        if self.static_force(pa, lo, k0) <= 0.0 {
+            return 0.0;
+        }
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            if self.static_force(pa, mid, k0) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo * len
+    }
+
+    /// Hill-type force-velocity factor (Eq. 2.1 rearranged): v is the shortening velocity.
+    #[inline]
+    fn force_velocity(&self, v: f64) -> f64 {
+        if !self.fv_on {
+            return 1.0;
+        }
+        if v >= 0.0 {
+            ((1.0 - v / self.v_max) / (1.0 + v / (self.curvature * self.v_max))).max(0.0)
+        } else {
+            let u = -v;
+            1.0 + self.eccentric * u / (u + self.curvature * self.v_max)
+        }
+    }
+}
+
+/// The full internal state, including what no sensor sees (for tests and diagnosis).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrueState {
+    pub t: f64,
+    pub q: [f64; N_JOINTS],
+    pub dq: [f64; N_JOINTS],
+    /// True pressures (bar).
+    pub p: [f64; N_MUSCLES],
+    /// Braid hysteresis state z in [-1, 1].
+    pub z: [f64; N_MUSCLES],
+    /// Muscle shortening (m); differs from the geometric one while a cable is slack.
+    pub x: [f64; N_MUSCLES],
+    /// Rubber temperature above ambient (K).
+    pub temp: [f64; N_MUSCLES],
+    /// Tendon tensions (N) of the last substep.
+    pub tension: [f64; N_MUSCLES],
+}
+
+pub struct SimArm {
+    par: Params,
+    s: TrueState,
+    /// Commands with the time they were issued, oldest first (the transport delay line).
+    cmds: VecDeque<(f64, [f64; N_MUSCLES])>,
+    noise: Rng,
+    obs: Observation,
+    substep_count: u64,
+}
+
+impl SimArm {
+    /// A plant at rest: every muscle at mid-range pressure, settled for one second before
+    /// `t = 0` so that recordings do not open with a start-up transient.
+    pub fn new(cfg: &PlantConfig, seed: u64) -> SimArm {
+        let par = Params::new(cfg);
+        let mid: [f64; N_MUSCLES] = std::array::from_fn(|m| 0.5 * (par.p_min[m] + par.p_max[m]));
+        let x = std::array::from_fn(|m| par.length[m] * par.k0[m] + par.slack);
+        let s = TrueState {
+            t: 0.0,
+            q: [0.0; N_JOINTS],
+            dq: [0.0; N_JOINTS],
+            p: mid,
+            z: [0.0; N_MUSCLES],
+            x,
+            temp: [0.0; N_MUSCLES],
+            tension: [0.0; N_MUSCLES],
+        };
+        let mut arm = SimArm {
+            cmds: VecDeque::from([(f64::NEG_INFINITY, mid)]),
+            par,
+            s,
+            noise: Rng::stream(seed, 0x5e5e),
+            obs: Observation::default(),
+            substep_count: 0,
+        };
+        let settle = (1.0 / arm.par.period).round() as usize;
+        for _ in 0..settle * arm.par.substeps {
+            arm.substep();
+        }
+        arm.s.t = 0.0;
+        arm.substep_count = 0;
+        arm.cmds = VecDeque::from([(f64::NEG_INFINITY, mid)]);
+        arm.measure();
+        arm
+    }
+
+    pub fn true_state(&self) -> &TrueState {
+        &self.s
+    }
+
+    pub fn substep_seconds(&self) -> f64 {
+        self.par.h
+    }
+
+    fn measure(&mut self) {
+        let par = &self.par;
+        self.obs.t = self.s.t;
+        for j in 0..N_JOINTS {
+            let res = par.resolution[j];
+            self.obs.q[j] = if res > 0.0 {
+                (self.s.q[j] / res).round() * res
+            } else {
+                self.s.q[j]
+            };
+        }
+        for m in 0..N_MUSCLES {
+            // Always draw, so that the noise sequence does not depend on other switches.
+            let n = self.noise.normal();
+            self.obs.p[m] = self.s.p[m] + par.sigma * n;
+        }
+    }
+
+    fn substep(&mut self) {
+        let par = &self.par;
+        let h = par.h;
+        let s = &mut self.s;
+
+        // Transport delay: the valve sees the newest command issued at least `delay` ago.
+        let due = s.t - par.delay + 1e-9 * h;
+        while self.cmds.len() > 1 && self.cmds[1].0 <= due {
+            self.cmds.pop_front();
+        }
+        let u = self.cmds[0].1;
+
+        // Pneumatics: first-order lag (exact over the substep), valve flow-rate limit, and
+        // supply cross-talk slowing every filling muscle by the total demanded inflow.
+        if par.lag_on {
+            let mut inflow = 0.0;
+            let mut step = [0.0; N_MUSCLES];
+            for m in 0..N_MUSCLES {
+                let d = (u[m] - s.p[m]) * (1.0 - par.lag_decay[m]);
+                step[m] = d.clamp(-par.max_rate * h, par.max_rate * h);
+                inflow += step[m].max(0.0);
+            }
+            let fill = 1.0 / (1.0 + par.coupling * inflow / (par.max_rate * h));
+            for m in 0..N_MUSCLES {
+                let d = if step[m] > 0.0 { step[m] * fill } else { step[m] };
+                s.p[m] = (s.p[m] + d).max(0.0);
+            }
+        } else {
+            s.p = u;
+        }
+
+        for j in 0..N_JOINTS {
+            let mut torque = 0.0;
+            for (m, sgn) in [(2 * j, 1.0), (2 * j + 1, -1.0)] {
+                let len = par.length[m];
+                let xg = len * par.k0[m] + sgn * par.lever[j] * s.q[j];
+                let vg = sgn * par.lever[j] * s.dq[j];
+                let pa = s.p[m] * BAR * par.area;
+                // Cable slack: the tendon is taut once the muscle has shortened `slack` beyond
+                // the geometric shortening (it cannot shorten further). While slack, the
+                // unloaded muscle moves towards its free length at most at `free_speed`.
+                let (x, v) = if par.slack_on {
+                    let taut_at = xg + par.slack;
+                    let x = if s.x[m] >= taut_at
+                        || par.static_force(pa, taut_at / len, par.k0[m]) > 0.0
+                            && s.x[m] + par.free_speed * h >= taut_at
+                    {
+                        taut_at
+                    } else {
+                        let free = par.free_shortening(pa, len, par.k0[m]).min(taut_at);
+                        let step = par.free_speed * h;
+                        s.x[m] + (free - s.x[m]).clamp(-step, step)
+                    };
+                    let v = if x >= taut_at { vg } else { (x - s.x[m]) / h };
+                    (x, v)
+                } else {
+                    (xg, vg)
+                };
+                let taut = if x >= xg + par.slack { 1.0 } else { 0.0 };
+                s.x[m] = x;
+                let mut f = par.static_force(pa, x / len, par.k0[m]);
+                f *= (1.0 - par.thermal_coeff * s.temp[m]).max(0.0);
+                f *= par.force_velocity(v);
+                if par.hyst > 0.0 {
+                    // Dahl model, solved exactly along the length change of this substep.
+                    let dl = -v * h / par.hyst_len;
+                    let z = s.z[m];
+                    s.z[m] = if dl >= 0.0 {
+                        1.0 - (1.0 - z) * (-dl).exp()
+                    } else {
+                        -1.0 + (1.0 + z) * dl.exp()
+                    };
+                    f += par.hyst * pa * s.z[m];
+                }
+                let tension = f.max(0.0) * taut;
+                s.tension[m] = tension;
+                torque += sgn * par.lever[j] * tension;
+                if par.thermal_coeff > 0.0 {
+                    let power = tension * v.abs();
+                    s.temp[m] += (par.heating * power - par.cooling * s.temp[m]) * h;
+                }
+            }
+
+            // Gravity about the upright pose, viscous friction, and an end stop 10 deg beyond
+            // the nominal joint range (critically damped spring, one-sided).
+            let (q, w, inertia) = (s.q[j], s.dq[j], par.inertia[j]);
+            torque += par.mgl[j] * q.sin() - par.damping[j] * w;
+            let stop = par.limit[j] + 10f64.to_radians();
+            if q.abs() > stop {
+                let k = 500.0;
+                torque -= k * (q - stop.copysign(q)) + 2.0 * (k * inertia).sqrt() * w;
+            }
+
+            // Coulomb friction with stiction (Karnopp): stuck while the applied torque stays
+            // below breakaway; sliding friction never reverses the motion within a step.
+            let w_new = if par.friction_on {
+                if w == 0.0 {
+                    if torque.abs() <= par.stiction[j] {
+                        0.0
+                    } else {
+                        (torque - par.stiction[j].copysign(torque)) / inertia * h
+                    }
+                } else {
+                    let g = w / par.stribeck;
+                    let ff = par.coulomb[j] + (par.stiction[j] - par.coulomb[j]) * (-g * g).exp();
+                    let wn = w + (torque - ff.copysign(w)) / inertia * h;
+                    if wn * w < 0.0 {
+                        0.0
+                    } else {
+                        wn
+                    }
+                }
+            } else {
+                w + torque / inertia * h
+            };
+            s.dq[j] = w_new;
+            s.q[j] = q + w_new * h;
+        }
+        self.substep_count += 1;
+        s.t = self.substep_count as f64 * h;
+    }
+}
+
+impl Plant for SimArm {
+    fn control_period(&self) -> f64 {
+        self.par.period
+    }
+
+    fn pressure_range(&self) -> ([f64; N_MUSCLES], [f64; N_MUSCLES]) {
+        (self.par.p_min, self.par.p_max)
+    }
+
+    fn observe(&self) -> &Observation {
+        &self.obs
+    }
+
+    fn step(&mut self, p_des: &[f64; N_MUSCLES]) -> [f64; N_MUSCLES] {
+        // The FPGA bounds desired pressures (thesis 3.3.1): commands are clipped per muscle.
+        let applied: [f64; N_MUSCLES] = std::array::from_fn(|m| {
+            let x = if p_des[m].is_finite() { p_des[m] } else { self.par.p_min[m] };
+            x.clamp(self.par.p_min[m], self.par.p_max[m])
+        });
+        self.cmds.push_back((self.s.t, applied));
+        for _ in 0..self.par.substeps {
+            self.substep();
+        }
+        self.measure();
+        applied
+    }
+}

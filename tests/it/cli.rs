@@ -1,0 +1,91 @@
+//! The command-line surface: help, exit codes, broken pipes, generated completions and man
+//! pages in sync with the CLI.
+
+use crate::common::{pam_in, Dir};
+
+#[test]
+fn help_lists_the_working_subcommands_only() {
+    let d = Dir::new();
+    let r = d.ok(&["--help"]);
+    let help = String::from_utf8(r.stdout).unwrap();
+    for c in ["record", "filter", "subsample", "plant", "convert"] {
+        assert!(help.contains(&format!("  {c} ")), "{c} in help");
+    }
+    for c in ["fit-gp", "generate", "tune-bo", "train-ppo"] {
+        assert!(!help.contains(c), "{c} is not working yet / hidden");
+    }
+}
+
+#[test]
+fn exit_codes_usage_is_2_failure_is_1() {
+    let d = Dir::new();
+    assert_eq!(d.run(&["record", "--no-such-flag"]).code, 2);
+    assert_eq!(d.run(&["frobnicate"]).code, 2);
+    assert_eq!(d.run(&["subsample", "x.csv"]).code, 2, "-n is required");
+    assert_eq!(d.run(&["record", "--excite", "warp", "-o", "x.csv"]).code, 1);
+    assert_eq!(d.run(&["record", "--duration=0", "-o", "x.csv"]).code, 1);
+}
+
+#[test]
+fn broken_pipe_ends_quietly() {
+    // The reader closes after the first bytes; pam must exit 0 without an error message.
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pam"))
+        .args(["record", "--duration", "120", "--format", "csv", "-q"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = child.stdout.take().unwrap();
+    let mut buf = [0u8; 16];
+    std::io::Read::read_exact(&mut out, &mut buf).unwrap();
+    drop(out);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn binary_output_needs_a_format_on_stdout() {
+    let d = Dir::new();
+    let r = d.run(&["record", "--duration", "1", "-o", "x.txt"]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("x.txt") && r.stderr.contains("--format"), "{}", r.stderr);
+}
+
+#[test]
+fn plant_prints_every_effect_and_a_file_that_reads_back() {
+    let d = Dir::new();
+    let text = String::from_utf8(d.ok(&["plant", "--preset", "ideal"]).stdout).unwrap();
+    for e in pam::plant::EFFECTS {
+        assert!(text.contains(e.name), "{}", e.name);
+    }
+    assert!(text.contains("[off] thermal") && text.contains("[on ] mckibben"), "{text}");
+    let toml = d.ok(&["plant", "--without", "delay", "--format", "toml"]).stdout;
+    d.write("p.toml", &toml);
+    let again = d.ok(&["plant", "--plant", "p.toml", "--format", "toml"]).stdout;
+    assert_eq!(toml, again);
+}
+
+/// Regenerates completions and man pages into a temporary directory and compares them with
+/// the committed ones. Run `pam generate completions completions && pam generate man man`
+/// after changing the CLI.
+#[test]
+fn committed_completions_and_man_pages_are_current() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let d = Dir::new();
+    for what in ["completions", "man"] {
+        let r = pam_in(d.0.path(), &["generate", what, what], None);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let gen = d.path(what);
+        let mut names: Vec<_> = std::fs::read_dir(&gen).unwrap().map(|e| e.unwrap().file_name()).collect();
+        names.sort();
+        assert!(!names.is_empty());
+        for n in names {
+            let fresh = std::fs::read(gen.join(&n)).unwrap();
+            let committed = std::fs::read(root.join(what).join(&n))
+                .unwrap_or_else(|_| panic!("{what}/{} is not committed: regenerate", n.to_string_lossy()));
+            assert!(fresh == committed, "{what}/{} is stale: run `pam generate {what} {what}`", n.to_string_lossy());
+        }
+    }
+}

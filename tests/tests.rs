@@ -1,0 +1,19 @@
+//! Integration tests: the real `pam` binary on real files in a temporary directory.
+
+#[path = "it/common.rs"]
+mod common;
+
+#[path = "it/bad_input.rs"]
+mod bad_input;
+#[path = "it/cli.rs"]
+mod cli;
+#[path = "it/filter.rs"]
+mod filter;
+#[path = "it/formats.rs"]
+mod formats;
+#[path = "it/physics.rs"]
+mod physics;
+#[path = "it/record.rs"]
+mod record;
+#[path = "it/subsample.rs"]
+mod subsample;
