@@ -3,7 +3,7 @@
 //! time-series data layer (`data`). Nothing here depends on the command line; `cli` and
 //! `cmd` in the binary sit on top.
 
-pub mod data;
 pub mod control;
+pub mod data;
 pub mod plant;
 pub mod rng;

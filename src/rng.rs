@@ -3,11 +3,18 @@
 
 use rand::{RngExt, SeedableRng};
 
-pub struct Rng(rand::rngs::ChaCha8Rng);
+pub struct Rng {
+    gen: rand::rngs::ChaCha8Rng,
+    /// The second normal of the last polar Box-Muller pair.
+    spare: Option<f64>,
+}
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Rng(rand::rngs::ChaCha8Rng::seed_from_u64(seed))
+        Rng {
+            gen: rand::rngs::ChaCha8Rng::seed_from_u64(seed),
+            spare: None,
+        }
     }
 
     /// An independent stream derived from this seed and a label (e.g. one per sensor), so
@@ -18,19 +25,30 @@ impl Rng {
 
     /// Uniform in [0, 1).
     pub fn uniform(&mut self) -> f64 {
-        self.0.random::<f64>()
+        self.gen.random::<f64>()
     }
 
     /// Uniform integer in [0, n).
     pub fn below(&mut self, n: usize) -> usize {
-        self.0.random_range(0..n)
+        self.gen.random_range(0..n)
     }
 
-    /// Standard normal by Box-Muller (one draw per call; simple and deterministic).
+    /// Standard normal by Marsaglia's polar method: pairs of normals without trigonometry,
+    /// the second kept for the next call.
     pub fn normal(&mut self) -> f64 {
-        let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        loop {
+            let u = 2.0 * self.uniform() - 1.0;
+            let v = 2.0 * self.uniform() - 1.0;
+            let s = u * u + v * v;
+            if s > 0.0 && s < 1.0 {
+                let f = (-2.0 * s.ln() / s).sqrt();
+                self.spare = Some(v * f);
+                return u * f;
+            }
+        }
     }
 }
 

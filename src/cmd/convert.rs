@@ -16,7 +16,9 @@ use pam::data::{read_table, write_table};
 /// Columns, their types and the metadata (Parquet key-value metadata, the MCAP metadata
 /// record `pam`) carry over; CSV holds no metadata. f64 values round-trip exactly.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Examples:\n  pam convert robot.csv -o robot.parquet\n  pam convert slow.parquet -o slow.mcap\n  pam convert slow.mcap --format csv | head")]
+#[command(
+    after_help = "Examples:\n  pam convert robot.csv -o robot.parquet\n  pam convert slow.parquet -o slow.mcap\n  pam convert slow.mcap --format csv | head"
+)]
 pub struct Args {
     #[command(flatten)]
     pub io: IoArgs,
@@ -28,5 +30,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if table.columns.is_empty() {
         return Err(anyhow!("{name}: no columns"));
     }
-    write_table(&table, args.io.output.as_deref(), out_format(&args.io.output, args.io.format))
+    write_table(
+        &table,
+        args.io.output.as_deref(),
+        out_format(&args.io.output, args.io.format),
+    )
 }

@@ -25,7 +25,9 @@ use pam::data::{read_table, write_table};
 /// while keeping the raw). --derivatives adds d<column> by central differences over t
 /// (one-sided at the ends): dq_0 from q_0. Other columns pass through untouched.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Examples:\n  pam filter slow.parquet --order 10 --cutoff 4 -o slow-f.parquet\n  pam record --excite fast --format csv | pam filter --columns q_* --suffix _f --derivatives --format csv")]
+#[command(
+    after_help = "Examples:\n  pam filter slow.parquet --order 10 --cutoff 4 -o slow-f.parquet\n  pam record --excite fast --format csv | pam filter --columns q_* --suffix _f --derivatives --format csv"
+)]
 pub struct Args {
     #[command(flatten)]
     pub io: IoArgs,
@@ -49,13 +51,19 @@ pub struct Args {
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.io.input);
     let mut table = read_table(args.io.input.as_deref(), args.io.input_format)?;
-    table.validate_contract().map_err(|e| anyhow!("{name}: {e}"))?;
+    table
+        .validate_contract()
+        .map_err(|e| anyhow!("{name}: {e}"))?;
     let columns = expand_columns(&args.columns);
-    table.check_finite_f64(&columns).map_err(|e| anyhow!("{name}: {e}"))?;
+    table
+        .check_finite_f64(&columns)
+        .map_err(|e| anyhow!("{name}: {e}"))?;
     if columns.is_empty() {
         bail!("--columns names no column");
     }
-    let dt = table.dt().ok_or_else(|| anyhow!("{name}: needs at least 2 rows to filter"))?;
+    let dt = table
+        .dt()
+        .ok_or_else(|| anyhow!("{name}: needs at least 2 rows to filter"))?;
     let fs = 1.0 / dt;
     let sos = butter_lowpass_sos(args.order, args.cutoff, fs).map_err(|e| anyhow!("{e}"))?;
     let t = table.f64("t").expect("validated").to_vec();
@@ -73,7 +81,11 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         table.set_f64(&out, y);
     }
     table.push_provenance(&command_line());
-    write_table(&table, args.io.output.as_deref(), out_format(&args.io.output, args.io.format))?;
+    write_table(
+        &table,
+        args.io.output.as_deref(),
+        out_format(&args.io.output, args.io.format),
+    )?;
     if !quiet {
         eprintln!(
             "pam: filtered {} columns of {} rows (order {}, {} Hz at {:.4} Hz sampling) to {}",

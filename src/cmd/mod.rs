@@ -53,7 +53,8 @@ pub fn expand_columns(list: &[String]) -> Vec<String> {
     use pam::data::{N_JOINTS, N_MUSCLES};
     let mut out = Vec::new();
     for item in list {
-        let group = |prefix: &str, n: usize| (0..n).map(|i| format!("{prefix}_{i}")).collect::<Vec<_>>();
+        let group =
+            |prefix: &str, n: usize| (0..n).map(|i| format!("{prefix}_{i}")).collect::<Vec<_>>();
         match item.as_str() {
             "q_*" => out.extend(group("q", N_JOINTS)),
             "dq_*" => out.extend(group("dq", N_JOINTS)),

@@ -18,7 +18,9 @@ use pam::plant::config::{ParamSpec, ARM, EFFECTS};
 /// `--format toml` prints a complete plant file (every field) to start your own from;
 /// `--format json` the same for scripts.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Examples:\n  pam plant --preset ideal\n  pam plant --format toml > my-arm.toml   # edit, then: pam record --plant my-arm.toml")]
+#[command(
+    after_help = "Examples:\n  pam plant --preset ideal\n  pam plant --format toml > my-arm.toml   # edit, then: pam record --plant my-arm.toml"
+)]
 pub struct Args {
     #[command(flatten)]
     pub plant: PlantArgs,
@@ -31,11 +33,21 @@ fn values(v: &[f64]) -> String {
     if v.windows(2).all(|w| w[0] == w[1]) {
         format!("{}", v[0])
     } else {
-        format!("[{}]", v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "))
+        format!(
+            "[{}]",
+            v.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
     }
 }
 
-fn param_lines(out: &mut String, specs: &[ParamSpec], vals: &std::collections::BTreeMap<String, Vec<f64>>) {
+fn param_lines(
+    out: &mut String,
+    specs: &[ParamSpec],
+    vals: &std::collections::BTreeMap<String, Vec<f64>>,
+) {
     for s in specs {
         out.push_str(&format!(
             "    {:<18} {:>24} {:<10} {} (range {} to {})\n",

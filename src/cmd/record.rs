@@ -26,7 +26,9 @@ use pam::plant::{Plant, SimArm};
 /// One row per control step (100 Hz): t, q_0..q_3, p_0..p_7, p_des_0..p_des_7, and q_ref_*
 /// when tracking. The plant configuration, seed and command go into the file's metadata.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Examples:\n  pam record --excite slow --duration 60 --seed 1 -o slow.parquet\n  pam record --preset ideal --with delay --excite steps -o steps.mcap\n  pam record --excite pid:hit --format csv | head")]
+#[command(
+    after_help = "Examples:\n  pam record --excite slow --duration 60 --seed 1 -o slow.parquet\n  pam record --preset ideal --with delay --excite steps -o steps.mcap\n  pam record --excite pid:hit --format csv | head"
+)]
 pub struct Args {
     #[command(flatten)]
     pub plant: PlantArgs,
@@ -96,12 +98,16 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let steps = (duration / dt).round().max(1.0) as usize;
 
     let bar = crate::progress::bar(steps as u64, quiet, "record");
-    let mut table = pam::control::run(&mut plant, &mut driver, steps, |k| bar.set_position(k as u64));
+    let mut table = pam::control::run(&mut plant, &mut driver, steps, |k| {
+        bar.set_position(k as u64)
+    });
     bar.finish_and_clear();
 
     table.meta.insert(meta_keys::DT.into(), format!("{dt}"));
     table.meta.insert(meta_keys::PLANT.into(), cfg.to_toml());
-    table.meta.insert(meta_keys::SEED.into(), args.seed.to_string());
+    table
+        .meta
+        .insert(meta_keys::SEED.into(), args.seed.to_string());
     table.meta.insert("excitation".into(), args.excite.clone());
     table.push_provenance(&command_line());
 
@@ -113,7 +119,10 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             table.nrows(),
             1.0 / dt,
             args.excite,
-            args.plant.plant.as_ref().map_or(cfg.preset.clone(), |p| p.display().to_string()),
+            args.plant
+                .plant
+                .as_ref()
+                .map_or(cfg.preset.clone(), |p| p.display().to_string()),
             output_name(&args.out.output)
         );
     }

@@ -25,7 +25,9 @@ pub enum Method {
 /// Lloyd iterations) over the chosen columns standardised to zero mean and unit variance, then
 /// the data row nearest each centre, no row twice. Rows keep their time order and all columns.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example:\n  pam subsample mixed-f.parquet --method kmeans -n 100 --seed 3 -o train.parquet")]
+#[command(
+    after_help = "Example:\n  pam subsample mixed-f.parquet --method kmeans -n 100 --seed 3 -o train.parquet"
+)]
 pub struct Args {
     #[command(flatten)]
     pub io: IoArgs,
@@ -49,10 +51,15 @@ pub struct Args {
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.io.input);
     let table = read_table(args.io.input.as_deref(), args.io.input_format)?;
-    table.validate_contract().map_err(|e| anyhow!("{name}: {e}"))?;
+    table
+        .validate_contract()
+        .map_err(|e| anyhow!("{name}: {e}"))?;
     let n_rows = table.nrows();
     if args.n == 0 || args.n > n_rows {
-        bail!("{name}: cannot select {} rows of {n_rows} (-n must be 1 to {n_rows})", args.n);
+        bail!(
+            "{name}: cannot select {} rows of {n_rows} (-n must be 1 to {n_rows})",
+            args.n
+        );
     }
     let idx = match args.method {
         Method::Random => subsample::random(n_rows, args.n, args.seed),
@@ -62,19 +69,36 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             if columns.is_empty() {
                 bail!("--columns names no column");
             }
-            table.check_finite_f64(&columns).map_err(|e| anyhow!("{name}: {e}"))?;
-            let cols: Vec<&[f64]> = columns.iter().map(|c| table.f64(c).expect("checked")).collect();
+            table
+                .check_finite_f64(&columns)
+                .map_err(|e| anyhow!("{name}: {e}"))?;
+            let cols: Vec<&[f64]> = columns
+                .iter()
+                .map(|c| table.f64(c).expect("checked"))
+                .collect();
             let mut x = Vec::with_capacity(n_rows * cols.len());
             for i in 0..n_rows {
                 x.extend(cols.iter().map(|c| c[i]));
             }
-            subsample::kmeans_select(&x, n_rows, cols.len(), args.n, args.seed, args.max_iter, 1e-4)
+            subsample::kmeans_select(
+                &x,
+                n_rows,
+                cols.len(),
+                args.n,
+                args.seed,
+                args.max_iter,
+                1e-4,
+            )
         }
     }
     .map_err(|e| anyhow!("{name}: {e}"))?;
     let mut out = table.take_rows(&idx);
     out.push_provenance(&command_line());
-    write_table(&out, args.io.output.as_deref(), out_format(&args.io.output, args.io.format))?;
+    write_table(
+        &out,
+        args.io.output.as_deref(),
+        out_format(&args.io.output, args.io.format),
+    )?;
     if !quiet {
         eprintln!(
             "pam: selected {} of {n_rows} rows ({:?}) to {}",

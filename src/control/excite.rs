@@ -16,7 +16,12 @@ enum Signal {
     /// piecewise constant values starting at the given times
     Holds(Vec<(f64, f64)>),
     /// linear chirp from f0 to f1 over `span` seconds
-    Chirp { f0: f64, f1: f64, span: f64, phase: f64 },
+    Chirp {
+        f0: f64,
+        f1: f64,
+        span: f64,
+        phase: f64,
+    },
     /// +1 / -1 alternating every half period, starting at `delay`
     Bang { period: f64, delay: f64 },
 }
@@ -24,7 +29,10 @@ enum Signal {
 impl Signal {
     fn at(&self, t: f64) -> f64 {
         match self {
-            Signal::Sines(v) => v.iter().map(|&(a, f, ph)| a * (TAU * f * t + ph).sin()).sum(),
+            Signal::Sines(v) => v
+                .iter()
+                .map(|&(a, f, ph)| a * (TAU * f * t + ph).sin())
+                .sum(),
             Signal::Holds(v) => {
                 let i = v.partition_point(|&(t0, _)| t0 <= t);
                 if i == 0 {
@@ -33,7 +41,12 @@ impl Signal {
                     v[i - 1].1
                 }
             }
-            Signal::Chirp { f0, f1, span, phase } => {
+            Signal::Chirp {
+                f0,
+                f1,
+                span,
+                phase,
+            } => {
                 let k = (f1 - f0) / span;
                 let tt = t.min(*span);
                 (TAU * (f0 * tt + 0.5 * k * tt * tt) + phase).sin()
@@ -60,7 +73,14 @@ pub struct Excitation {
 }
 
 pub const KINDS: &[&str] = &[
-    "slow", "fast", "mixed", "steps", "chirp", "random", "ballistic", "sweep",
+    "slow",
+    "fast",
+    "mixed",
+    "steps",
+    "chirp",
+    "random",
+    "ballistic",
+    "sweep",
 ];
 
 fn sines(rng: &mut Rng, n: usize, f_lo: f64, f_hi: f64, amp: f64) -> Signal {
@@ -207,7 +227,10 @@ mod tests {
                 let t = i as f64 * 0.01;
                 let p = e.at(t, &lo, &hi);
                 assert_eq!(p, e2.at(t, &lo, &hi));
-                assert!(p.iter().all(|x| (0.3..=3.0).contains(x)), "{kind} t={t} {p:?}");
+                assert!(
+                    p.iter().all(|x| (0.3..=3.0).contains(x)),
+                    "{kind} t={t} {p:?}"
+                );
             }
         }
         assert!(Excitation::new("warp", 1.0, 0).is_none());

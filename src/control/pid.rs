@@ -24,7 +24,9 @@ pub struct JointGains {
 
 impl JointGains {
     pub fn to_array(self) -> [f64; 7] {
-        [self.kp, self.kd, self.ki, self.kpos, self.kvel, self.kacc, self.p0]
+        [
+            self.kp, self.kd, self.ki, self.kpos, self.kvel, self.kacc, self.p0,
+        ]
     }
 
     pub fn from_array(a: [f64; 7]) -> Self {
@@ -178,7 +180,10 @@ mod tests {
             for i in -30..=30 {
                 let u = i as f64 / 10.0;
                 let (pa, pb) = co_contraction(u, p0, (0.3, 3.0), (0.5, 2.5));
-                assert!((0.3..=3.0).contains(&pa) && (0.5..=2.5).contains(&pb), "{p0} {u}");
+                assert!(
+                    (0.3..=3.0).contains(&pa) && (0.5..=2.5).contains(&pb),
+                    "{p0} {u}"
+                );
             }
         }
         // p0 = 0.5 spans the full range: u = 1 gives (max, min).

@@ -64,7 +64,10 @@ impl Reference {
 
     /// A reference from a table with `t` and `q_ref_0..q_ref_3` (or `q_0..q_3`).
     pub fn from_table(table: &Table) -> Result<Reference, String> {
-        let t = table.f64("t").ok_or("reference needs a column `t`")?.to_vec();
+        let t = table
+            .f64("t")
+            .ok_or("reference needs a column `t`")?
+            .to_vec();
         let mut cols = Vec::new();
         for j in 0..N_JOINTS {
             let c = table
@@ -77,7 +80,9 @@ impl Reference {
             return Err("reference needs at least 2 rows".into());
         }
         if let Some(i) = (1..t.len()).find(|&i| !(t[i] > t[i - 1])) {
-            return Err(format!("reference `t` is not strictly increasing at row {i}"));
+            return Err(format!(
+                "reference `t` is not strictly increasing at row {i}"
+            ));
         }
         let q: Vec<[f64; N_JOINTS]> = (0..t.len())
             .map(|i| std::array::from_fn(|j| cols[j][i]))
@@ -144,7 +149,11 @@ impl Reference {
                 let end = HIT_END_DEG.map(f64::to_radians);
                 let zero = [0.0; N_JOINTS];
                 // (segment start, duration, from, to)
-                let segs = [(1.0, 2.0, zero, start), (3.0, 0.6, start, end), (4.0, 1.0, end, zero)];
+                let segs = [
+                    (1.0, 2.0, zero, start),
+                    (3.0, 0.6, start, end),
+                    (4.0, 1.0, end, zero),
+                ];
                 let mut pose = zero;
                 for &(t0, d, from, to) in &segs {
                     if t >= t0 {
@@ -203,7 +212,10 @@ mod tests {
                 let m = r.at(t);
                 for j in 0..N_JOINTS {
                     let fd = (b.q[j] - a.q[j]) / (2.0 * h);
-                    assert!((fd - m.dq[j]).abs() < 1e-3 * (1.0 + fd.abs()), "{name} t={t} j={j}");
+                    assert!(
+                        (fd - m.dq[j]).abs() < 1e-3 * (1.0 + fd.abs()),
+                        "{name} t={t} j={j}"
+                    );
                 }
             }
         }

@@ -74,7 +74,11 @@ fn is_contract_f64(name: &str) -> bool {
     let indexed = |prefix: &str, n: usize| {
         // `q_01` is not `q_1`: the index must be spelled canonically.
         name.strip_prefix(prefix)
-            .and_then(|s| s.parse::<usize>().ok().filter(|&i| i < n && s == i.to_string()))
+            .and_then(|s| {
+                s.parse::<usize>()
+                    .ok()
+                    .filter(|&i| i < n && s == i.to_string())
+            })
             .is_some()
     };
     name == "t"
@@ -238,11 +242,17 @@ mod tests {
         let mut t = sample(6);
         let awkward = [1e-300, -0.0, 0.1 + 0.2, 1.0 / 3.0, f64::MAX, -1.5e16];
         t.set_f64("x", awkward.to_vec());
-        t.set_f64("special", vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e-5, 9e15, 0.0]);
+        t.set_f64(
+            "special",
+            vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e-5, 9e15, 0.0],
+        );
         t.set("i", ColumnData::I64(vec![-3, -1, 0, 1, 1 << 52, 7]));
         t.set("episode", ColumnData::U32(vec![0, 0, 1, 1, u32::MAX, 2]));
         t.set("u", ColumnData::U32(vec![5; 6]));
-        t.set("ok", ColumnData::Bool(vec![true, false, true, true, false, false]));
+        t.set(
+            "ok",
+            ColumnData::Bool(vec![true, false, true, true, false, false]),
+        );
         let labels = ["a", "", "with, comma", "quote \"q\"", "é\nline", "#x"];
         t.set("label", ColumnData::Str(labels.map(String::from).to_vec()));
         let bytes = encode(&t).unwrap();
@@ -271,8 +281,14 @@ mod tests {
         }
         assert!(back.meta.is_empty());
         let text = String::from_utf8(bytes).unwrap();
-        assert!(text.contains(",1e-300,NaN,") && text.contains(",-0,inf,"), "{text}");
-        assert_eq!(decode(&encode(&t.take_rows(&[])).unwrap()).unwrap().nrows(), 0);
+        assert!(
+            text.contains(",1e-300,NaN,") && text.contains(",-0,inf,"),
+            "{text}"
+        );
+        assert_eq!(
+            decode(&encode(&t.take_rows(&[])).unwrap()).unwrap().nrows(),
+            0
+        );
     }
 
     #[test]
@@ -286,7 +302,10 @@ mod tests {
             t.column("name").unwrap().data,
             ColumnData::Str(vec!["a".into(), "b".into(), "3".into()])
         );
-        assert_eq!(t.column("flag").unwrap().data, ColumnData::Bool(vec![true, false, true]));
+        assert_eq!(
+            t.column("flag").unwrap().data,
+            ColumnData::Bool(vec![true, false, true])
+        );
         let t = decode(b"v\ninf\n-inf\n+Infinity\nNaN\n").unwrap();
         let v = t.f64("v").unwrap();
         assert!(v[0] == f64::INFINITY && v[1] == f64::NEG_INFINITY && v[2] == f64::INFINITY);
@@ -297,15 +316,24 @@ mod tests {
     #[test]
     fn errors_name_the_row_column_and_line() {
         let e = decode(b"t,q_0\n0,1\n# c\n1,abc\n").unwrap_err();
-        assert_eq!(e.to_string(), "row 1 (line 4), column `q_0`: cannot parse `abc` as a number");
+        assert_eq!(
+            e.to_string(),
+            "row 1 (line 4), column `q_0`: cannot parse `abc` as a number"
+        );
         let e = decode(b"t,q_0\n0,1\n1\n").unwrap_err();
         assert_eq!(e.to_string(), "line 3: expected 2 fields, found 1");
         // A quoted cell over two lines, a `#` inside it, and a comment: lines still count.
         let e = decode(b"# c\nt,s\n0,\"a\n#b\"\n# c\n1,x,y\n").unwrap_err();
         assert_eq!(e.to_string(), "line 6: expected 2 fields, found 3");
         let t = decode(b"t,s\n0,\"a\n#b\"\n").unwrap();
-        assert_eq!(t.column("s").unwrap().data, ColumnData::Str(vec!["a\n#b".into()]));
-        assert!(decode(b"t\n\xff\n").unwrap_err().to_string().contains("UTF-8"));
+        assert_eq!(
+            t.column("s").unwrap().data,
+            ColumnData::Str(vec!["a\n#b".into()])
+        );
+        assert!(decode(b"t\n\xff\n")
+            .unwrap_err()
+            .to_string()
+            .contains("UTF-8"));
         // Not a contract column: a label, not an error.
         let t = decode(b"t,q_9\n0,abc\n").unwrap();
         assert!(matches!(t.column("q_9").unwrap().data, ColumnData::Str(_)));
@@ -313,7 +341,9 @@ mod tests {
 
     #[test]
     fn contract_names() {
-        for n in ["t", "q_0", "q_3", "dq_1", "q_ref_2", "dq_ref_3", "p_7", "p_des_0"] {
+        for n in [
+            "t", "q_0", "q_3", "dq_1", "q_ref_2", "dq_ref_3", "p_7", "p_des_0",
+        ] {
             assert!(is_contract_f64(n), "{n}");
         }
         for n in ["q_4", "p_8", "q_01", "episode", "q_", "tt"] {

@@ -21,7 +21,9 @@ pub const MAX_ORDER: usize = 20;
 pub enum FilterError {
     #[error("filter order must be between 1 and {MAX_ORDER}, got {0}")]
     Order(usize),
-    #[error("cutoff must be in (0, {nyquist}) Hz (below Nyquist for fs = {fs} Hz), got {cutoff} Hz")]
+    #[error(
+        "cutoff must be in (0, {nyquist}) Hz (below Nyquist for fs = {fs} Hz), got {cutoff} Hz"
+    )]
     Cutoff { cutoff: f64, fs: f64, nyquist: f64 },
     #[error("sampling rate must be positive and finite, got {0} Hz")]
     SampleRate(f64),
@@ -29,8 +31,14 @@ pub enum FilterError {
     NoSections,
     #[error("filter section {0} has a0 = 0")]
     ZeroA0(usize),
-    #[error("signal of {len} samples is too short for a order-{order} filter: need more than {padlen}")]
-    TooShort { len: usize, order: usize, padlen: usize },
+    #[error(
+        "signal of {len} samples is too short for a order-{order} filter: need more than {padlen}"
+    )]
+    TooShort {
+        len: usize,
+        order: usize,
+        padlen: usize,
+    },
     #[error("derivative needs at least 2 samples, got {0}")]
     TooFewSamples(usize),
     #[error("signal has {x} samples but time has {t}")]
@@ -48,7 +56,11 @@ pub enum FilterError {
 /// poles closest to the unit circle last (as scipy does, which keeps intermediate signals
 /// small); an odd order adds one first-order section first, stored as a biquad with
 /// `b2 = a2 = 0`. Each section is normalised to unit DC gain, so the cascade has DC gain 1.
-pub fn butter_lowpass_sos(order: usize, cutoff_hz: f64, fs_hz: f64) -> Result<Vec<Sos>, FilterError> {
+pub fn butter_lowpass_sos(
+    order: usize,
+    cutoff_hz: f64,
+    fs_hz: f64,
+) -> Result<Vec<Sos>, FilterError> {
     if order == 0 || order > MAX_ORDER {
         return Err(FilterError::Order(order));
     }
@@ -57,7 +69,11 @@ pub fn butter_lowpass_sos(order: usize, cutoff_hz: f64, fs_hz: f64) -> Result<Ve
     }
     let nyquist = fs_hz / 2.0;
     if !(cutoff_hz > 0.0 && cutoff_hz < nyquist) {
-        return Err(FilterError::Cutoff { cutoff: cutoff_hz, fs: fs_hz, nyquist });
+        return Err(FilterError::Cutoff {
+            cutoff: cutoff_hz,
+            fs: fs_hz,
+            nyquist,
+        });
     }
     // Pre-warped analog cutoff relative to 2 fs: with s = 2 fs K e^{i theta}, the bilinear
     // map z = (2 fs + s) / (2 fs - s) depends on K alone.
@@ -161,7 +177,11 @@ pub fn filtfilt(sos: &[Sos], x: &[f64]) -> Result<Vec<f64>, FilterError> {
     let (order, padlen) = order_and_padlen(&sos);
     let n = x.len();
     if n <= padlen {
-        return Err(FilterError::TooShort { len: n, order, padlen });
+        return Err(FilterError::TooShort {
+            len: n,
+            order,
+            padlen,
+        });
     }
     let mut ext = Vec::with_capacity(n + 2 * padlen);
     ext.extend((1..=padlen).rev().map(|j| 2.0 * x[0] - x[j]));
@@ -222,35 +242,38 @@ mod tests {
     }
 
     fn assert_rel(a: f64, b: f64, tol: f64, what: &str) {
-        assert!((a - b).abs() <= tol * b.abs().max(1e-300), "{what}: {a} vs {b}");
+        assert!(
+            (a - b).abs() <= tol * b.abs().max(1e-300),
+            "{what}: {a} vs {b}"
+        );
     }
 
     // Oracle: scipy 1.17.1, `butter(4, 5, fs=100, output='sos')`.
     const SCIPY_4_5: [Sos; 2] = [
         [
-            4.1659920440659937e-04,
-            8.3319840881319873e-04,
-            4.1659920440659937e-04,
+            4.1659920440659937e-4,
+            8.331984088131987e-4,
+            4.1659920440659937e-4,
             1.0,
-            -1.4796742169311934e+00,
-            5.5582154328248889e-01,
+            -1.4796742169311934,
+            0.5558215432824889,
         ],
-        [1.0, 2.0, 1.0, 1.0, -1.7009643319435257e+00, 7.8849973981529786e-01],
+        [1.0, 2.0, 1.0, 1.0, -1.7009643319435257, 0.7884997398152979],
     ];
     // Oracle: scipy 1.17.1, `butter(10, 2, fs=100, output='sos')`.
     const SCIPY_10_2: [Sos; 5] = [
         [
-            6.5003116541983111e-13,
+            6.500311654198311e-13,
             1.3000623308396622e-12,
-            6.5003116541983111e-13,
+            6.500311654198311e-13,
             1.0,
-            -1.7656582602813593e+00,
-            7.7969166059327011e-01,
+            -1.7656582602813593,
+            0.7796916605932701,
         ],
-        [1.0, 2.0, 1.0, 1.0, -1.7849042719296868e+00, 7.9909063898037402e-01],
-        [1.0, 2.0, 1.0, 1.0, -1.8226949251963080e+00, 8.3718165125602262e-01],
-        [1.0, 2.0, 1.0, 1.0, -1.8774048820916645e+00, 8.9232644129176131e-01],
-        [1.0, 2.0, 1.0, 1.0, -1.9460738280516945e+00, 9.6154116602978690e-01],
+        [1.0, 2.0, 1.0, 1.0, -1.7849042719296868, 0.799090638980374],
+        [1.0, 2.0, 1.0, 1.0, -1.822694925196308, 0.8371816512560226],
+        [1.0, 2.0, 1.0, 1.0, -1.8774048820916645, 0.8923264412917613],
+        [1.0, 2.0, 1.0, 1.0, -1.9460738280516945, 0.9615411660297869],
     ];
 
     #[test]
@@ -294,13 +317,25 @@ mod tests {
 
     #[test]
     fn design_errors() {
-        assert_eq!(butter_lowpass_sos(0, 1.0, 100.0), Err(FilterError::Order(0)));
-        assert_eq!(butter_lowpass_sos(21, 1.0, 100.0), Err(FilterError::Order(21)));
+        assert_eq!(
+            butter_lowpass_sos(0, 1.0, 100.0),
+            Err(FilterError::Order(0))
+        );
+        assert_eq!(
+            butter_lowpass_sos(21, 1.0, 100.0),
+            Err(FilterError::Order(21))
+        );
         assert!(butter_lowpass_sos(20, 1.0, 100.0).is_ok());
         for fc in [0.0, -1.0, 50.0, 60.0, f64::NAN] {
-            assert!(matches!(butter_lowpass_sos(2, fc, 100.0), Err(FilterError::Cutoff { .. })));
+            assert!(matches!(
+                butter_lowpass_sos(2, fc, 100.0),
+                Err(FilterError::Cutoff { .. })
+            ));
         }
-        assert!(matches!(butter_lowpass_sos(2, 1.0, 0.0), Err(FilterError::SampleRate(_))));
+        assert!(matches!(
+            butter_lowpass_sos(2, 1.0, 0.0),
+            Err(FilterError::SampleRate(_))
+        ));
         let msg = butter_lowpass_sos(2, 50.0, 100.0).unwrap_err().to_string();
         assert!(!msg.contains('\n') && msg.contains("Nyquist"), "{msg}");
     }
@@ -380,11 +415,18 @@ mod tests {
             let y = filtfilt(&butter_lowpass_sos(order, 5.0, 100.0).unwrap(), &x).unwrap();
             assert_eq!(y.len(), x.len());
             for (&i, &want) in IDX.iter().zip(&samples) {
-                assert!((y[i] - want).abs() < 1e-12, "order {order} y[{i}] = {} vs {want}", y[i]);
+                assert!(
+                    (y[i] - want).abs() < 1e-12,
+                    "order {order} y[{i}] = {} vs {want}",
+                    y[i]
+                );
             }
             let s: f64 = y.iter().sum();
             let w: f64 = y.iter().enumerate().map(|(i, v)| i as f64 * v).sum();
-            assert!((s - sum).abs() < 1e-10 && (w - weighted).abs() < 1e-8, "order {order}");
+            assert!(
+                (s - sum).abs() < 1e-10 && (w - weighted).abs() < 1e-8,
+                "order {order}"
+            );
         }
         // scipy's own coefficients (gain all in the first section) give the same result.
         let ours = filtfilt(&butter_lowpass_sos(4, 5.0, 100.0).unwrap(), &x).unwrap();
@@ -397,7 +439,10 @@ mod tests {
         let fs = 100.0;
         let sos = butter_lowpass_sos(10, 5.0, fs).unwrap();
         let t: Vec<f64> = (0..2000).map(|i| i as f64 / fs).collect();
-        let x: Vec<f64> = t.iter().map(|t| (std::f64::consts::TAU * 0.5 * t).sin()).collect();
+        let x: Vec<f64> = t
+            .iter()
+            .map(|t| (std::f64::consts::TAU * 0.5 * t).sin())
+            .collect();
         let y = filtfilt(&sos, &x).unwrap();
         // Away from the edges: amplitude ~1 and no lag (a lag of one sample at 0.5 Hz and
         // 100 Hz would be an error of ~0.03).
@@ -413,7 +458,11 @@ mod tests {
         let sos = butter_lowpass_sos(10, 2.0, 100.0).unwrap();
         assert_eq!(
             filtfilt(&sos, &[0.0; 33]),
-            Err(FilterError::TooShort { len: 33, order: 10, padlen: 33 })
+            Err(FilterError::TooShort {
+                len: 33,
+                order: 10,
+                padlen: 33
+            })
         );
         assert_eq!(
             filtfilt(&sos, &[0.0; 33]).unwrap_err().to_string(),
@@ -421,7 +470,10 @@ mod tests {
         );
         assert!(filtfilt(&sos, &[0.0; 34]).is_ok());
         assert_eq!(filtfilt(&[], &[0.0; 34]), Err(FilterError::NoSections));
-        assert_eq!(filtfilt(&[[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]], &[0.0; 34]), Err(FilterError::ZeroA0(0)));
+        assert_eq!(
+            filtfilt(&[[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]], &[0.0; 34]),
+            Err(FilterError::ZeroA0(0))
+        );
         // An unnormalised a0 is divided out.
         let scaled: Vec<Sos> = sos.iter().map(|s| s.map(|v| 2.0 * v)).collect();
         let x = test_signal();
@@ -446,12 +498,18 @@ mod tests {
         }
         assert!((d[0] - (t[0] - 1.0 + h / 2.0)).abs() < 1e-10);
         assert!((d[49] - (t[49] - 1.0 - h / 2.0)).abs() < 1e-10);
-        assert_eq!(central_difference(&[1.0, 3.0], &[0.0, 2.0]).unwrap(), vec![1.0, 1.0]);
+        assert_eq!(
+            central_difference(&[1.0, 3.0], &[0.0, 2.0]).unwrap(),
+            vec![1.0, 1.0]
+        );
     }
 
     #[test]
     fn central_difference_errors() {
-        assert_eq!(central_difference(&[1.0], &[0.0]), Err(FilterError::TooFewSamples(1)));
+        assert_eq!(
+            central_difference(&[1.0], &[0.0]),
+            Err(FilterError::TooFewSamples(1))
+        );
         assert_eq!(
             central_difference(&[1.0, 2.0], &[0.0]),
             Err(FilterError::LengthMismatch { x: 2, t: 1 })

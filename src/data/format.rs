@@ -93,7 +93,8 @@ impl FromStr for Format {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Format::from_name(s).ok_or_else(|| format!("unknown format `{s}` (expected parquet, mcap or csv)"))
+        Format::from_name(s)
+            .ok_or_else(|| format!("unknown format `{s}` (expected parquet, mcap or csv)"))
     }
 }
 
@@ -124,7 +125,9 @@ pub enum DataError {
     },
     #[error("column `{column}` has unsupported type {dtype}")]
     UnsupportedType { column: String, dtype: String },
-    #[error("column `{column}` has a null at row {row} (only f64 columns may have nulls, read as NaN)")]
+    #[error(
+        "column `{column}` has a null at row {row} (only f64 columns may have nulls, read as NaN)"
+    )]
     Null { column: String, row: usize },
     #[error("column `{column}`: {message}")]
     BadValue { column: String, message: String },
@@ -146,7 +149,7 @@ pub(crate) fn guard<T>(
     what: impl FnOnce(String) -> DataError,
     f: impl FnOnce() -> Result<T, DataError>,
 ) -> Result<T, DataError> {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+    match quiet_catch_unwind(f) {
         Ok(r) => r,
         Err(payload) => {
             let msg = payload
@@ -176,6 +179,29 @@ pub fn encode(table: &Table, format: Format) -> Result<Vec<u8>, DataError> {
         Format::Mcap => mcapio::encode(table),
         Format::Csv => csvio::encode(table),
     }
+}
+
+thread_local! {
+    static QUIET_PANICS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// `catch_unwind` that also keeps the panic message of a library's failure on bad bytes off
+/// stderr (the caller turns it into one error line). A hook installed once delegates to the
+/// previous one except on a thread inside this function, so real bugs elsewhere still print.
+fn quiet_catch_unwind<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let prev = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET_PANICS.with(|q| q.get()) {
+                prev(info)
+            }
+        }));
+    });
+    QUIET_PANICS.with(|q| q.set(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET_PANICS.with(|q| q.set(false));
+    r
 }
 
 /// `None` and `-` mean the standard stream.
@@ -223,7 +249,11 @@ pub fn read_table(path: Option<&Path>, format: Option<Format>) -> anyhow::Result
 /// the target, so a failed run never leaves a partial or stale-looking output. A broken pipe
 /// on stdout comes back with the `std::io::Error` (kind `BrokenPipe`) as the root cause, so
 /// that `main` can exit quietly when a downstream `head` closes the pipe.
-pub fn write_table(table: &Table, path: Option<&Path>, format: Option<Format>) -> anyhow::Result<()> {
+pub fn write_table(
+    table: &Table,
+    path: Option<&Path>,
+    format: Option<Format>,
+) -> anyhow::Result<()> {
     let name = display_name(path, "<stdout>");
     let to_stdout = is_std(path);
     let Some(format) = format.or_else(|| path.filter(|_| !to_stdout).and_then(Format::from_path))
@@ -237,7 +267,9 @@ pub fn write_table(table: &Table, path: Option<&Path>, format: Option<Format>) -
     }
     let bytes = encode(table, format).map_err(|e| anyhow!("{name}: {e}"))?;
     match path {
-        Some(p) if !to_stdout => write_atomic(p, &bytes).with_context(|| format!("{name}: cannot write")),
+        Some(p) if !to_stdout => {
+            write_atomic(p, &bytes).with_context(|| format!("{name}: cannot write"))
+        }
         _ => {
             let mut out = std::io::stdout().lock();
             out.write_all(&bytes)
@@ -278,7 +310,10 @@ mod tests {
 
     #[test]
     fn format_names_paths_and_sniffing() {
-        assert_eq!(Format::from_path(Path::new("a/b.parquet")), Some(Format::Parquet));
+        assert_eq!(
+            Format::from_path(Path::new("a/b.parquet")),
+            Some(Format::Parquet)
+        );
         assert_eq!(Format::from_path(Path::new("b.PQ")), Some(Format::Parquet));
         assert_eq!(Format::from_path(Path::new("b.mcap")), Some(Format::Mcap));
         assert_eq!(Format::from_path(Path::new("b.csv")), Some(Format::Csv));
@@ -319,7 +354,13 @@ mod tests {
         }
         // Unknown extension and no flag: an error, and no file.
         let err = write_table(&t, Some(&dir.path().join("y.dat")), None).unwrap_err();
-        assert_eq!(err.to_string(), format!("cannot tell the output format of {}; use --format", dir.path().join("y.dat").display()));
+        assert_eq!(
+            err.to_string(),
+            format!(
+                "cannot tell the output format of {}; use --format",
+                dir.path().join("y.dat").display()
+            )
+        );
         // A failing encode leaves nothing behind (duplicate column).
         let mut dup = t.clone();
         dup.columns.push(dup.columns[0].clone());
@@ -338,6 +379,9 @@ mod tests {
         assert!(msg.starts_with(&format!("{}: ", bad.display())), "{msg}");
         let missing = dir.path().join("missing.csv");
         let msg = format!("{:#}", read_table(Some(&missing), None).unwrap_err());
-        assert!(msg.starts_with(&format!("{}: cannot read: ", missing.display())), "{msg}");
+        assert!(
+            msg.starts_with(&format!("{}: cannot read: ", missing.display())),
+            "{msg}"
+        );
     }
 }

@@ -156,13 +156,22 @@ fn layout(cols: &[(String, Ty)]) -> Layout {
         if !complete(first, n) {
             continue;
         }
-        let fields: Vec<_> = g.fields.iter().copied().filter(|&(k, n)| complete(k, n)).collect();
+        let fields: Vec<_> = g
+            .fields
+            .iter()
+            .copied()
+            .filter(|&(k, n)| complete(k, n))
+            .collect();
         for &(k, n) in &fields {
             used.extend((0..n).map(|i| format!("{k}_{i}")));
         }
         groups.push((gi, fields));
     }
-    let extra: Vec<_> = cols.iter().filter(|(n, _)| !used.contains(n)).cloned().collect();
+    let extra: Vec<_> = cols
+        .iter()
+        .filter(|(n, _)| !used.contains(n))
+        .cloned()
+        .collect();
     let write_extra = !extra.is_empty() || groups.is_empty();
     Layout {
         groups,
@@ -183,7 +192,7 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
         .f64("t")
         .ok_or_else(|| encode_error("MCAP needs an f64 column `t` for the message times"))?;
     let nrows = table.nrows();
-    if nrows > u32::MAX as usize + 1 {
+    if u32::try_from(nrows.saturating_sub(1)).is_err() {
         return Err(encode_error("too many rows for MCAP sequence numbers"));
     }
     for key in LAYOUT_KEYS {
@@ -212,7 +221,11 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
 
     let e = |e: McapError| encode_error(one_line(e));
     let options = WriteOptions::new()
-        .library(concat!("pam/", env!("CARGO_PKG_VERSION"), "; ", "mcap-rust"))
+        .library(format!(
+            "pam/{}; {}",
+            env!("CARGO_PKG_VERSION"),
+            ::mcap::LIBRARY_IDENTIFIER
+        ))
         .compression(Some(::mcap::Compression::Zstd));
     let mut w = options.create(Cursor::new(Vec::new())).map_err(e)?;
     w.write_metadata(&Metadata {
@@ -239,7 +252,9 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
                 .collect();
             arrays.push((key, cols));
         }
-        let required: Vec<&str> = std::iter::once("t").chain(fields.iter().map(|f| f.0)).collect();
+        let required: Vec<&str> = std::iter::once("t")
+            .chain(fields.iter().map(|f| f.0))
+            .collect();
         let render: Render = Box::new(move |row, buf| {
             buf.push(b'{');
             put_key(buf, "t", true);
@@ -257,7 +272,12 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
             }
             buf.push(b'}');
         });
-        specs.push((g.topic, g.schema, object_schema(g.schema, props, &required), render));
+        specs.push((
+            g.topic,
+            g.schema,
+            object_schema(g.schema, props, &required),
+            render,
+        ));
     }
     if lay.write_extra {
         let mut props = Map::new();
@@ -267,7 +287,9 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
             props.insert(name.clone(), ty.json_schema());
             data.push((name, &table.column(name).expect("from the table").data));
         }
-        let required: Vec<&str> = std::iter::once("t").chain(extra_names.iter().copied()).collect();
+        let required: Vec<&str> = std::iter::once("t")
+            .chain(extra_names.iter().copied())
+            .collect();
         let render: Render = Box::new(move |row, buf| {
             buf.push(b'{');
             put_key(buf, "t", true);
@@ -301,7 +323,11 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
     let mut buf = Vec::new();
     for (row, &time) in t.iter().enumerate() {
         // `as` saturates (and maps NaN to 0), which is the clamping we want.
-        let ns = if time > 0.0 { (time * 1e9).round() as u64 } else { 0 };
+        let ns = if time > 0.0 {
+            (time * 1e9).round() as u64
+        } else {
+            0
+        };
         for (channel_id, render) in &channels {
             buf.clear();
             render(row, &mut buf);
@@ -354,7 +380,7 @@ fn put_f64(buf: &mut Vec<u8>, x: f64) {
 }
 
 /// Never panics: the sans-io reader is bounded by the input length, and runs behind
-/// [`guard`] in case the library has a panic path for some corrupt input.
+/// `guard` in case the library has a panic path for some corrupt input.
 pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
     guard(DataError::Mcap, || decode_inner(bytes))
 }
@@ -368,6 +394,8 @@ fn read_error(e: McapError) -> DataError {
 
 /// The messages of one of our channels, as (sequence, JSON bytes).
 type Messages = Vec<(u32, Vec<u8>)>;
+/// One message parsed: (sequence, JSON object).
+type Msg = (u32, Map<String, Value>);
 
 fn decode_inner(bytes: &[u8]) -> Result<Table, DataError> {
     if !bytes.starts_with(::mcap::MAGIC) {
@@ -388,9 +416,14 @@ fn decode_inner(bytes: &[u8]) -> Result<Table, DataError> {
     let mut messages: HashMap<&'static str, Messages> = HashMap::new();
     let mut meta: BTreeMap<String, String> = BTreeMap::new();
     let ours = |topic: &str| {
-        [TOPIC_JOINTS, TOPIC_PRESSURES, TOPIC_PRESSURE_DES, TOPIC_EXTRA]
-            .into_iter()
-            .find(|t| *t == topic)
+        [
+            TOPIC_JOINTS,
+            TOPIC_PRESSURES,
+            TOPIC_PRESSURE_DES,
+            TOPIC_EXTRA,
+        ]
+        .into_iter()
+        .find(|t| *t == topic)
     };
     while let Some(event) = reader.next_event() {
         match event.map_err(read_error)? {
@@ -433,7 +466,6 @@ fn mcap_err(msg: impl Into<String>) -> DataError {
     DataError::Mcap(msg.into())
 }
 
-/// The layout stored by our writer, if the file has it.
 /// The layout stored by our writer, if the file has it, and the table's column order.
 fn stored_layout(
     meta: &mut BTreeMap<String, String>,
@@ -460,8 +492,12 @@ fn stored_layout(
     }
     let mut lay = layout(&cols);
     // Listed extras in their stored order; any others (sorted already) after them.
-    lay.extra
-        .sort_by_key(|(n, _)| extra_order.iter().position(|o| o == n).unwrap_or(usize::MAX));
+    lay.extra.sort_by_key(|(n, _)| {
+        extra_order
+            .iter()
+            .position(|o| o == n)
+            .unwrap_or(usize::MAX)
+    });
     Ok(Some((lay, order)))
 }
 
@@ -497,7 +533,9 @@ fn build_table(
                     )));
                 }
                 if let Some(row) = (0..t.len()).find(|&i| t[i].to_bits() != t0[i].to_bits()) {
-                    return Err(mcap_err(format!("{topic}: `t` differs from {first} at row {row}")));
+                    return Err(mcap_err(format!(
+                        "{topic}: `t` differs from {first} at row {row}"
+                    )));
                 }
             }
         }
@@ -543,7 +581,10 @@ fn build_table(
                 }
                 for (c, v) in cols.iter_mut().zip(arr) {
                     c.push(to_f64(v).ok_or_else(|| {
-                        mcap_err(format!("{} message {seq}: `{key}` holds a non-number", g.topic))
+                        mcap_err(format!(
+                            "{} message {seq}: `{key}` holds a non-number",
+                            g.topic
+                        ))
                     })?);
                 }
             }
@@ -559,9 +600,16 @@ fn build_table(
     if let Some(raw) = messages.remove(TOPIC_EXTRA) {
         let msgs = parse_messages(TOPIC_EXTRA, raw)?;
         let extra: Vec<(String, Option<Ty>)> = match &stored {
-            Some(lay) => lay.extra.iter().map(|(n, t)| (n.clone(), Some(*t))).collect(),
+            Some(lay) => lay
+                .extra
+                .iter()
+                .map(|(n, t)| (n.clone(), Some(*t)))
+                .collect(),
             None => msgs.first().map_or_else(Vec::new, |(_, m)| {
-                m.keys().filter(|k| *k != "t").map(|k| (k.clone(), None)).collect()
+                m.keys()
+                    .filter(|k| *k != "t")
+                    .map(|k| (k.clone(), None))
+                    .collect()
             }),
         };
         if !(msgs.is_empty() && stored.is_none()) {
@@ -591,7 +639,10 @@ fn build_table(
     if !order.is_empty() && sorted_order == sorted_names {
         let mut cols = std::mem::take(&mut table.columns);
         for name in &order {
-            let i = cols.iter().position(|c| &c.name == name).expect("same names");
+            let i = cols
+                .iter()
+                .position(|c| &c.name == name)
+                .expect("same names");
             table.columns.push(cols.swap_remove(i));
         }
     }
@@ -599,18 +650,23 @@ fn build_table(
 }
 
 /// Parses the JSON of each message and orders them by sequence (= row).
-fn parse_messages(topic: &str, raw: Messages) -> Result<Vec<(u32, Map<String, Value>)>, DataError> {
+fn parse_messages(topic: &str, raw: Messages) -> Result<Vec<Msg>, DataError> {
     let mut msgs = raw
         .into_iter()
         .map(|(seq, data)| match serde_json::from_slice(&data) {
             Ok(Value::Object(m)) => Ok((seq, m)),
-            Ok(_) => Err(mcap_err(format!("{topic} message {seq}: not a JSON object"))),
+            Ok(_) => Err(mcap_err(format!(
+                "{topic} message {seq}: not a JSON object"
+            ))),
             Err(e) => Err(mcap_err(format!("{topic} message {seq}: bad JSON: {e}"))),
         })
         .collect::<Result<Vec<_>, _>>()?;
     msgs.sort_by_key(|(seq, _)| *seq);
     if let Some(w) = msgs.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(mcap_err(format!("{topic}: two messages with sequence {}", w[0].0)));
+        return Err(mcap_err(format!(
+            "{topic}: two messages with sequence {}",
+            w[0].0
+        )));
     }
     Ok(msgs)
 }
@@ -622,7 +678,7 @@ fn to_f64(v: &Value) -> Option<f64> {
     }
 }
 
-fn times(topic: &str, msgs: &[(u32, Map<String, Value>)]) -> Result<Vec<f64>, DataError> {
+fn times(topic: &str, msgs: &[Msg]) -> Result<Vec<f64>, DataError> {
     msgs.iter()
         .map(|(seq, m)| {
             m.get("t")
@@ -636,8 +692,15 @@ fn times(topic: &str, msgs: &[(u32, Map<String, Value>)]) -> Result<Vec<f64>, Da
 /// contract's type) except an all-integer `episode`, which is u32, as in CSV.
 fn infer(name: &str, values: &[&Value]) -> Result<Ty, DataError> {
     if values.iter().all(|v| v.is_number() || v.is_null()) {
-        let episode = name == "episode" && values.iter().all(|v| v.as_u64().is_some_and(|x| x <= u32::MAX as u64));
-        Ok(if episode && !values.is_empty() { Ty::U32 } else { Ty::F64 })
+        let episode = name == "episode"
+            && values
+                .iter()
+                .all(|v| v.as_u64().is_some_and(|x| x <= u32::MAX as u64));
+        Ok(if episode && !values.is_empty() {
+            Ty::U32
+        } else {
+            Ty::F64
+        })
     } else if values.iter().all(|v| v.is_boolean()) {
         Ok(Ty::Bool)
     } else if values.iter().all(|v| v.is_string()) {
@@ -650,15 +713,10 @@ fn infer(name: &str, values: &[&Value]) -> Result<Ty, DataError> {
     }
 }
 
-fn convert(
-    name: &str,
-    ty: Ty,
-    values: &[&Value],
-    msgs: &[(u32, Map<String, Value>)],
-) -> Result<ColumnData, DataError> {
+fn convert(name: &str, ty: Ty, values: &[&Value], msgs: &[Msg]) -> Result<ColumnData, DataError> {
     fn all<T>(
         values: &[&Value],
-        msgs: &[(u32, Map<String, Value>)],
+        msgs: &[Msg],
         name: &str,
         ty: Ty,
         f: impl Fn(&Value) -> Option<T>,
@@ -701,14 +759,31 @@ mod tests {
         t.set_f64("q_ref_0", vec![1.0; 6]);
         t.set_f64(
             "x",
-            vec![1e-300, -0.0, 0.1 + 0.2, 1.0 / 3.0, f64::MAX, -f64::MIN_POSITIVE],
+            vec![
+                1e-300,
+                -0.0,
+                0.1 + 0.2,
+                1.0 / 3.0,
+                f64::MAX,
+                -f64::MIN_POSITIVE,
+            ],
         );
-        t.set("i", ColumnData::I64(vec![i64::MIN, -1, 0, 1, 1 << 60, i64::MAX]));
+        t.set(
+            "i",
+            ColumnData::I64(vec![i64::MIN, -1, 0, 1, 1 << 60, i64::MAX]),
+        );
         t.set("episode", ColumnData::U32(vec![0, 0, 1, 1, u32::MAX, 2]));
-        t.set("ok", ColumnData::Bool(vec![true, false, true, true, false, false]));
+        t.set(
+            "ok",
+            ColumnData::Bool(vec![true, false, true, true, false, false]),
+        );
         t.set(
             "label",
-            ColumnData::Str(["a", "", "b,c", "\"q\"", "é\n", "{}"].map(String::from).to_vec()),
+            ColumnData::Str(
+                ["a", "", "b,c", "\"q\"", "é\n", "{}"]
+                    .map(String::from)
+                    .to_vec(),
+            ),
         );
         t.set_f64("whole", vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
         t.meta.insert("seed".into(), "42".into());
@@ -720,7 +795,9 @@ mod tests {
         t.columns
             .iter()
             .filter_map(|c| match &c.data {
-                ColumnData::F64(v) => Some((c.name.clone(), v.iter().map(|x| x.to_bits()).collect())),
+                ColumnData::F64(v) => {
+                    Some((c.name.clone(), v.iter().map(|x| x.to_bits()).collect()))
+                }
                 _ => None,
             })
             .collect()
@@ -758,7 +835,10 @@ mod tests {
         let back = decode(&encode(&t).unwrap()).unwrap();
         assert_eq!(back.names(), t.names());
         assert!(back.f64("z").unwrap().iter().all(|x| x.is_nan()));
-        assert_eq!(back.column("episode").unwrap().data, ColumnData::U32(vec![3, 4]));
+        assert_eq!(
+            back.column("episode").unwrap().data,
+            ColumnData::U32(vec![3, 4])
+        );
     }
 
     #[test]
@@ -778,7 +858,14 @@ mod tests {
                 assert_eq!(s["properties"]["q"]["maxItems"], 4);
             }
         }
-        assert_eq!(times, [(0, 0, 0), (1, 500_000_000, 500_000_000), (2, 2_000_000_000, 2_000_000_000)]);
+        assert_eq!(
+            times,
+            [
+                (0, 0, 0),
+                (1, 500_000_000, 500_000_000),
+                (2, 2_000_000_000, 2_000_000_000)
+            ]
+        );
         assert_eq!(decode(&bytes).unwrap().f64("t").unwrap(), &[-1.0, 0.5, 2.0]);
     }
 
@@ -788,26 +875,53 @@ mod tests {
         let sid = w.add_schema("x", "jsonschema", b"{}").unwrap();
         let mut add = |topic| w.add_channel(sid, topic, "json", &BTreeMap::new()).unwrap();
         let channels = [
-            (add(TOPIC_EXTRA), [r#"{"t":0,"episode":1,"b":"x","v":null}"#, r#"{"t":1,"episode":2,"b":"y","v":2}"#]),
+            (
+                add(TOPIC_EXTRA),
+                [
+                    r#"{"t":0,"episode":1,"b":"x","v":null}"#,
+                    r#"{"t":1,"episode":2,"b":"y","v":2}"#,
+                ],
+            ),
             (add("/other"), [r#"{"t":5}"#, "not json"]),
-            (add(TOPIC_PRESSURE_DES), [r#"{"t":0,"p_des":[1,2]}"#, r#"{"t":1,"p_des":[3,null]}"#]),
-            (add(TOPIC_JOINTS), [r#"{"t":0,"q":[0.5]}"#, r#"{"t":1,"q":[1.5]}"#]),
+            (
+                add(TOPIC_PRESSURE_DES),
+                [r#"{"t":0,"p_des":[1,2]}"#, r#"{"t":1,"p_des":[3,null]}"#],
+            ),
+            (
+                add(TOPIC_JOINTS),
+                [r#"{"t":0,"q":[0.5]}"#, r#"{"t":1,"q":[1.5]}"#],
+            ),
         ];
         // Rows in reverse: the sequence, not the file position, is the row.
         for i in [1, 0] {
             for (ch, msgs) in &channels {
-                let h = MessageHeader { channel_id: *ch, sequence: i, log_time: 0, publish_time: 0 };
-                w.write_to_known_channel(&h, msgs[i as usize].as_bytes()).unwrap();
+                let h = MessageHeader {
+                    channel_id: *ch,
+                    sequence: i,
+                    log_time: 0,
+                    publish_time: 0,
+                };
+                w.write_to_known_channel(&h, msgs[i as usize].as_bytes())
+                    .unwrap();
             }
         }
         w.finish().unwrap();
         let t = decode(&w.into_inner().into_inner()).unwrap();
-        assert_eq!(t.names(), ["t", "q_0", "p_des_0", "p_des_1", "b", "episode", "v"]);
+        assert_eq!(
+            t.names(),
+            ["t", "q_0", "p_des_0", "p_des_1", "b", "episode", "v"]
+        );
         assert_eq!(t.f64("t").unwrap(), &[0.0, 1.0]);
         assert_eq!(t.f64("q_0").unwrap(), &[0.5, 1.5]);
         assert!(t.f64("p_des_1").unwrap()[1].is_nan());
-        assert_eq!(t.column("episode").unwrap().data, ColumnData::U32(vec![1, 2]));
-        assert_eq!(t.column("b").unwrap().data, ColumnData::Str(vec!["x".into(), "y".into()]));
+        assert_eq!(
+            t.column("episode").unwrap().data,
+            ColumnData::U32(vec![1, 2])
+        );
+        assert_eq!(
+            t.column("b").unwrap().data,
+            ColumnData::Str(vec!["x".into(), "y".into()])
+        );
         assert!(t.f64("v").unwrap()[0].is_nan());
     }
 
@@ -825,17 +939,36 @@ mod tests {
             }
         }
         w.finish().unwrap();
-        let e = decode(&w.into_inner().into_inner()).unwrap_err().to_string();
-        assert_eq!(e, "not a valid MCAP file: /pam/extra has 2 messages but /pam/joints has 3");
+        let e = decode(&w.into_inner().into_inner())
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "not a valid MCAP file: /pam/extra has 2 messages but /pam/joints has 3"
+        );
     }
 
     #[test]
     fn truncated_and_garbage_are_errors() {
         let bytes = encode(&awkward()).unwrap();
-        for cut in [0, 5, 8, 9, 20, 100, bytes.len() / 3, bytes.len() / 2, bytes.len() - 9, bytes.len() - 1] {
+        for cut in [
+            0,
+            5,
+            8,
+            9,
+            20,
+            100,
+            bytes.len() / 3,
+            bytes.len() / 2,
+            bytes.len() - 9,
+            bytes.len() - 1,
+        ] {
             assert!(decode(&bytes[..cut]).is_err(), "cut at {cut}");
         }
-        assert_eq!(decode(&bytes[..bytes.len() / 2]).unwrap_err().to_string(), "truncated MCAP file");
+        assert_eq!(
+            decode(&bytes[..bytes.len() / 2]).unwrap_err().to_string(),
+            "truncated MCAP file"
+        );
         let mut rng = crate::rng::Rng::new(2);
         for _ in 0..60 {
             let mut b = bytes.clone();
@@ -859,36 +992,5 @@ mod tests {
         let mut t = sample(2);
         t.meta.insert(KEY_COLUMN_TYPES.into(), "{}".into());
         assert!(encode(&t).unwrap_err().to_string().contains("reserved"));
-    }
-}
-#[cfg(test)]
-mod scratch {
-    #[test]
-    fn scratch_pq() {
-        let mut t = crate::data::table::tests::sample(300);
-        t.set_f64("zz", vec![1.0; 300]);
-        t.set("s", crate::data::ColumnData::Str(vec!["ab".into(); 300]));
-        t.set("e", crate::data::ColumnData::U32((0..300).collect()));
-        let f = crate::data::Format::Parquet;
-        let b = crate::data::encode(&t, f).unwrap();
-        std::fs::write("/tmp/pq_orig.bin", &b).unwrap();
-        let seed: u64 = std::env::var("SEED").map(|s| s.parse().unwrap()).unwrap_or(9);
-        let mut rng = crate::rng::Rng::new(seed);
-        let mut seen = std::collections::BTreeMap::new();
-        let mut ok = 0;
-        for k in 0..4000 {
-            let mut x = b.clone();
-            for _ in 0..(1 + k % 3) {
-                let i = rng.below(x.len());
-                x[i] = rng.below(256) as u8;
-            }
-            std::fs::write("/tmp/pq_last.bin", &x).unwrap();
-            match crate::data::decode(&x, f) {
-                Ok(_) => ok += 1,
-                Err(e) => { let s: String = e.to_string().chars().take(70).collect(); *seen.entry(s).or_insert(0) += 1; }
-            }
-        }
-        println!("{f}: ok {ok}");
-        for (s, n) in seen { if n > 5 { println!("  {n:5} {s}"); } }
     }
 }

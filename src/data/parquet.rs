@@ -47,7 +47,7 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
     Ok(out)
 }
 
-/// Never panics: polars is called behind [`guard`], since a corrupt file may reach code in it
+/// Never panics: polars is called behind `guard`, since a corrupt file may reach code in it
 /// that asserts rather than returns an error.
 pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
     guard(DataError::Parquet, || decode_inner(bytes))
@@ -95,7 +95,9 @@ fn check_pages(bytes: &[u8], meta: &pl::FileMetadata) -> Result<(), DataError> {
         rows = rows.saturating_add(n);
         for c in rg.parquet_columns() {
             let name = c.descriptor().path_in_schema.join(".");
-            if c.descriptor().path_in_schema.len() != 1 || c.descriptor().descriptor.max_rep_level != 0 {
+            if c.descriptor().path_in_schema.len() != 1
+                || c.descriptor().descriptor.max_rep_level != 0
+            {
                 return Err(DataError::UnsupportedType {
                     column: name,
                     dtype: "nested".into(),
@@ -108,7 +110,10 @@ fn check_pages(bytes: &[u8], meta: &pl::FileMetadata) -> Result<(), DataError> {
                 return Err(bad(format!("column `{name}`: chunk outside the file")));
             }
             if c.num_values() != n as i64 {
-                return Err(bad(format!("column `{name}`: {} values in {n} rows", c.num_values())));
+                return Err(bad(format!(
+                    "column `{name}`: {} values in {n} rows",
+                    c.num_values()
+                )));
             }
             let mut chunk = &bytes[start as usize..end as usize];
             let mut values = 0i64;
@@ -127,7 +132,10 @@ fn check_pages(bytes: &[u8], meta: &pl::FileMetadata) -> Result<(), DataError> {
                                 && h.v2.iter().all(|&(nulls, nrows, def, rep)| {
                                     sane(nulls, h.num_values)
                                         && sane(nrows, h.num_values)
-                                        && sane(def.saturating_add(rep), h.compressed.min(h.uncompressed))
+                                        && sane(
+                                            def.saturating_add(rep),
+                                            h.compressed.min(h.uncompressed),
+                                        )
                                         && sane(def, i64::MAX)
                                         && sane(rep, i64::MAX)
                                 })
@@ -143,18 +151,22 @@ fn check_pages(bytes: &[u8], meta: &pl::FileMetadata) -> Result<(), DataError> {
                 chunk = &chunk[used + h.compressed as usize..];
             }
             if values != n as i64 {
-                return Err(bad(format!("column `{name}`: pages hold {values} values, expected {n}")));
+                return Err(bad(format!(
+                    "column `{name}`: pages hold {values} values, expected {n}"
+                )));
             }
         }
     }
     if rows != meta.num_rows {
-        return Err(bad(format!("row groups hold {rows} rows, the footer says {}", meta.num_rows)));
+        return Err(bad(format!(
+            "row groups hold {rows} rows, the footer says {}",
+            meta.num_rows
+        )));
     }
     Ok(())
 }
 
-/// The fields of a Parquet page header that `check_pages` needs.
-#[derive(Default)]
+/// The fields of a Parquet page header that `check_pages` needs (-1 when absent).
 struct PageHeader {
     kind: i64,
     uncompressed: i64,
@@ -176,33 +188,36 @@ impl PageHeader {
             v2: None,
         };
         t.fields(0, &mut |t, id, ty| {
-            Some(match (id, ty) {
+            match (id, ty) {
                 (1, 5) => h.kind = t.zigzag()?,
                 (2, 5) => h.uncompressed = t.zigzag()?,
                 (3, 5) => h.compressed = t.zigzag()?,
                 // data_page_header, dictionary_page_header: num_values is field 1.
                 (5 | 7, 12) => t.fields(1, &mut |t, id, ty| {
-                    Some(match (id, ty) {
+                    match (id, ty) {
                         (1, 5) => h.num_values = t.zigzag()?,
                         _ => t.skip(ty, 2)?,
-                    })
+                    }
+                    Some(())
                 })?,
                 (8, 12) => {
                     let mut v2 = (-1, -1, -1, -1);
                     t.fields(1, &mut |t, id, ty| {
-                        Some(match (id, ty) {
+                        match (id, ty) {
                             (1, 5) => h.num_values = t.zigzag()?,
                             (2, 5) => v2.0 = t.zigzag()?,
                             (3, 5) => v2.1 = t.zigzag()?,
                             (5, 5) => v2.2 = t.zigzag()?,
                             (6, 5) => v2.3 = t.zigzag()?,
                             _ => t.skip(ty, 2)?,
-                        })
+                        }
+                        Some(())
                     })?;
                     h.v2 = Some(v2);
                 }
                 _ => t.skip(ty, 1)?,
-            })
+            }
+            Some(())
         })?;
         Some((h, t.pos))
     }
@@ -263,7 +278,11 @@ impl Thrift<'_> {
                 return Some(());
             }
             let delta = i64::from(h >> 4);
-            id = if delta == 0 { self.zigzag()? } else { id + delta };
+            id = if delta == 0 {
+                self.zigzag()?
+            } else {
+                id + delta
+            };
             f(self, id, h & 0x0f)?;
         }
     }
@@ -282,7 +301,7 @@ impl Thrift<'_> {
     /// Skips a value as it is stored in a list, set or map (booleans take a byte there).
     fn skip_elem(&mut self, ty: u8, depth: usize) -> Option<()> {
         match ty {
-            1 | 2 | 3 => self.take(1),
+            1..=3 => self.take(1),
             4..=6 => self.varint().map(drop),
             7 => self.take(8),
             8 => {
@@ -389,11 +408,24 @@ mod tests {
         let mut t = sample(6);
         t.set_f64(
             "x",
-            vec![1e-300, -0.0, 0.1 + 0.2, 1.0 / 3.0, f64::MAX, f64::MIN_POSITIVE],
+            vec![
+                1e-300,
+                -0.0,
+                0.1 + 0.2,
+                1.0 / 3.0,
+                f64::MAX,
+                f64::MIN_POSITIVE,
+            ],
         );
-        t.set("i", ColumnData::I64(vec![i64::MIN, -1, 0, 1, 1 << 60, i64::MAX]));
+        t.set(
+            "i",
+            ColumnData::I64(vec![i64::MIN, -1, 0, 1, 1 << 60, i64::MAX]),
+        );
         t.set("episode", ColumnData::U32(vec![0, 0, 1, 1, u32::MAX, 2]));
-        t.set("ok", ColumnData::Bool(vec![true, false, true, true, false, false]));
+        t.set(
+            "ok",
+            ColumnData::Bool(vec![true, false, true, true, false, false]),
+        );
         t.set(
             "label",
             ColumnData::Str(
@@ -430,6 +462,10 @@ mod tests {
         let empty = t.take_rows(&[]);
         let back = decode(&encode(&empty).unwrap()).unwrap();
         assert_eq!(back, empty);
+
+        let mut nothing = Table::new();
+        nothing.meta.insert("k".into(), "v".into());
+        assert_eq!(decode(&encode(&nothing).unwrap()).unwrap(), nothing);
     }
 
     #[test]
@@ -454,18 +490,17 @@ mod tests {
         )
         .unwrap();
         let mut out = Vec::new();
-        ParquetWriter::new(&mut out).finish(&mut df.clone()).unwrap();
+        ParquetWriter::new(&mut out)
+            .finish(&mut df.clone())
+            .unwrap();
         let t = decode(&out).unwrap();
         assert_eq!(t.column("f").unwrap().data, ColumnData::F64(vec![1.5, 2.0]));
         assert_eq!(t.column("i").unwrap().data, ColumnData::I64(vec![-3, 4]));
         assert_eq!(t.column("big").unwrap().data, ColumnData::I64(vec![1, 2]));
         assert!(t.f64("nf").unwrap()[1].is_nan());
 
-        let mut df = DataFrame::new(
-            2,
-            vec![pl::Column::new("n".into(), [Some(1i64), None])],
-        )
-        .unwrap();
+        let mut df =
+            DataFrame::new(2, vec![pl::Column::new("n".into(), [Some(1i64), None])]).unwrap();
         let mut out = Vec::new();
         ParquetWriter::new(&mut out).finish(&mut df).unwrap();
         let e = decode(&out).unwrap_err().to_string();
@@ -481,7 +516,16 @@ mod tests {
     #[test]
     fn truncated_and_garbage_are_errors() {
         let bytes = encode(&awkward()).unwrap();
-        for cut in [0, 3, 4, 8, 100, bytes.len() / 2, bytes.len() - 9, bytes.len() - 1] {
+        for cut in [
+            0,
+            3,
+            4,
+            8,
+            100,
+            bytes.len() / 2,
+            bytes.len() - 9,
+            bytes.len() - 1,
+        ] {
             let e = decode(&bytes[..cut]).unwrap_err();
             assert!(e.to_string().starts_with("not a valid Parquet file"), "{e}");
         }

@@ -8,6 +8,11 @@
 //! k-means++, the same stopping rule) so results are comparable, but runs the Lloyd
 //! iterations with Hamerly's bounds, which give the same labels and centres as plain Lloyd
 //! while skipping most distance computations once the clustering settles.
+//!
+//! Speed is a requirement (no slower than scikit-learn on 100 000 x 10 rows, k = 100;
+//! `benches/kmeans_sklearn.py` times the reference on the data of [`benchmark_data`]).
+//! Single-threaded; the distance kernels work on blocks of rows in vector registers and
+//! use AVX2 when the CPU has it, with bit-identical results on every x86-64 machine.
 
 use crate::rng::Rng;
 use thiserror::Error;
@@ -25,7 +30,11 @@ pub enum SubsampleError {
     #[error("no feature columns to select on")]
     NoColumns,
     #[error("feature matrix has {len} values, not {n_rows} rows x {n_cols} columns")]
-    Shape { len: usize, n_rows: usize, n_cols: usize },
+    Shape {
+        len: usize,
+        n_rows: usize,
+        n_cols: usize,
+    },
     #[error("feature matrix has a non-finite value at row {row}, column {col}")]
     NonFinite { row: usize, col: usize },
     #[error("unknown subsampling method {0:?} (expected random, equidistant or kmeans)")]
@@ -94,7 +103,11 @@ fn check(x: &[f64], n_rows: usize, n_cols: usize, k: usize) -> Result<(), Subsam
         return Err(SubsampleError::NoColumns);
     }
     if n_rows.checked_mul(n_cols) != Some(x.len()) {
-        return Err(SubsampleError::Shape { len: x.len(), n_rows, n_cols });
+        return Err(SubsampleError::Shape {
+            len: x.len(),
+            n_rows,
+            n_cols,
+        });
     }
     check_k(n_rows, k)
 }
@@ -114,7 +127,11 @@ pub fn standardize(x: &mut [f64], n_rows: usize, n_cols: usize) {
         let constant = col().all(|&v| v == first);
         // Two-pass variance: no cancellation for columns with a large offset.
         let var = col().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n_rows as f64;
-        let scale = if constant || var <= 0.0 { 1.0 } else { 1.0 / var.sqrt() };
+        let scale = if constant || var <= 0.0 {
+            1.0
+        } else {
+            1.0 / var.sqrt()
+        };
         for v in x.iter_mut().skip(c).step_by(n_cols) {
             *v = if constant { 0.0 } else { (*v - mean) * scale };
         }
@@ -145,7 +162,9 @@ pub fn equidistant(n_rows: usize, k: usize) -> Result<Vec<usize>, SubsampleError
     }
     let (span, steps) = (n_rows - 1, k - 1);
     // Integer round-half-up of i * span / steps: exact for any size.
-    Ok((0..k).map(|i| (2 * i * span + steps) / (2 * steps)).collect())
+    Ok((0..k)
+        .map(|i| (2 * i * span + steps) / (2 * steps))
+        .collect())
 }
 
 /// Outcome of [`kmeans`].
@@ -186,11 +205,17 @@ pub fn kmeans(
 ) -> Result<KMeansResult, SubsampleError> {
     check(x, n_rows, n_cols, k)?;
     if let Some(p) = x.iter().position(|v| !v.is_finite()) {
-        return Err(SubsampleError::NonFinite { row: p / n_cols, col: p % n_cols });
+        return Err(SubsampleError::NonFinite {
+            row: p / n_cols,
+            col: p % n_cols,
+        });
     }
     let d = n_cols;
     let init = kmeans_plus_plus(x, d, k, &mut Rng::new(seed));
-    let centres = init.iter().flat_map(|&i| x[i * d..(i + 1) * d].iter().copied()).collect();
+    let centres = init
+        .iter()
+        .flat_map(|&i| x[i * d..(i + 1) * d].iter().copied())
+        .collect();
     let mut state = Lloyd::new(x, d, centres);
     let tol_abs = tol * mean_variance(x, d);
     let mut iterations = 0;
@@ -212,7 +237,12 @@ pub fn kmeans(
         state.assign();
     }
     let inertia = state.inertia();
-    Ok(KMeansResult { centres: state.centres, labels: state.labels, inertia, iterations })
+    Ok(KMeansResult {
+        centres: state.centres,
+        labels: state.labels,
+        inertia,
+        iterations,
+    })
 }
 
 /// `k` sorted distinct rows nearest to the k-means centres of the standardised columns of
@@ -242,25 +272,18 @@ pub fn kmeans_select(
 /// row is already taken scan again.
 fn nearest_distinct_rows(x: &[f64], d: usize, centres: &[f64]) -> Vec<usize> {
     let n = x.len() / d;
-    let k = centres.len() / d;
-    let mut best = vec![(f64::INFINITY, 0usize); k];
-    let mut g = vec![0.0; d * LANES];
-    for i0 in (0..n).step_by(LANES) {
-        let len = LANES.min(n - i0);
-        gather_range(x, d, i0, len, &mut g);
-        for (j, c) in centres.chunks_exact(d).enumerate() {
-            let acc = sq_dists(&g, c);
-            for (l, &v) in acc.iter().enumerate().take(len) {
-                if v < best[j].0 {
-                    best[j] = (v, i0 + l);
-                }
-            }
-        }
-    }
+    let (c_norm, centres_m2) = norms_and_scaled(centres, d);
+    let x_norm = row_norms(x, d);
+    let best = dispatch(NearestRows {
+        x,
+        d,
+        x_norm: &x_norm,
+        centres_m2: &centres_m2,
+        c_norm: &c_norm,
+    });
     let mut taken = vec![false; n];
-    let mut out = Vec::with_capacity(k);
-    for (j, c) in centres.chunks_exact(d).enumerate() {
-        let mut i = best[j].1;
+    let mut out = Vec::with_capacity(best.len());
+    for (c, &(_, mut i)) in centres.chunks_exact(d).zip(&best) {
         if taken[i] {
             let mut bd = f64::INFINITY;
             for (r, row) in x.chunks_exact(d).enumerate() {
@@ -276,68 +299,44 @@ fn nearest_distinct_rows(x: &[f64], d: usize, centres: &[f64]) -> Vec<usize> {
     out
 }
 
-/// Points per block in the distance kernels: enough independent accumulators to fill the
-/// vector units, few enough to stay in registers.
-const LANES: usize = 8;
-
-/// Squared distances of the `LANES` points in `g` (feature-major: `g[f * LANES + l]` is
-/// feature `f` of point `l`) to the centre `c`. The loops have fixed trip count `LANES`
-/// over contiguous memory, which the compiler turns into packed SIMD with the accumulators
-/// in registers. Differences rather than `|x|^2 - 2 x.c + |c|^2`: with 10-odd features this
-/// costs one subtraction more per term but never cancels, so the bounds below stay valid.
-#[inline(always)]
-fn sq_dists(g: &[f64], c: &[f64]) -> [f64; LANES] {
-    // Two partial sums per point (even and odd features) halve the dependency chains,
-    // which otherwise bound the loop by the latency of the additions.
-    let mut even = [0.0; LANES];
-    let mut odd = [0.0; LANES];
-    let mut blocks = g.chunks_exact(2 * LANES);
-    let mut pairs = c.chunks_exact(2);
-    for (gf, cf) in blocks.by_ref().zip(pairs.by_ref()) {
-        let (g0, g1) = gf.split_at(LANES);
-        for l in 0..LANES {
-            let t = g0[l] - cf[0];
-            even[l] += t * t;
-            let t = g1[l] - cf[1];
-            odd[l] += t * t;
-        }
-    }
-    if let [cl] = pairs.remainder() {
-        let gl = blocks.remainder();
-        for l in 0..LANES {
-            let t = gl[l] - cl;
-            even[l] += t * t;
-        }
-    }
-    for l in 0..LANES {
-        even[l] += odd[l];
-    }
-    even
-}
-
+/// Exact squared distance. Two partial sums: this runs once per row and iteration to
+/// tighten bounds, where a single chain of additions would be latency-bound.
 fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum()
+    let (mut even, mut odd) = (0.0, 0.0);
+    let (mut pa, mut pb) = (a.chunks_exact(2), b.chunks_exact(2));
+    for (p, q) in pa.by_ref().zip(pb.by_ref()) {
+        even += (p[0] - q[0]) * (p[0] - q[0]);
+        odd += (p[1] - q[1]) * (p[1] - q[1]);
+    }
+    if let ([p], [q]) = (pa.remainder(), pb.remainder()) {
+        even += (p - q) * (p - q);
+    }
+    even + odd
 }
 
-/// Copies rows `i0..i0 + len` into the feature-major block `g`, repeating the last row
-/// into unused lanes so they hold valid (ignored) values.
-fn gather_range(x: &[f64], d: usize, i0: usize, len: usize, g: &mut [f64]) {
-    for l in 0..LANES {
-        let row = &x[(i0 + l.min(len - 1)) * d..][..d];
-        for (f, &v) in row.iter().enumerate() {
-            g[f * LANES + l] = v;
-        }
-    }
+fn row_norms(x: &[f64], d: usize) -> Vec<f64> {
+    x.chunks_exact(d)
+        .map(|r| r.iter().map(|v| v * v).sum())
+        .collect()
 }
 
-/// As [`gather_range`] for arbitrary rows `idx` (1..=LANES of them).
-fn gather_rows(x: &[f64], d: usize, idx: &[usize], g: &mut [f64]) {
-    for l in 0..LANES {
-        let row = &x[idx[l.min(idx.len() - 1)] * d..][..d];
-        for (f, &v) in row.iter().enumerate() {
-            g[f * LANES + l] = v;
+/// Squared norms of the rows of `c`, and `c` times -2: the pieces of
+/// `|x - c|^2 = |x|^2 + |c|^2 + x.(-2c)`.
+fn norms_and_scaled(c: &[f64], d: usize) -> (Vec<f64>, Vec<f64>) {
+    (row_norms(c, d), c.iter().map(|v| -2.0 * v).collect())
+}
+
+/// A sum whose rounding does not depend on how the values were computed: four fixed
+/// partial sums, which also lets the compiler vectorise it.
+fn fixed_order_sum(v: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in chunks.by_ref() {
+        for l in 0..4 {
+            acc[l] += c[l];
         }
     }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + chunks.remainder().iter().sum::<f64>()
 }
 
 fn mean_variance(x: &[f64], d: usize) -> f64 {
@@ -354,6 +353,218 @@ fn mean_variance(x: &[f64], d: usize) -> f64 {
     var / (n * d as f64)
 }
 
+// ---------------------------------------------------------------------------------------
+// Blocked distance kernels. Rows are copied `L` at a time into a feature-major block
+// (`block[f * L + l]` is feature `f` of row `l`), and each centre is compared with the
+// whole block in loops of fixed trip count `L` over contiguous memory, which the compiler
+// turns into packed SIMD with the accumulators in registers. Every lane does the same
+// arithmetic in the same order whatever `L` and the vector width, and nothing is fused
+// into multiply-adds, so results are bit-identical on every x86-64 machine.
+
+/// A computation over blocks of rows, compiled once per vector width.
+trait Blocked {
+    type Output;
+    /// Must be `#[inline(always)]`, so that it is compiled with the caller's features.
+    fn run<const L: usize>(self) -> Self::Output;
+}
+
+/// Runs `job` with 256-bit vectors where the CPU has them (2-3x faster than the SSE2
+/// baseline that the crate is compiled for), else with the baseline.
+fn dispatch<B: Blocked>(job: B) -> B::Output {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, the only requirement of `dispatch_avx2`.
+        return unsafe { dispatch_avx2(job) };
+    }
+    job.run::<8>()
+}
+
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dispatch_avx2<B: Blocked>(job: B) -> B::Output {
+    // 16 rows: eight 4-lane accumulators hide the latency of the additions.
+    job.run::<16>()
+}
+
+/// Copies `len` (1..=L) rows, `row(l)` for lane `l`, into the feature-major `block`,
+/// repeating the last row into unused lanes so they hold valid (ignored) values.
+#[inline(always)]
+fn gather<const L: usize>(
+    x: &[f64],
+    d: usize,
+    len: usize,
+    row: impl Fn(usize) -> usize,
+    block: &mut [f64],
+) {
+    for l in 0..L {
+        let r = row(l.min(len - 1));
+        for (f, &v) in x[r * d..(r + 1) * d].iter().enumerate() {
+            block[f * L + l] = v;
+        }
+    }
+}
+
+/// `|c|^2 + x.(-2c)` for the `L` rows of `block`: the squared distance less `|x|^2`.
+/// Two partial sums per row (even and odd features) halve the dependency chains.
+#[inline(always)]
+fn partial_sq_dists<const L: usize>(block: &[f64], c_m2: &[f64], c_norm: f64) -> [f64; L] {
+    let mut even = [0.0; L];
+    let mut odd = [0.0; L];
+    let mut features = block.chunks_exact(2 * L);
+    let mut pairs = c_m2.chunks_exact(2);
+    for (g, c) in features.by_ref().zip(pairs.by_ref()) {
+        let (g0, g1) = g.split_at(L);
+        for l in 0..L {
+            even[l] += g0[l] * c[0];
+            odd[l] += g1[l] * c[1];
+        }
+    }
+    if let [c] = pairs.remainder() {
+        let g = features.remainder();
+        for l in 0..L {
+            even[l] += g[l] * c;
+        }
+    }
+    for l in 0..L {
+        even[l] = c_norm + (even[l] + odd[l]);
+    }
+    even
+}
+
+/// Nearest and second-nearest centre of the rows `rows` (the E-step's full scan).
+/// Outputs, per row of `rows`: the label and the two smallest values of
+/// `|c|^2 - 2 x.c` (add `|x|^2` for squared distances).
+struct NearestTwo<'s> {
+    x: &'s [f64],
+    d: usize,
+    rows: &'s [usize],
+    centres_m2: &'s [f64],
+    c_norm: &'s [f64],
+    labels: &'s mut Vec<usize>,
+    d1: &'s mut Vec<f64>,
+    d2: &'s mut Vec<f64>,
+    block: &'s mut Vec<f64>,
+    vals: &'s mut Vec<f64>,
+}
+
+impl Blocked for NearestTwo<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<const L: usize>(self) {
+        let d = self.d;
+        self.block.resize(d * L, 0.0);
+        self.vals.resize(self.c_norm.len() * L, 0.0);
+        self.labels.clear();
+        self.d1.clear();
+        self.d2.clear();
+        for chunk in self.rows.chunks(L) {
+            gather::<L>(self.x, d, chunk.len(), |l| chunk[l], self.block);
+            // All centres first, then the selection: two tight loops keep their state in
+            // registers where one fused loop spills.
+            let centres = self.centres_m2.chunks_exact(d).zip(self.c_norm);
+            for ((c, &cn), v) in centres.zip(self.vals.chunks_exact_mut(L)) {
+                v.copy_from_slice(&partial_sq_dists::<L>(self.block, c, cn));
+            }
+            // The index is kept as f64 so the selection stays in one vector domain.
+            let mut best = [0.0; L];
+            let mut d1 = [f64::INFINITY; L];
+            let mut d2 = [f64::INFINITY; L];
+            for (j, v) in self.vals.chunks_exact(L).enumerate() {
+                let jf = j as f64;
+                // Branch-free; strict `<` keeps the lowest index on ties.
+                for l in 0..L {
+                    let closer = v[l] < d1[l];
+                    d2[l] = if closer {
+                        d1[l]
+                    } else if v[l] < d2[l] {
+                        v[l]
+                    } else {
+                        d2[l]
+                    };
+                    d1[l] = if closer { v[l] } else { d1[l] };
+                    best[l] = if closer { jf } else { best[l] };
+                }
+            }
+            let len = chunk.len();
+            self.labels.extend(best[..len].iter().map(|&b| b as usize));
+            self.d1.extend_from_slice(&d1[..len]);
+            self.d2.extend_from_slice(&d2[..len]);
+        }
+    }
+}
+
+/// k-means++ trial step: for each candidate centre, the squared distance of every row to
+/// its nearest centre if that candidate were added (`min(closest, |x - c|^2)`), into
+/// `out[t * n..(t + 1) * n]`.
+struct CandidateDists<'s> {
+    x: &'s [f64],
+    d: usize,
+    x_norm: &'s [f64],
+    closest: &'s [f64],
+    centres_m2: &'s [f64],
+    c_norm: &'s [f64],
+    out: &'s mut [f64],
+    block: &'s mut Vec<f64>,
+}
+
+impl Blocked for CandidateDists<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<const L: usize>(self) {
+        let (d, n) = (self.d, self.x_norm.len());
+        self.block.resize(d * L, 0.0);
+        for i0 in (0..n).step_by(L) {
+            let len = L.min(n - i0);
+            gather::<L>(self.x, d, len, |l| i0 + l, self.block);
+            let (xn, closest) = (&self.x_norm[i0..i0 + len], &self.closest[i0..i0 + len]);
+            let centres = self.centres_m2.chunks_exact(d).zip(self.c_norm);
+            for (t, (c, &cn)) in centres.enumerate() {
+                let v = partial_sq_dists::<L>(self.block, c, cn);
+                let out = &mut self.out[t * n + i0..t * n + i0 + len];
+                for (((o, &v), &xn), &cl) in out.iter_mut().zip(&v).zip(xn).zip(closest) {
+                    // Clamped: the expansion can round a zero distance to a tiny negative.
+                    *o = (xn + v).max(0.0).min(cl);
+                }
+            }
+        }
+    }
+}
+
+/// Each centre's nearest row (lowest index on ties) and its partial squared distance.
+struct NearestRows<'s> {
+    x: &'s [f64],
+    d: usize,
+    x_norm: &'s [f64],
+    centres_m2: &'s [f64],
+    c_norm: &'s [f64],
+}
+
+impl Blocked for NearestRows<'_> {
+    type Output = Vec<(f64, usize)>;
+    #[inline(always)]
+    fn run<const L: usize>(self) -> Vec<(f64, usize)> {
+        let (d, n) = (self.d, self.x_norm.len());
+        let mut block = vec![0.0; d * L];
+        let mut best = vec![(f64::INFINITY, 0usize); self.c_norm.len()];
+        for i0 in (0..n).step_by(L) {
+            let len = L.min(n - i0);
+            gather::<L>(self.x, d, len, |l| i0 + l, &mut block);
+            let centres = self.centres_m2.chunks_exact(d).zip(self.c_norm);
+            for ((c, &cn), b) in centres.zip(&mut best) {
+                let v = partial_sq_dists::<L>(&block, c, cn);
+                for (l, (&xn, &v)) in self.x_norm[i0..i0 + len].iter().zip(&v).enumerate() {
+                    if xn + v < b.0 {
+                        *b = (xn + v, i0 + l);
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
 /// Greedy k-means++ (scikit-learn's `_kmeans_plusplus`): the first centre is a uniformly
 /// random row; each further centre is the best of `2 + floor(ln k)` rows drawn with
 /// probability proportional to the squared distance to the nearest centre so far, "best"
@@ -363,25 +574,26 @@ fn mean_variance(x: &[f64], d: usize) -> f64 {
 fn kmeans_plus_plus(x: &[f64], d: usize, k: usize, rng: &mut Rng) -> Vec<usize> {
     let n = x.len() / d;
     let trials = 2 + (k as f64).ln() as usize;
+    let x_norm = row_norms(x, d);
     let mut chosen = Vec::with_capacity(k);
     let mut is_chosen = vec![false; n];
     let first = rng.below(n);
-    chosen.push(first);
-    is_chosen[first] = true;
     let c0 = &x[first * d..(first + 1) * d];
     let mut closest: Vec<f64> = x.chunks_exact(d).map(|r| sq_dist(r, c0)).collect();
+    chosen.push(first);
+    is_chosen[first] = true;
     let mut cumsum = vec![0.0; n];
     let mut cand_closest = vec![0.0; trials * n];
-    let mut cand_centres = vec![0.0; trials * d];
-    let mut pots = vec![0.0; trials];
-    let mut g = vec![0.0; d * LANES];
+    let mut cand_rows = vec![0.0; trials * d];
+    let mut cands = Vec::with_capacity(trials);
+    let mut block = Vec::new();
     while chosen.len() < k {
         let mut total = 0.0;
         for (s, &v) in cumsum.iter_mut().zip(&closest) {
             total += v;
             *s = total;
         }
-        let mut cands = Vec::with_capacity(trials);
+        cands.clear();
         for _ in 0..trials {
             let r = rng.uniform() * total;
             let i = if total > 0.0 {
@@ -397,33 +609,37 @@ fn kmeans_plus_plus(x: &[f64], d: usize, k: usize, rng: &mut Rng) -> Vec<usize> 
             cands.push(i);
         }
         for (t, &i) in cands.iter().enumerate() {
-            cand_centres[t * d..(t + 1) * d].copy_from_slice(&x[i * d..(i + 1) * d]);
+            cand_rows[t * d..(t + 1) * d].copy_from_slice(&x[i * d..(i + 1) * d]);
         }
-        pots.fill(0.0);
-        for i0 in (0..n).step_by(LANES) {
-            let len = LANES.min(n - i0);
-            gather_range(x, d, i0, len, &mut g);
-            for (t, c) in cand_centres.chunks_exact(d).enumerate() {
-                let acc = sq_dists(&g, c);
-                let out = &mut cand_closest[t * n + i0..t * n + i0 + len];
-                for ((o, &a), &cl) in out.iter_mut().zip(&acc).zip(&closest[i0..i0 + len]) {
-                    *o = a.min(cl);
-                    pots[t] += *o;
-                }
-            }
-        }
+        let (c_norm, centres_m2) = norms_and_scaled(&cand_rows, d);
+        dispatch(CandidateDists {
+            x,
+            d,
+            x_norm: &x_norm,
+            closest: &closest,
+            centres_m2: &centres_m2,
+            c_norm: &c_norm,
+            out: &mut cand_closest,
+            block: &mut block,
+        });
+        let pots: Vec<f64> = cand_closest.chunks_exact(n).map(fixed_order_sum).collect();
         let best = (0..trials).fold(0, |b, t| if pots[t] < pots[b] { t } else { b });
         closest.copy_from_slice(&cand_closest[best * n..(best + 1) * n]);
-        chosen.push(cands[best]);
-        is_chosen[cands[best]] = true;
+        let c = cands[best];
+        // Exactly zero (the expansion may leave a rounding residue), so never redrawn.
+        closest[c] = 0.0;
+        chosen.push(c);
+        is_chosen[c] = true;
     }
     chosen
 }
 
 /// Lloyd iterations with Hamerly's bounds: for each row an upper bound on the distance to
 /// its centre and a lower bound on the distance to every other centre. A row whose upper
-/// bound is below both its lower bound and half the distance from its centre to the
-/// nearest other centre cannot change label, and is skipped.
+/// bound is below its lower bound, or below half the distance from its centre to the
+/// nearest other centre, cannot change label and is skipped; the others get a full scan.
+/// The cluster sums are kept up to date as labels change rather than recomputed (the
+/// rounding drift of that is far below anything that could move a label).
 struct Lloyd<'a> {
     x: &'a [f64],
     d: usize,
@@ -434,142 +650,21 @@ struct Lloyd<'a> {
     labels: Vec<usize>,
     upper: Vec<f64>,
     lower: Vec<f64>,
-    // Scratch reused across iterations, so the loop does not allocate.
-    half_gap: Vec<f64>,
+    /// Per cluster: sum of its rows (`k x d`) and their number.
     sums: Vec<f64>,
     counts: Vec<usize>,
-    moved: Vec<f64>,
-    todo: Vec<usize>,
-    block: Vec<f64>,
-    /// Squared norms of the rows (fixed) and of the centres, and the centres times -2,
-    /// for distances as |x|^2 + |c|^2 - 2 x.c.
     x_norm: Vec<f64>,
+    // Scratch reused across iterations, so the loop does not allocate.
     c_norm: Vec<f64>,
     centres_m2: Vec<f64>,
-}
-
-/// The per-row outputs of a full scan.
-struct Bounds<'s> {
-    labels: &'s mut [usize],
-    upper: &'s mut [f64],
-    lower: &'s mut [f64],
-}
-
-/// A full scan over all centres for some rows: the nearest and second-nearest centre by
-/// |x|^2 + |c|^2 - 2 x.c, with the rows processed `L` at a time against each centre.
-struct Scan<'s> {
-    x: &'s [f64],
-    d: usize,
-    x_norm: &'s [f64],
-    centres_m2: &'s [f64],
-    c_norm: &'s [f64],
-}
-
-impl Scan<'_> {
-    /// Sets label, (approximate) upper and (safe) lower bound of each row in `rows`;
-    /// returns how many labels changed. Uses 256-bit vectors where the CPU has them:
-    /// every lane does the same arithmetic in the same order whatever the width (and no
-    /// fused multiply-add), so the result is bit-identical on every x86-64 machine.
-    fn run(&self, rows: &[usize], out: Bounds, block: &mut Vec<f64>) -> usize {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, the only requirement of `run_avx2`.
-            return unsafe { self.run_avx2(rows, out, block) };
-        }
-        self.run_lanes::<16>(rows, out, block)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn run_avx2(&self, rows: &[usize], out: Bounds, block: &mut Vec<f64>) -> usize {
-        self.run_lanes::<16>(rows, out, block)
-    }
-
-    #[inline(always)]
-    fn run_lanes<const L: usize>(&self, rows: &[usize], out: Bounds, block: &mut Vec<f64>) -> usize {
-        let d = self.d;
-        block.resize(d * L, 0.0);
-        let mut vals = vec![0.0; self.c_norm.len() * L];
-        // Whatever rounding the expansion does is below this, so `lower` stays a bound.
-        let c_norm_max = self.c_norm.iter().fold(0.0f64, |m, &v| m.max(v));
-        let mut changed = 0;
-        for chunk in rows.chunks(L) {
-            for l in 0..L {
-                let i = chunk[l.min(chunk.len() - 1)];
-                for (f, &v) in self.x[i * d..(i + 1) * d].iter().enumerate() {
-                    block[f * L + l] = v;
-                }
-            }
-            // |c|^2 - 2 x.c: |x|^2 is the same for all centres and added at the end. The
-            // index is kept as f64 so the selection stays in one vector domain.
-            // First all distances of the block (|c|^2 - 2 x.c; |x|^2 is the same for all
-            // centres and added at the end), then the selection: two tight loops keep
-            // their state in registers where one fused loop spills.
-            for ((cm2, &cn), v) in self.centres_m2.chunks_exact(d).zip(self.c_norm).zip(vals.chunks_exact_mut(L)) {
-                let dot = dots::<L>(block, cm2);
-                for l in 0..L {
-                    v[l] = cn + dot[l];
-                }
-            }
-            // The index is kept as f64 so the selection stays in one vector domain.
-            let mut best = [0.0; L];
-            let mut d1 = [f64::INFINITY; L];
-            let mut d2 = [f64::INFINITY; L];
-            for (j, v) in vals.chunks_exact(L).enumerate() {
-                let jf = j as f64;
-                // Branch-free nearest/second-nearest update; strict `<` keeps the lowest
-                // index on ties.
-                for l in 0..L {
-                    let closer = v[l] < d1[l];
-                    d2[l] = if closer { d1[l] } else if v[l] < d2[l] { v[l] } else { d2[l] };
-                    d1[l] = if closer { v[l] } else { d1[l] };
-                    best[l] = if closer { jf } else { best[l] };
-                }
-            }
-            for (l, &i) in chunk.iter().enumerate() {
-                let b = best[l] as usize;
-                if out.labels[i] != b {
-                    out.labels[i] = b;
-                    changed += 1;
-                }
-                let xn = self.x_norm[i];
-                let margin = 1e-12 * (xn + c_norm_max);
-                out.upper[i] = (xn + d1[l]).max(0.0).sqrt();
-                out.lower[i] = (xn + d2[l] - margin).max(0.0).sqrt();
-            }
-        }
-        changed
-    }
-}
-
-/// `x.c` for the `L` rows of the feature-major block `g` (`g[f * L + l]` is feature `f` of
-/// row `l`) and the vector `c`. Fixed trip counts over contiguous memory: the compiler
-/// keeps the accumulators in vector registers. Two partial sums per row (even and odd
-/// features) halve the dependency chains, which would otherwise bound the loop by the
-/// latency of the additions.
-#[inline(always)]
-fn dots<const L: usize>(g: &[f64], c: &[f64]) -> [f64; L] {
-    let mut even = [0.0; L];
-    let mut odd = [0.0; L];
-    let mut blocks = g.chunks_exact(2 * L);
-    let mut pairs = c.chunks_exact(2);
-    for (gf, cf) in blocks.by_ref().zip(pairs.by_ref()) {
-        let (g0, g1) = gf.split_at(L);
-        for l in 0..L {
-            even[l] += g0[l] * cf[0];
-            odd[l] += g1[l] * cf[1];
-        }
-    }
-    if let [cl] = pairs.remainder() {
-        let gl = blocks.remainder();
-        for l in 0..L {
-            even[l] += gl[l] * cl;
-        }
-    }
-    for l in 0..L {
-        even[l] += odd[l];
-    }
-    even
+    half_gap: Vec<f64>,
+    moved: Vec<f64>,
+    todo: Vec<usize>,
+    scan_labels: Vec<usize>,
+    scan_d1: Vec<f64>,
+    scan_d2: Vec<f64>,
+    block: Vec<f64>,
+    vals: Vec<f64>,
 }
 
 impl<'a> Lloyd<'a> {
@@ -584,15 +679,19 @@ impl<'a> Lloyd<'a> {
             labels: vec![usize::MAX; n],
             upper: vec![f64::INFINITY; n],
             lower: vec![0.0; n],
-            half_gap: vec![0.0; k],
             sums: vec![0.0; k * d],
             counts: vec![0; k],
-            moved: vec![0.0; k],
-            todo: Vec::with_capacity(n),
-            block: Vec::new(),
-            x_norm: x.chunks_exact(d).map(|r| r.iter().map(|v| v * v).sum()).collect(),
+            x_norm: row_norms(x, d),
             c_norm: vec![0.0; k],
             centres_m2: vec![0.0; k * d],
+            half_gap: vec![0.0; k],
+            moved: vec![0.0; k],
+            todo: Vec::with_capacity(n),
+            scan_labels: Vec::with_capacity(n),
+            scan_d1: Vec::with_capacity(n),
+            scan_d2: Vec::with_capacity(n),
+            block: Vec::new(),
+            vals: Vec::new(),
         }
     }
 
@@ -635,21 +734,49 @@ impl<'a> Lloyd<'a> {
         }
         for (j, c) in self.centres.chunks_exact(d).enumerate() {
             self.c_norm[j] = c.iter().map(|v| v * v).sum();
-            self.centres_m2[j * d..(j + 1) * d].iter_mut().zip(c).for_each(|(m, v)| *m = -2.0 * v);
+            self.centres_m2[j * d..(j + 1) * d]
+                .iter_mut()
+                .zip(c)
+                .for_each(|(m, v)| *m = -2.0 * v);
         }
-        let scan = Scan {
+        dispatch(NearestTwo {
             x: self.x,
             d,
-            x_norm: &self.x_norm,
+            rows: &self.todo,
             centres_m2: &self.centres_m2,
             c_norm: &self.c_norm,
-        };
-        let out = Bounds { labels: &mut self.labels, upper: &mut self.upper, lower: &mut self.lower };
-        let changed = scan.run(&self.todo, out, &mut self.block);
-        // The norm expansion may round the nearest distance down: the upper bound must be
-        // the exact distance to the chosen centre.
-        for &i in &self.todo {
-            self.upper[i] = sq_dist(&self.x[i * d..(i + 1) * d], &self.centres[self.labels[i] * d..][..d]).sqrt();
+            labels: &mut self.scan_labels,
+            d1: &mut self.scan_d1,
+            d2: &mut self.scan_d2,
+            block: &mut self.block,
+            vals: &mut self.vals,
+        });
+        // Whatever rounding the expansion does is below this, so `lower` stays a bound.
+        let c_norm_max = self.c_norm.iter().fold(0.0f64, |m, &v| m.max(v));
+        let mut changed = 0;
+        for (t, &i) in self.todo.iter().enumerate() {
+            let (old, new) = (self.labels[i], self.scan_labels[t]);
+            let row = &self.x[i * d..(i + 1) * d];
+            if old != new {
+                if old != usize::MAX {
+                    self.counts[old] -= 1;
+                    self.sums[old * d..(old + 1) * d]
+                        .iter_mut()
+                        .zip(row)
+                        .for_each(|(s, v)| *s -= v);
+                }
+                self.counts[new] += 1;
+                self.sums[new * d..(new + 1) * d]
+                    .iter_mut()
+                    .zip(row)
+                    .for_each(|(s, v)| *s += v);
+                self.labels[i] = new;
+                changed += 1;
+            }
+            // Exact distance for the upper bound: the expansion may round it down.
+            self.upper[i] = sq_dist(row, &self.centres[new * d..(new + 1) * d]).sqrt();
+            let margin = 1e-12 * (self.x_norm[i] + c_norm_max);
+            self.lower[i] = (self.x_norm[i] + self.scan_d2[t] - margin).max(0.0).sqrt();
         }
         changed
     }
@@ -659,18 +786,15 @@ impl<'a> Lloyd<'a> {
     /// of the centres and whether a cluster had to be re-seeded.
     fn update(&mut self) -> (f64, bool) {
         let d = self.d;
-        self.sums.fill(0.0);
-        self.counts.fill(0);
-        for (row, &a) in self.x.chunks_exact(d).zip(&self.labels) {
-            self.counts[a] += 1;
-            self.sums[a * d..(a + 1) * d].iter_mut().zip(row).for_each(|(s, v)| *s += v);
-        }
         let relocated = self.relocate_empty();
         let mut shift = 0.0;
         for j in 0..self.k {
             let inv = 1.0 / self.counts[j] as f64;
             let mut m = 0.0;
-            for (c, s) in self.centres[j * d..(j + 1) * d].iter_mut().zip(&self.sums[j * d..]) {
+            for (c, s) in self.centres[j * d..(j + 1) * d]
+                .iter_mut()
+                .zip(&self.sums[j * d..])
+            {
                 let new = s * inv;
                 m += (new - *c) * (new - *c);
                 *c = new;
@@ -712,11 +836,17 @@ impl<'a> Lloyd<'a> {
         let mut next = order.into_iter();
         for e in empty {
             // Enough movable rows exist: n >= k rows in at most k - #empty clusters.
-            let i = next.by_ref().find(|&i| self.counts[self.labels[i]] > 1).expect("k <= n");
+            let i = next
+                .by_ref()
+                .find(|&i| self.counts[self.labels[i]] > 1)
+                .expect("k <= n");
             let old = self.labels[i];
             let row = &self.x[i * d..(i + 1) * d];
             self.counts[old] -= 1;
-            self.sums[old * d..(old + 1) * d].iter_mut().zip(row).for_each(|(s, v)| *s -= v);
+            self.sums[old * d..(old + 1) * d]
+                .iter_mut()
+                .zip(row)
+                .for_each(|(s, v)| *s -= v);
             self.counts[e] = 1;
             self.sums[e * d..(e + 1) * d].copy_from_slice(row);
             self.labels[i] = e;
@@ -727,7 +857,9 @@ impl<'a> Lloyd<'a> {
     }
 
     fn inertia(&self) -> f64 {
-        (0..self.labels.len()).map(|i| sq_dist(self.row(i), self.centre(self.labels[i]))).sum()
+        (0..self.labels.len())
+            .map(|i| sq_dist(self.row(i), self.centre(self.labels[i])))
+            .sum()
     }
 }
 
@@ -759,7 +891,13 @@ mod tests {
 
     /// Plain Lloyd with brute-force assignment, same stopping rule: the reference the
     /// bounded version must reproduce.
-    fn naive_lloyd(x: &[f64], d: usize, mut c: Vec<f64>, max_iter: usize, tol: f64) -> (Vec<f64>, Vec<usize>) {
+    fn naive_lloyd(
+        x: &[f64],
+        d: usize,
+        mut c: Vec<f64>,
+        max_iter: usize,
+        tol: f64,
+    ) -> (Vec<f64>, Vec<usize>) {
         let n = x.len() / d;
         let k = c.len() / d;
         let nearest = |c: &[f64], r: &[f64]| {
@@ -805,7 +943,13 @@ mod tests {
 
     #[test]
     fn recovers_separated_blobs() {
-        let truth = [[0.0, 0.0], [10.0, 0.0], [0.0, 10.0], [10.0, 10.0], [5.0, 20.0]];
+        let truth = [
+            [0.0, 0.0],
+            [10.0, 0.0],
+            [0.0, 10.0],
+            [10.0, 10.0],
+            [5.0, 20.0],
+        ];
         let x = blobs(&truth, 200, 0.5, 3);
         let r = kmeans(&x, 1000, 2, 5, 11, 300, 1e-4).unwrap();
         for (b, c) in truth.iter().enumerate() {
@@ -814,12 +958,23 @@ mod tests {
             assert!(r.labels[b * 200..(b + 1) * 200].iter().all(|&l| l == j));
             assert_eq!(r.labels.iter().filter(|&&l| l == j).count(), 200);
             let centre = &r.centres[j * 2..j * 2 + 2];
-            assert!((centre[0] - c[0]).abs() < 0.1 && (centre[1] - c[1]).abs() < 0.1, "{centre:?}");
+            assert!(
+                (centre[0] - c[0]).abs() < 0.1 && (centre[1] - c[1]).abs() < 0.1,
+                "{centre:?}"
+            );
         }
         // Inertia ~ n * d * sd^2.
-        assert!((r.inertia / (1000.0 * 2.0 * 0.25) - 1.0).abs() < 0.15, "{}", r.inertia);
+        assert!(
+            (r.inertia / (1000.0 * 2.0 * 0.25) - 1.0).abs() < 0.15,
+            "{}",
+            r.inertia
+        );
         assert!(r.iterations >= 1 && r.iterations < 20);
-        assert_eq!(r, kmeans(&x, 1000, 2, 5, 11, 300, 1e-4).unwrap(), "deterministic");
+        assert_eq!(
+            r,
+            kmeans(&x, 1000, 2, 5, 11, 300, 1e-4).unwrap(),
+            "deterministic"
+        );
     }
 
     #[test]
@@ -827,27 +982,117 @@ mod tests {
         let x = benchmark_data(3000, 4, 5);
         for k in [1, 7, 40] {
             let init = kmeans_plus_plus(&x, 4, k, &mut Rng::new(9));
-            let c0: Vec<f64> = init.iter().flat_map(|&i| x[i * 4..i * 4 + 4].to_vec()).collect();
+            let c0: Vec<f64> = init
+                .iter()
+                .flat_map(|&i| x[i * 4..i * 4 + 4].to_vec())
+                .collect();
             let (c, labels) = naive_lloyd(&x, 4, c0, 300, 1e-4);
             let r = kmeans(&x, 3000, 4, k, 9, 300, 1e-4).unwrap();
             assert_eq!(r.labels, labels, "k = {k}");
-            assert!(r.centres.iter().zip(&c).all(|(a, b)| (a - b).abs() < 1e-12), "k = {k}");
-            let inertia: f64 = x.chunks_exact(4).zip(&labels).map(|(r, &a)| sq_dist(r, &c[a * 4..a * 4 + 4])).sum();
+            assert!(
+                r.centres.iter().zip(&c).all(|(a, b)| (a - b).abs() < 1e-12),
+                "k = {k}"
+            );
+            let inertia: f64 = x
+                .chunks_exact(4)
+                .zip(&labels)
+                .map(|(r, &a)| sq_dist(r, &c[a * 4..a * 4 + 4]))
+                .sum();
             assert!((r.inertia - inertia).abs() < 1e-9 * inertia);
         }
+    }
+
+    #[test]
+    fn vector_widths_agree_bit_for_bit() {
+        // The dispatched path (AVX2 where available, 16 rows a block) against the
+        // baseline (8 rows), on an odd feature count and a partial last block.
+        let (n, d, k) = (1003, 7, 13);
+        let x = benchmark_data(n, d, 6);
+        let c = &x[..k * d];
+        let (c_norm, centres_m2) = norms_and_scaled(c, d);
+        let rows: Vec<usize> = (0..n).rev().step_by(2).collect();
+        let scan = |wide: bool| {
+            let (mut labels, mut d1, mut d2) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut block, mut vals) = (Vec::new(), Vec::new());
+            let job = NearestTwo {
+                x: &x,
+                d,
+                rows: &rows,
+                centres_m2: &centres_m2,
+                c_norm: &c_norm,
+                labels: &mut labels,
+                d1: &mut d1,
+                d2: &mut d2,
+                block: &mut block,
+                vals: &mut vals,
+            };
+            if wide {
+                dispatch(job)
+            } else {
+                job.run::<8>()
+            }
+            (labels, d1, d2)
+        };
+        assert_eq!(scan(true), scan(false));
+        let x_norm = row_norms(&x, d);
+        let closest = vec![3.0; n];
+        let cands = |wide: bool| {
+            let mut out = vec![0.0; k * n];
+            let mut block = Vec::new();
+            let job = CandidateDists {
+                x: &x,
+                d,
+                x_norm: &x_norm,
+                closest: &closest,
+                centres_m2: &centres_m2,
+                c_norm: &c_norm,
+                out: &mut out,
+                block: &mut block,
+            };
+            if wide {
+                dispatch(job)
+            } else {
+                job.run::<8>()
+            }
+            out
+        };
+        assert_eq!(cands(true), cands(false));
+        let nearest = |wide: bool| {
+            let job = NearestRows {
+                x: &x,
+                d,
+                x_norm: &x_norm,
+                centres_m2: &centres_m2,
+                c_norm: &c_norm,
+            };
+            if wide {
+                dispatch(job)
+            } else {
+                job.run::<8>()
+            }
+        };
+        assert_eq!(nearest(true), nearest(false));
+        // The nearest row of a centre that is a row is that row.
+        assert!(nearest(true).iter().enumerate().all(|(j, &(_, i))| i == j));
     }
 
     #[test]
     fn inertia_never_increases() {
         let x = benchmark_data(2000, 3, 1);
         let init = kmeans_plus_plus(&x, 3, 25, &mut Rng::new(4));
-        let c0 = init.iter().flat_map(|&i| x[i * 3..i * 3 + 3].to_vec()).collect();
+        let c0 = init
+            .iter()
+            .flat_map(|&i| x[i * 3..i * 3 + 3].to_vec())
+            .collect();
         let mut s = Lloyd::new(&x, 3, c0);
         let mut last = f64::INFINITY;
         for it in 0..100 {
             let changed = s.assign();
             let now = s.inertia();
-            assert!(now <= last * (1.0 + 1e-12), "iteration {it}: {now} > {last}");
+            assert!(
+                now <= last * (1.0 + 1e-12),
+                "iteration {it}: {now} > {last}"
+            );
             last = now;
             if changed == 0 {
                 return;
@@ -869,7 +1114,10 @@ mod tests {
         // Three tight, far-apart groups: k = 3 takes one point from each.
         let x = blobs(&[[0.0, 0.0], [100.0, 0.0], [0.0, 100.0]], 50, 0.1, 8);
         for seed in 0..10 {
-            let mut groups: Vec<usize> = kmeans_plus_plus(&x, 2, 3, &mut Rng::new(seed)).iter().map(|i| i / 50).collect();
+            let mut groups: Vec<usize> = kmeans_plus_plus(&x, 2, 3, &mut Rng::new(seed))
+                .iter()
+                .map(|i| i / 50)
+                .collect();
             groups.sort_unstable();
             assert_eq!(groups, [0, 1, 2], "seed {seed}");
         }
@@ -878,7 +1126,7 @@ mod tests {
     #[test]
     fn selection_distinct_with_duplicate_rows() {
         // 50 copies of one point plus 10 distinct others: only 11 distinct points for k = 12.
-        let mut x = vec![1.0, 1.0, 1.0].repeat(50);
+        let mut x = [1.0, 1.0, 1.0].repeat(50);
         for i in 0..10 {
             x.extend([i as f64 * 3.0, -(i as f64), (i * i) as f64]);
         }
@@ -891,7 +1139,10 @@ mod tests {
         }
         // All rows identical.
         let x = vec![2.5; 40];
-        assert_eq!(kmeans_select(&x, 20, 2, 20, 0, 300, 1e-4).unwrap(), (0..20).collect::<Vec<_>>());
+        assert_eq!(
+            kmeans_select(&x, 20, 2, 20, 0, 300, 1e-4).unwrap(),
+            (0..20).collect::<Vec<_>>()
+        );
     }
 
     #[test]
@@ -938,16 +1189,25 @@ mod tests {
         let x = [0.0; 6];
         for m in [Method::Random, Method::Equidistant, Method::KMeans] {
             assert_eq!(select(m, &x, 3, 2, 0, 0), Err(SubsampleError::ZeroPoints));
-            assert_eq!(select(m, &x, 3, 2, 4, 0), Err(SubsampleError::TooManyPoints { k: 4, n_rows: 3 }));
+            assert_eq!(
+                select(m, &x, 3, 2, 4, 0),
+                Err(SubsampleError::TooManyPoints { k: 4, n_rows: 3 })
+            );
             assert_eq!(select(m, &[], 3, 0, 1, 0), Err(SubsampleError::NoColumns));
-            assert!(matches!(select(m, &x, 4, 2, 1, 0), Err(SubsampleError::Shape { .. })));
+            assert!(matches!(
+                select(m, &x, 4, 2, 1, 0),
+                Err(SubsampleError::Shape { .. })
+            ));
             assert_eq!(select(m, &x, 3, 2, 3, 0).unwrap(), [0, 1, 2]);
             assert_eq!(m.to_string().parse::<Method>(), Ok(m));
         }
         assert!("median".parse::<Method>().is_err());
         let mut y = x;
         y[3] = f64::NAN;
-        assert_eq!(kmeans(&y, 3, 2, 2, 0, 300, 1e-4), Err(SubsampleError::NonFinite { row: 1, col: 1 }));
+        assert_eq!(
+            kmeans(&y, 3, 2, 2, 0, 300, 1e-4),
+            Err(SubsampleError::NonFinite { row: 1, col: 1 })
+        );
     }
 
     #[test]
@@ -996,10 +1256,21 @@ mod tests {
         s.assign();
         // sklearn: inertia_ 18.406166666666664, n_iter_ 5, labels_ [0 0 0 2 2 2 1 1 1 0 1 0],
         // cluster_centers_ [[1.3, 0.84], [8.4, 0.975], [4.4, 4.5333...]].
-        assert!((s.inertia() - 18.406166666666664).abs() < 1e-12, "{}", s.inertia());
+        assert!(
+            (s.inertia() - 18.406166666666664).abs() < 1e-12,
+            "{}",
+            s.inertia()
+        );
         assert_eq!(it, 5);
         assert_eq!(s.labels, [0, 0, 0, 2, 2, 2, 1, 1, 1, 0, 1, 0]);
         let want = [1.3, 0.84, 8.4, 0.975, 4.4, 13.6 / 3.0];
-        assert!(s.centres.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{:?}", s.centres);
+        assert!(
+            s.centres
+                .iter()
+                .zip(want)
+                .all(|(a, b)| (a - b).abs() < 1e-12),
+            "{:?}",
+            s.centres
+        );
     }
 }

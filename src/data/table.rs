@@ -99,7 +99,11 @@ pub enum ContractError {
     #[error("column `{0}` must be f64, found {1}")]
     WrongType(String, &'static str),
     #[error("column `{name}` has a non-finite value ({value}) at row {row}")]
-    NonFinite { name: String, row: usize, value: f64 },
+    NonFinite {
+        name: String,
+        row: usize,
+        value: f64,
+    },
     #[error("column `t` is not strictly increasing at row {row} ({prev} then {next})")]
     NonIncreasingTime { row: usize, prev: f64, next: f64 },
     #[error("columns have different lengths (`{0}` has {1} rows, `{2}` has {3})")]
@@ -292,7 +296,10 @@ pub(crate) mod tests {
             );
         }
         for i in 0..N_MUSCLES {
-            t.set_f64(&format!("p_{i}"), (0..n).map(|k| 1.0 + 0.01 * k as f64).collect());
+            t.set_f64(
+                &format!("p_{i}"),
+                (0..n).map(|k| 1.0 + 0.01 * k as f64).collect(),
+            );
             t.set_f64(&format!("p_des_{i}"), vec![1.5; n]);
         }
         t
@@ -328,7 +335,10 @@ pub(crate) mod tests {
             Err(ContractError::NonIncreasingTime { row: 2, .. })
         ));
 
-        assert_eq!(t.take_rows(&[]).validate_contract(), Err(ContractError::Empty));
+        assert_eq!(
+            t.take_rows(&[]).validate_contract(),
+            Err(ContractError::Empty)
+        );
     }
 
     #[test]
@@ -337,7 +347,10 @@ pub(crate) mod tests {
         t.set("episode", ColumnData::U32(vec![0, 0, 1, 1]));
         let s = t.take_rows(&[3, 1]);
         assert_eq!(s.f64("t").unwrap(), &[0.03, 0.01]);
-        assert_eq!(s.column("episode").unwrap().data, ColumnData::U32(vec![1, 0]));
+        assert_eq!(
+            s.column("episode").unwrap().data,
+            ColumnData::U32(vec![1, 0])
+        );
 
         t.push_provenance("pam record");
         t.push_provenance("pam filter");

@@ -342,7 +342,9 @@ fn numbers(what: &str, v: &toml::Value) -> Result<Vec<f64>, ConfigError> {
     let one = |x: &toml::Value| match x {
         toml::Value::Float(f) => Ok(*f),
         toml::Value::Integer(i) => Ok(*i as f64),
-        _ => Err(ConfigError::Invalid(format!("`{what}` must be a number or an array of numbers"))),
+        _ => Err(ConfigError::Invalid(format!(
+            "`{what}` must be a number or an array of numbers"
+        ))),
     };
     match v {
         toml::Value::Array(a) => a.iter().map(one).collect(),
@@ -413,7 +415,12 @@ impl PlantConfig {
                 .unwrap_or(0);
             ConfigError::Toml {
                 line,
-                msg: e.message().lines().next().unwrap_or("invalid TOML").to_string(),
+                msg: e
+                    .message()
+                    .lines()
+                    .next()
+                    .unwrap_or("invalid TOML")
+                    .to_string(),
             }
         })?;
         let mut cfg = PlantConfig::preset(raw.preset.as_deref().unwrap_or("realistic"))?;
@@ -424,7 +431,11 @@ impl PlantConfig {
             let spec = effect_spec(name).ok_or_else(|| {
                 ConfigError::UnknownEffect(
                     name.clone(),
-                    EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", "),
+                    EFFECTS
+                        .iter()
+                        .map(|e| e.name)
+                        .collect::<Vec<_>>()
+                        .join(", "),
                 )
             })?;
             let e = cfg.effects.get_mut(name).expect("every effect is present");
@@ -451,7 +462,11 @@ impl PlantConfig {
             }
             None => Err(ConfigError::UnknownEffect(
                 name.to_string(),
-                EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", "),
+                EFFECTS
+                    .iter()
+                    .map(|e| e.name)
+                    .collect::<Vec<_>>()
+                    .join(", "),
             )),
         }
     }
@@ -522,7 +537,10 @@ impl PlantConfig {
             if v.len() == 1 {
                 fmt_f(v[0])
             } else {
-                format!("[{}]", v.iter().map(|x| fmt_f(*x)).collect::<Vec<_>>().join(", "))
+                format!(
+                    "[{}]",
+                    v.iter().map(|x| fmt_f(*x)).collect::<Vec<_>>().join(", ")
+                )
             }
         };
         for (k, v) in &self.arm {
@@ -583,13 +601,19 @@ mod tests {
     #[test]
     fn bad_files_say_what_is_wrong() {
         let e = PlantConfig::from_toml("[effects.warp]\nenabled = true\n").unwrap_err();
-        assert!(matches!(e, ConfigError::UnknownEffect(ref n, _) if n == "warp"), "{e}");
+        assert!(
+            matches!(e, ConfigError::UnknownEffect(ref n, _) if n == "warp"),
+            "{e}"
+        );
         let e = PlantConfig::from_toml("[effects.delay]\ndelay_ms = -3\n").unwrap_err();
         assert!(e.to_string().contains("delay.delay_ms"), "{e}");
         let e = PlantConfig::from_toml("[effects.delay]\nlag = 3\n").unwrap_err();
         assert!(matches!(e, ConfigError::UnknownParam { .. }), "{e}");
         let e = PlantConfig::from_toml("[arm]\ninertia = [1, 2]\n").unwrap_err();
-        assert!(matches!(e, ConfigError::WrongLength { n: 4, got: 2, .. }), "{e}");
+        assert!(
+            matches!(e, ConfigError::WrongLength { n: 4, got: 2, .. }),
+            "{e}"
+        );
         let e = PlantConfig::from_toml("[arm\n").unwrap_err();
         assert!(matches!(e, ConfigError::Toml { line: 1, .. }), "{e}");
         let e = PlantConfig::from_toml("[arm]\np_min = 3.5\n").unwrap_err();

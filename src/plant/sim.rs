@@ -174,12 +174,27 @@ impl Params {
         if !self.fv_on {
             return 1.0;
         }
+        // (1 - v/vmax) / (1 + v/(c vmax)) with one division: c (vmax - v) / (c vmax + v).
+        let cv = self.curvature * self.v_max;
         if v >= 0.0 {
-            ((1.0 - v / self.v_max) / (1.0 + v / (self.curvature * self.v_max))).max(0.0)
+            (self.curvature * (self.v_max - v) / (cv + v)).max(0.0)
         } else {
             let u = -v;
-            1.0 + self.eccentric * u / (u + self.curvature * self.v_max)
+            1.0 + self.eccentric * u / (u + cv)
         }
+    }
+}
+
+/// exp(-x) for x >= 0, fast where the inner loop needs it: a Taylor polynomial for tiny x
+/// (error below x^5 / 120 < 1e-12 for x < 4e-3), 0 beyond 40 (exp(-40) < 5e-18), else exact.
+#[inline]
+fn exp_neg(x: f64) -> f64 {
+    if x < 4e-3 {
+        1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0)))
+    } else if x > 40.0 {
+        0.0
+    } else {
+        (-x).exp()
     }
 }
 
@@ -297,7 +312,11 @@ impl SimArm {
             }
             let fill = 1.0 / (1.0 + par.coupling * inflow / (par.max_rate * h));
             for m in 0..N_MUSCLES {
-                let d = if step[m] > 0.0 { step[m] * fill } else { step[m] };
+                let d = if step[m] > 0.0 {
+                    step[m] * fill
+                } else {
+                    step[m]
+                };
                 s.p[m] = (s.p[m] + d).max(0.0);
             }
         } else {
@@ -340,10 +359,11 @@ impl SimArm {
                     // Dahl model, solved exactly along the length change of this substep.
                     let dl = -v * h / par.hyst_len;
                     let z = s.z[m];
+                    let decay = exp_neg(dl.abs());
                     s.z[m] = if dl >= 0.0 {
-                        1.0 - (1.0 - z) * (-dl).exp()
+                        1.0 - (1.0 - z) * decay
                     } else {
-                        -1.0 + (1.0 + z) * dl.exp()
+                        -1.0 + (1.0 + z) * decay
                     };
                     f += par.hyst * pa * s.z[m];
                 }
@@ -359,7 +379,10 @@ impl SimArm {
             // Gravity about the upright pose, viscous friction, and an end stop 10 deg beyond
             // the nominal joint range (critically damped spring, one-sided).
             let (q, w, inertia) = (s.q[j], s.dq[j], par.inertia[j]);
-            torque += par.mgl[j] * q.sin() - par.damping[j] * w;
+            if par.mgl[j] != 0.0 {
+                torque += par.mgl[j] * q.sin();
+            }
+            torque -= par.damping[j] * w;
             let stop = par.limit[j] + 10f64.to_radians();
             if q.abs() > stop {
                 let k = 500.0;
@@ -377,7 +400,7 @@ impl SimArm {
                     }
                 } else {
                     let g = w / par.stribeck;
-                    let ff = par.coulomb[j] + (par.stiction[j] - par.coulomb[j]) * (-g * g).exp();
+                    let ff = par.coulomb[j] + (par.stiction[j] - par.coulomb[j]) * exp_neg(g * g);
                     let wn = w + (torque - ff.copysign(w)) / inertia * h;
                     if wn * w < 0.0 {
                         0.0
@@ -412,7 +435,11 @@ impl Plant for SimArm {
     fn step(&mut self, p_des: &[f64; N_MUSCLES]) -> [f64; N_MUSCLES] {
         // The FPGA bounds desired pressures (thesis 3.3.1): commands are clipped per muscle.
         let applied: [f64; N_MUSCLES] = std::array::from_fn(|m| {
-            let x = if p_des[m].is_finite() { p_des[m] } else { self.par.p_min[m] };
+            let x = if p_des[m].is_finite() {
+                p_des[m]
+            } else {
+                self.par.p_min[m]
+            };
             x.clamp(self.par.p_min[m], self.par.p_max[m])
         });
         self.cmds.push_back((self.s.t, applied));
@@ -421,5 +448,22 @@ impl Plant for SimArm {
         }
         self.measure();
         applied
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_neg_matches_exp() {
+        for i in 0..2000 {
+            let x = i as f64 * 1e-4 * (1.0 + i as f64 * 0.05);
+            let e = (-x).exp();
+            assert!(
+                (exp_neg(x) - e).abs() <= 1e-12 * e.max(1e-300) + 1e-17,
+                "x = {x}"
+            );
+        }
     }
 }

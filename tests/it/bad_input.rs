@@ -18,7 +18,11 @@ fn fails(d: &Dir, args: &[&str], file: &str, problem: &str) {
 
 fn recording(d: &Dir) -> String {
     d.ok(&["record", "--duration", "1", "--format", "csv"]);
-    String::from_utf8(d.ok(&["record", "--duration", "1", "--format", "csv"]).stdout).unwrap()
+    String::from_utf8(
+        d.ok(&["record", "--duration", "1", "--format", "csv"])
+            .stdout,
+    )
+    .unwrap()
 }
 
 /// The recording as CSV with one edit to the cell at (row, column).
@@ -46,7 +50,12 @@ fn missing_required_column() {
         .collect::<Vec<_>>()
         .join("\n");
     d.write("in.csv", cut.as_bytes());
-    fails(&d, &["filter", "in.csv", "-o", "out.parquet"], "in.csv", "missing required column `p_2`");
+    fails(
+        &d,
+        &["filter", "in.csv", "-o", "out.parquet"],
+        "in.csv",
+        "missing required column `p_2`",
+    );
 }
 
 #[test]
@@ -54,17 +63,35 @@ fn nan_and_infinite_values() {
     let d = Dir::new();
     let csv = recording(&d);
     d.write("nan.csv", edit(&csv, 5, "q_1", "NaN").as_bytes());
-    fails(&d, &["subsample", "nan.csv", "-n", "5", "-o", "out.csv"], "nan.csv", "non-finite value (NaN) at row 5");
+    fails(
+        &d,
+        &["subsample", "nan.csv", "-n", "5", "-o", "out.csv"],
+        "nan.csv",
+        "non-finite value (NaN) at row 5",
+    );
     d.write("inf.csv", edit(&csv, 7, "p_4", "inf").as_bytes());
-    fails(&d, &["filter", "inf.csv", "-o", "out.csv"], "inf.csv", "non-finite");
+    fails(
+        &d,
+        &["filter", "inf.csv", "-o", "out.csv"],
+        "inf.csv",
+        "non-finite",
+    );
 }
 
 #[test]
 fn empty_table() {
     let d = Dir::new();
     let csv = recording(&d);
-    d.write("empty.csv", (csv.lines().next().unwrap().to_string() + "\n").as_bytes());
-    fails(&d, &["filter", "empty.csv", "-o", "out.csv"], "empty.csv", "empty");
+    d.write(
+        "empty.csv",
+        (csv.lines().next().unwrap().to_string() + "\n").as_bytes(),
+    );
+    fails(
+        &d,
+        &["filter", "empty.csv", "-o", "out.csv"],
+        "empty.csv",
+        "empty",
+    );
 }
 
 #[test]
@@ -72,7 +99,12 @@ fn non_increasing_time() {
     let d = Dir::new();
     let csv = recording(&d);
     d.write("t.csv", edit(&csv, 10, "t", "0.05").as_bytes());
-    fails(&d, &["subsample", "t.csv", "-n", "3", "-o", "out.csv"], "t.csv", "not strictly increasing at row 10");
+    fails(
+        &d,
+        &["subsample", "t.csv", "-n", "3", "-o", "out.csv"],
+        "t.csv",
+        "not strictly increasing at row 10",
+    );
 }
 
 #[test]
@@ -89,24 +121,64 @@ fn truncated_or_corrupt_parquet_and_mcap() {
             *b ^= 0x5a;
         }
         d.write(&format!("bad.{ext}"), &bad);
-        fails(&d, &["filter", &format!("cut.{ext}"), "-o", "o.csv"], &format!("cut.{ext}"), "");
-        fails(&d, &["filter", &format!("bad.{ext}"), "-o", "o.csv"], &format!("bad.{ext}"), "");
+        fails(
+            &d,
+            &["filter", &format!("cut.{ext}"), "-o", "o.csv"],
+            &format!("cut.{ext}"),
+            "",
+        );
+        fails(
+            &d,
+            &["filter", &format!("bad.{ext}"), "-o", "o.csv"],
+            &format!("bad.{ext}"),
+            "",
+        );
     }
-    fails(&d, &["filter", "nope.parquet", "-o", "o.csv"], "nope.parquet", "cannot read");
+    fails(
+        &d,
+        &["filter", "nope.parquet", "-o", "o.csv"],
+        "nope.parquet",
+        "cannot read",
+    );
 }
 
 #[test]
 fn unknown_effect_or_out_of_range_parameter_in_a_plant_file() {
     let d = Dir::new();
     d.write("warp.toml", b"[effects.warp_drive]\nenabled = true\n");
-    fails(&d, &["record", "--plant", "warp.toml", "-o", "o.parquet"], "warp.toml", "unknown effect `warp_drive`");
+    fails(
+        &d,
+        &["record", "--plant", "warp.toml", "-o", "o.parquet"],
+        "warp.toml",
+        "unknown effect `warp_drive`",
+    );
     d.write("range.toml", b"[effects.delay]\ndelay_ms = 5000\n");
-    fails(&d, &["record", "--plant", "range.toml", "-o", "o.parquet"], "range.toml", "delay.delay_ms");
+    fails(
+        &d,
+        &["record", "--plant", "range.toml", "-o", "o.parquet"],
+        "range.toml",
+        "delay.delay_ms",
+    );
     d.write("param.toml", b"[effects.thermal]\nheat = 1\n");
-    fails(&d, &["record", "--plant", "param.toml", "-o", "o.parquet"], "param.toml", "no parameter `heat`");
+    fails(
+        &d,
+        &["record", "--plant", "param.toml", "-o", "o.parquet"],
+        "param.toml",
+        "no parameter `heat`",
+    );
     d.write("syntax.toml", b"[effects.delay\n");
-    fails(&d, &["plant", "--plant", "syntax.toml"], "syntax.toml", "line 1");
-    fails(&d, &["record", "--without", "warp", "-o", "o.parquet"], "--without", "unknown effect `warp`");
+    fails(
+        &d,
+        &["plant", "--plant", "syntax.toml"],
+        "syntax.toml",
+        "line 1",
+    );
+    fails(
+        &d,
+        &["record", "--without", "warp", "-o", "o.parquet"],
+        "--without",
+        "unknown effect `warp`",
+    );
 }
 
 #[test]

@@ -22,7 +22,10 @@ fn exit_codes_usage_is_2_failure_is_1() {
     assert_eq!(d.run(&["record", "--no-such-flag"]).code, 2);
     assert_eq!(d.run(&["frobnicate"]).code, 2);
     assert_eq!(d.run(&["subsample", "x.csv"]).code, 2, "-n is required");
-    assert_eq!(d.run(&["record", "--excite", "warp", "-o", "x.csv"]).code, 1);
+    assert_eq!(
+        d.run(&["record", "--excite", "warp", "-o", "x.csv"]).code,
+        1
+    );
     assert_eq!(d.run(&["record", "--duration=0", "-o", "x.csv"]).code, 1);
 }
 
@@ -41,8 +44,17 @@ fn broken_pipe_ends_quietly() {
     std::io::Read::read_exact(&mut out, &mut buf).unwrap();
     drop(out);
     let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        o.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]
@@ -50,7 +62,11 @@ fn binary_output_needs_a_format_on_stdout() {
     let d = Dir::new();
     let r = d.run(&["record", "--duration", "1", "-o", "x.txt"]);
     assert_eq!(r.code, 1);
-    assert!(r.stderr.contains("x.txt") && r.stderr.contains("--format"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("x.txt") && r.stderr.contains("--format"),
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]
@@ -60,10 +76,17 @@ fn plant_prints_every_effect_and_a_file_that_reads_back() {
     for e in pam::plant::EFFECTS {
         assert!(text.contains(e.name), "{}", e.name);
     }
-    assert!(text.contains("[off] thermal") && text.contains("[on ] mckibben"), "{text}");
-    let toml = d.ok(&["plant", "--without", "delay", "--format", "toml"]).stdout;
+    assert!(
+        text.contains("[off] thermal") && text.contains("[on ] mckibben"),
+        "{text}"
+    );
+    let toml = d
+        .ok(&["plant", "--without", "delay", "--format", "toml"])
+        .stdout;
     d.write("p.toml", &toml);
-    let again = d.ok(&["plant", "--plant", "p.toml", "--format", "toml"]).stdout;
+    let again = d
+        .ok(&["plant", "--plant", "p.toml", "--format", "toml"])
+        .stdout;
     assert_eq!(toml, again);
 }
 
@@ -78,14 +101,25 @@ fn committed_completions_and_man_pages_are_current() {
         let r = pam_in(d.0.path(), &["generate", what, what], None);
         assert_eq!(r.code, 0, "{}", r.stderr);
         let gen = d.path(what);
-        let mut names: Vec<_> = std::fs::read_dir(&gen).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let mut names: Vec<_> = std::fs::read_dir(&gen)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         names.sort();
         assert!(!names.is_empty());
         for n in names {
             let fresh = std::fs::read(gen.join(&n)).unwrap();
-            let committed = std::fs::read(root.join(what).join(&n))
-                .unwrap_or_else(|_| panic!("{what}/{} is not committed: regenerate", n.to_string_lossy()));
-            assert!(fresh == committed, "{what}/{} is stale: run `pam generate {what} {what}`", n.to_string_lossy());
+            let committed = std::fs::read(root.join(what).join(&n)).unwrap_or_else(|_| {
+                panic!(
+                    "{what}/{} is not committed: regenerate",
+                    n.to_string_lossy()
+                )
+            });
+            assert!(
+                fresh == committed,
+                "{what}/{} is stale: run `pam generate {what} {what}`",
+                n.to_string_lossy()
+            );
         }
     }
 }

@@ -16,7 +16,11 @@ pub fn pam_in(dir: &Path, args: &[&str], stdin: Option<&[u8]>) -> Run {
     let mut child = Command::new(env!("CARGO_BIN_EXE_pam"))
         .args(args)
         .current_dir(dir)
-        .stdin(if stdin.is_some() { Stdio::piped() } else { Stdio::null() })
+        .stdin(if stdin.is_some() {
+            Stdio::piped()
+        } else {
+            Stdio::null()
+        })
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -25,7 +29,11 @@ pub fn pam_in(dir: &Path, args: &[&str], stdin: Option<&[u8]>) -> Run {
         let mut s = child.stdin.take().unwrap();
         let _ = s.write_all(input);
     }
-    let Output { status, stdout, stderr } = child.wait_with_output().unwrap();
+    let Output {
+        status,
+        stdout,
+        stderr,
+    } = child.wait_with_output().unwrap();
     Run {
         code: status.code().unwrap_or(-1),
         stdout,
@@ -72,5 +80,6 @@ impl Dir {
 }
 
 pub fn col<'a>(t: &'a Table, name: &str) -> &'a [f64] {
-    t.f64(name).unwrap_or_else(|| panic!("no f64 column {name}"))
+    t.f64(name)
+        .unwrap_or_else(|| panic!("no f64 column {name}"))
 }

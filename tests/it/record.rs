@@ -6,14 +6,44 @@ use crate::common::{col, Dir};
 fn same_seed_same_bytes_other_seed_other_bytes() {
     let d = Dir::new();
     for (name, seed) in [("a.parquet", "5"), ("b.parquet", "5"), ("c.parquet", "6")] {
-        d.ok(&["record", "--excite", "random", "--duration", "3", "--seed", seed, "-o", name]);
+        d.ok(&[
+            "record",
+            "--excite",
+            "random",
+            "--duration",
+            "3",
+            "--seed",
+            seed,
+            "-o",
+            name,
+        ]);
     }
     let bytes = |n: &str| std::fs::read(d.path(n)).unwrap();
     // The command line is in the metadata and differs in the output name only: compare data.
     assert_eq!(d.read("a.parquet").columns, d.read("b.parquet").columns);
     assert_ne!(d.read("a.parquet").columns, d.read("c.parquet").columns);
-    let a = d.ok(&["record", "--excite", "steps", "--duration", "2", "--seed", "9", "--format", "csv"]);
-    let b = d.ok(&["record", "--excite", "steps", "--duration", "2", "--seed", "9", "--format", "csv"]);
+    let a = d.ok(&[
+        "record",
+        "--excite",
+        "steps",
+        "--duration",
+        "2",
+        "--seed",
+        "9",
+        "--format",
+        "csv",
+    ]);
+    let b = d.ok(&[
+        "record",
+        "--excite",
+        "steps",
+        "--duration",
+        "2",
+        "--seed",
+        "9",
+        "--format",
+        "csv",
+    ]);
     assert_eq!(a.stdout, b.stdout);
     assert!(!bytes("a.parquet").is_empty());
 }
@@ -21,9 +51,28 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
 #[test]
 fn every_excitation_records_the_contract_with_provenance() {
     let d = Dir::new();
-    for kind in ["slow", "fast", "mixed", "steps", "chirp", "random", "ballistic", "sweep"] {
+    for kind in [
+        "slow",
+        "fast",
+        "mixed",
+        "steps",
+        "chirp",
+        "random",
+        "ballistic",
+        "sweep",
+    ] {
         let out = format!("{kind}.parquet");
-        d.ok(&["record", "--excite", kind, "--duration", "2", "--seed", "1", "-o", &out]);
+        d.ok(&[
+            "record",
+            "--excite",
+            kind,
+            "--duration",
+            "2",
+            "--seed",
+            "1",
+            "-o",
+            &out,
+        ]);
         let t = d.read(&out);
         t.validate_contract().unwrap();
         assert_eq!(t.nrows(), 200, "{kind}: 2 s at 100 Hz");
@@ -32,30 +81,62 @@ fn every_excitation_records_the_contract_with_provenance() {
         assert!(t.meta["command"].contains("record"), "{:?}", t.meta);
         assert!(t.meta["plant"].contains("[effects.thermal]"));
         let pd = col(&t, "p_des_0");
-        assert!(pd.iter().all(|p| (0.3..=3.0).contains(p)), "{kind}: pressures in range");
+        assert!(
+            pd.iter().all(|p| (0.3..=3.0).contains(p)),
+            "{kind}: pressures in range"
+        );
     }
 }
 
 #[test]
 fn mixed_is_slow_then_fast() {
     let d = Dir::new();
-    d.ok(&["record", "--excite", "mixed", "--duration", "40", "--seed", "2", "-o", "m.parquet"]);
+    d.ok(&[
+        "record",
+        "--excite",
+        "mixed",
+        "--duration",
+        "40",
+        "--seed",
+        "2",
+        "-o",
+        "m.parquet",
+    ]);
     let t = d.read("m.parquet");
     let q = col(&t, "q_2");
-    let speed = |r: std::ops::Range<usize>| r.clone().map(|i| (q[i + 1] - q[i]).abs()).sum::<f64>() / r.len() as f64;
-    assert!(speed(2000..3999) > 3.0 * speed(0..1999), "second half faster");
+    let speed = |r: std::ops::Range<usize>| {
+        r.clone().map(|i| (q[i + 1] - q[i]).abs()).sum::<f64>() / r.len() as f64
+    };
+    assert!(
+        speed(2000..3999) > 3.0 * speed(0..1999),
+        "second half faster"
+    );
 }
 
 #[test]
 fn pid_tracks_the_slow_sine_and_the_hit() {
     let d = Dir::new();
-    d.ok(&["record", "--excite", "pid:sine0.05", "--duration", "30", "-o", "s.parquet"]);
+    d.ok(&[
+        "record",
+        "--excite",
+        "pid:sine0.05",
+        "--duration",
+        "30",
+        "-o",
+        "s.parquet",
+    ]);
     let t = d.read("s.parquet");
     for j in 0..4 {
         let (q, r) = (col(&t, &format!("q_{j}")), col(&t, &format!("q_ref_{j}")));
-        let rmse = (q.iter().zip(r).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / q.len() as f64).sqrt();
+        let rmse =
+            (q.iter().zip(r).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / q.len() as f64).sqrt();
         let amp = r.iter().fold(0f64, |m, x| m.max(x.abs()));
-        assert!(rmse < 0.15 * amp, "joint {j}: RMSE {} deg on a {} deg sine", rmse.to_degrees(), amp.to_degrees());
+        assert!(
+            rmse < 0.15 * amp,
+            "joint {j}: RMSE {} deg on a {} deg sine",
+            rmse.to_degrees(),
+            amp.to_degrees()
+        );
     }
     // The hit reference has its own length (6 s) when --duration is not given.
     d.ok(&["record", "--excite", "pid:hit", "-o", "h.csv"]);
@@ -75,5 +156,9 @@ fn a_reference_file_drives_the_pid() {
     let t = d.read("r.parquet");
     assert_eq!(t.nrows(), 500);
     let q = col(&t, "q_0");
-    assert!((q[499] - 0.4).abs() < 0.05, "settles at the reference: {}", q[499]);
+    assert!(
+        (q[499] - 0.4).abs() < 0.05,
+        "settles at the reference: {}",
+        q[499]
+    );
 }

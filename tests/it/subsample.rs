@@ -5,16 +5,40 @@ use crate::common::{col, Dir};
 #[test]
 fn three_methods_select_distinct_rows_and_keep_columns() {
     let d = Dir::new();
-    d.ok(&["record", "--excite", "mixed", "--duration", "20", "--seed", "1", "-o", "m.parquet"]);
+    d.ok(&[
+        "record",
+        "--excite",
+        "mixed",
+        "--duration",
+        "20",
+        "--seed",
+        "1",
+        "-o",
+        "m.parquet",
+    ]);
     let all = d.read("m.parquet");
     for method in ["random", "equidistant", "kmeans"] {
         let out = format!("{method}.parquet");
-        d.ok(&["subsample", "m.parquet", "--method", method, "-n", "50", "--seed", "2", "-o", &out]);
+        d.ok(&[
+            "subsample",
+            "m.parquet",
+            "--method",
+            method,
+            "-n",
+            "50",
+            "--seed",
+            "2",
+            "-o",
+            &out,
+        ]);
         let s = d.read(&out);
         assert_eq!(s.nrows(), 50, "{method}");
         assert_eq!(s.names(), all.names());
         let t = col(&s, "t");
-        assert!(t.windows(2).all(|w| w[0] < w[1]), "{method}: time order, no duplicates");
+        assert!(
+            t.windows(2).all(|w| w[0] < w[1]),
+            "{method}: time order, no duplicates"
+        );
         // Every selected row is a row of the input.
         let src = col(&all, "t");
         for (i, ti) in t.iter().enumerate() {
@@ -24,7 +48,10 @@ fn three_methods_select_distinct_rows_and_keep_columns() {
     }
     let e = d.read("equidistant.parquet");
     assert_eq!(col(&e, "t")[0], 0.0);
-    assert_eq!(*col(&e, "t").last().unwrap(), *col(&all, "t").last().unwrap());
+    assert_eq!(
+        *col(&e, "t").last().unwrap(),
+        *col(&all, "t").last().unwrap()
+    );
 }
 
 #[test]
@@ -32,10 +59,30 @@ fn kmeans_covers_the_state_space_better_than_random() {
     // k-means picks distinctive points: every recorded state lies closer (standardised
     // Euclidean distance) to the nearest selected one than with a random selection.
     let d = Dir::new();
-    d.ok(&["record", "--excite", "mixed", "--duration", "30", "--seed", "4", "-o", "m.parquet"]);
-    d.ok(&["filter", "m.parquet", "--columns", "q_*", "--derivatives", "-o", "f.parquet"]);
+    d.ok(&[
+        "record",
+        "--excite",
+        "mixed",
+        "--duration",
+        "30",
+        "--seed",
+        "4",
+        "-o",
+        "m.parquet",
+    ]);
+    d.ok(&[
+        "filter",
+        "m.parquet",
+        "--columns",
+        "q_*",
+        "--derivatives",
+        "-o",
+        "f.parquet",
+    ]);
     let all = d.read("f.parquet");
-    let names: Vec<String> = (0..4).flat_map(|j| [format!("q_{j}"), format!("dq_{j}")]).collect();
+    let names: Vec<String> = (0..4)
+        .flat_map(|j| [format!("q_{j}"), format!("dq_{j}")])
+        .collect();
     let stats: Vec<(f64, f64)> = names
         .iter()
         .map(|c| {
@@ -46,17 +93,36 @@ fn kmeans_covers_the_state_space_better_than_random() {
         })
         .collect();
     let point = |t: &pam::data::Table, i: usize| -> Vec<f64> {
-        names.iter().zip(&stats).map(|(c, (m, s))| (col(t, c)[i] - m) / s).collect()
+        names
+            .iter()
+            .zip(&stats)
+            .map(|(c, (m, s))| (col(t, c)[i] - m) / s)
+            .collect()
     };
     let coverage = |method: &str, seed: &str| {
         let out = format!("{method}{seed}.parquet");
-        d.ok(&["subsample", "f.parquet", "--method", method, "-n", "40", "--columns", "q_*,dq_*", "--seed", seed, "-o", &out]);
+        d.ok(&[
+            "subsample",
+            "f.parquet",
+            "--method",
+            method,
+            "-n",
+            "40",
+            "--columns",
+            "q_*,dq_*",
+            "--seed",
+            seed,
+            "-o",
+            &out,
+        ]);
         let s = d.read(&out);
         let sel: Vec<Vec<f64>> = (0..s.nrows()).map(|i| point(&s, i)).collect();
         (0..all.nrows())
             .map(|i| {
                 let x = point(&all, i);
-                sel.iter().map(|c| c.iter().zip(&x).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).fold(f64::MAX, f64::min)
+                sel.iter()
+                    .map(|c| c.iter().zip(&x).map(|(a, b)| (a - b).powi(2)).sum::<f64>())
+                    .fold(f64::MAX, f64::min)
             })
             .sum::<f64>()
     };
@@ -71,7 +137,18 @@ fn seeded_selection() {
     let d = Dir::new();
     d.ok(&["record", "--duration", "5", "-o", "m.parquet"]);
     let sel = |seed: &str| {
-        let r = d.ok(&["subsample", "m.parquet", "--method", "random", "-n", "10", "--seed", seed, "--format", "csv"]);
+        let r = d.ok(&[
+            "subsample",
+            "m.parquet",
+            "--method",
+            "random",
+            "-n",
+            "10",
+            "--seed",
+            seed,
+            "--format",
+            "csv",
+        ]);
         r.stdout
     };
     assert_eq!(sel("1"), sel("1"));

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The main job on the built-in simulated arm: record a data set, filter it, subsample it,
+# and say what was made. Output goes to ./pam-demo (or the directory given).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+out="${1:-pam-demo}"
+mkdir -p "$out"
+cargo build --release --quiet --manifest-path "$root/Cargo.toml"
+pam="${CARGO_TARGET_DIR:-$root/target}/release/pam"
+set -x
+"$pam" plant --preset realistic > "$out/plant.txt"
+"$pam" record --excite mixed --duration 60 --seed 1 -o "$out/mixed.parquet"
+"$pam" filter "$out/mixed.parquet" --order 4 --cutoff 5 --suffix _f --derivatives -o "$out/mixed-filtered.parquet"
+"$pam" subsample "$out/mixed-filtered.parquet" --method kmeans -n 100 --columns 'q_*,dq_*_f,p_*' --seed 1 -o "$out/train.parquet"
+"$pam" convert "$out/train.parquet" -o "$out/train.csv"
+set +x
+echo
+echo "made in $out/:"
+echo "  plant.txt               the simulated arm's effects and parameters"
+echo "  mixed.parquet           60 s of slow-then-fast excitation, 6000 rows at 100 Hz"
+echo "  mixed-filtered.parquet  plus zero-phase filtered q_*_f, p_*_f and derivatives dq_*_f, dp_*_f"
+echo "  train.parquet/.csv      100 rows picked by k-means over q, dq, p: a GP training set"
