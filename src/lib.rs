@@ -3,6 +3,9 @@
 //! time-series data layer (`data`). Nothing here depends on the command line; `cli` and
 //! `cmd` in the binary sit on top.
 
+// Numerics over joints and muscles read best with explicit indices (j, 2j, 2j+1).
+#![allow(clippy::needless_range_loop)]
+
 pub mod control;
 pub mod data;
 pub mod plant;

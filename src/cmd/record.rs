@@ -79,7 +79,13 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             None => pid::hand_tuned(),
         };
         let pid = Pid::new(gains, plant.pressure_range(), dt);
-        (Driver::Track { pid, reference }, natural)
+        (
+            Driver::Track {
+                pid: Box::new(pid),
+                reference,
+            },
+            natural,
+        )
     } else {
         let d = args.duration.unwrap_or(60.0);
         let e = Excitation::new(&args.excite, d, args.seed).ok_or_else(|| {

@@ -101,9 +101,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     )?;
     if !quiet {
         eprintln!(
-            "pam: selected {} of {n_rows} rows ({:?}) to {}",
+            "pam: selected {} of {n_rows} rows ({}) to {}",
             out.nrows(),
-            args.method,
+            format!("{:?}", args.method).to_lowercase(),
             output_name(&args.io.output)
         );
     }

@@ -16,7 +16,7 @@ pub use reference::Reference;
 /// What decides the desired pressures at each control step.
 pub enum Driver {
     OpenLoop(Excitation),
-    Track { pid: Pid, reference: Reference },
+    Track { pid: Box<Pid>, reference: Reference },
 }
 
 /// Runs `plant` for `steps` control steps and returns one row per step: the measurement at t,
@@ -30,9 +30,8 @@ pub fn run(
 ) -> Table {
     let (p_min, p_max) = plant.pressure_range();
     let mut t = Vec::with_capacity(steps);
-    let mut q: Vec<Vec<f64>> = vec![Vec::with_capacity(steps); N_JOINTS];
-    let mut p: Vec<Vec<f64>> = vec![Vec::with_capacity(steps); N_MUSCLES];
-    let mut pd: Vec<Vec<f64>> = vec![Vec::with_capacity(steps); N_MUSCLES];
+    let cols = |n: usize| -> Vec<Vec<f64>> { (0..n).map(|_| Vec::with_capacity(steps)).collect() };
+    let (mut q, mut p, mut pd) = (cols(N_JOINTS), cols(N_MUSCLES), cols(N_MUSCLES));
     let mut qr: Vec<Vec<f64>> = vec![Vec::new(); N_JOINTS];
     for k in 0..steps {
         let obs = plant.observe().clone();

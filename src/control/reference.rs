@@ -79,7 +79,7 @@ impl Reference {
         if t.len() < 2 {
             return Err("reference needs at least 2 rows".into());
         }
-        if let Some(i) = (1..t.len()).find(|&i| !(t[i] > t[i - 1])) {
+        if let Some(i) = (1..t.len()).find(|&i| t[i] <= t[i - 1] || t[i].is_nan()) {
             return Err(format!(
                 "reference `t` is not strictly increasing at row {i}"
             ));

@@ -32,6 +32,8 @@ pub enum Per {
 }
 
 impl Per {
+    /// How many values the parameter holds.
+    #[allow(clippy::len_without_is_empty)]
     pub fn len(self) -> usize {
         match self {
             Per::Scalar => 1,

@@ -155,3 +155,23 @@ fn users_csv_with_comments_and_extra_columns_is_accepted() {
     );
     assert_eq!(col(&f, "temp").len(), 300);
 }
+
+#[test]
+fn the_csv_example_of_datasets_readme_is_a_valid_recording() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/README.md"))
+            .unwrap();
+    let block = readme
+        .split("```csv\n")
+        .nth(1)
+        .unwrap()
+        .split("```")
+        .next()
+        .unwrap();
+    let d = Dir::new();
+    d.write("mine.csv", block.as_bytes());
+    d.ok(&["convert", "mine.csv", "-o", "mine.parquet"]);
+    let t = d.read("mine.parquet");
+    t.validate_contract().unwrap();
+    assert_eq!(t.nrows(), 3);
+}
