@@ -98,8 +98,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         (Driver::OpenLoop(e), None)
     };
     let duration = args.duration.or(natural).unwrap_or(60.0);
-    if !(duration.is_finite() && duration > 0.0 && duration <= 1e6) {
-        bail!("--duration must be a number of seconds in (0, 1e6], got {duration}");
+    if !(duration.is_finite() && duration > 0.0 && duration <= 1e5) {
+        bail!("--duration must be a number of seconds in (0, 100000], got {duration}");
     }
     let steps = (duration / dt).round().max(1.0) as usize;
 

@@ -80,7 +80,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             for i in 0..n_rows {
                 x.extend(cols.iter().map(|c| c[i]));
             }
-            subsample::kmeans_select(
+            let spin = crate::progress::spinner(quiet, "k-means");
+            let sel = subsample::kmeans_select(
                 &x,
                 n_rows,
                 cols.len(),
@@ -88,7 +89,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 args.seed,
                 args.max_iter,
                 1e-4,
-            )
+            );
+            spin.finish_and_clear();
+            sel
         }
     }
     .map_err(|e| anyhow!("{name}: {e}"))?;

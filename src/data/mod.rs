@@ -2,6 +2,7 @@
 //! CSV), and the signal processing that `pam filter` and `pam subsample` expose.
 
 pub mod csvio;
+pub mod features;
 pub mod filter;
 pub mod format;
 pub mod mcapio;

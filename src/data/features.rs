@@ -1,0 +1,271 @@
+//! State compositions: which columns at which lags form a model's input, and what it
+//! predicts (thesis 3.2.1, Eqs. 3.12-3.14, Table 3.1).
+//!
+//! A spec is a comma-separated list of terms `NAME[LAGS]`:
+//! - `NAME` is a joint-local group — `q`, `dq`, `p`, `dp`, `p_des` — meaning, for the model
+//!   of joint j, `q_j` (`dq_j`) or the pair `p_{2j}, p_{2j+1}` (likewise `dp`, `p_des`), or
+//!   any column name of the table (`q_1`, `temp`).
+//! - `LAGS` is `t`, `t-1`, or a range `t..t-2` (newest first).
+//!
+//! The input of the GP is `[s_t, a_t]` (Eq. 3.7): the state composition plus the action
+//! `p_des[t]` of the joint, added unless the spec already names it. The target is the next
+//! change of the joint angle, `q_j[t+1] - q_j[t]` (optionally of another column, e.g. a
+//! filtered `q_j_f`).
+//!
+//! Presets (Table 3.1): s1 = `q[t]`; s2 = `q[t..t-2]`; s3 = `q[t..t-2], p[t]`;
+//! s4 = `q[t..t-2], p[t], p_des[t-1]`; s5 = `q[t], dq[t], p[t]`.
+
+use serde::{Deserialize, Serialize};
+
+use super::table::Table;
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Term {
+    /// A group (`q`, `dq`, `p`, `dp`, `p_des`) or a column name.
+    pub name: String,
+    /// Lags, newest first: 0 is t, 1 is t-1.
+    pub lags: Vec<usize>,
+}
+
+/// A parsed state composition.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FeatureSpec {
+    pub terms: Vec<Term>,
+}
+
+pub const PRESETS: &[(&str, &str)] = &[
+    ("s1", "q[t]"),
+    ("s2", "q[t..t-2]"),
+    ("s3", "q[t..t-2], p[t]"),
+    ("s4", "q[t..t-2], p[t], p_des[t-1]"),
+    ("s5", "q[t], dq[t], p[t]"),
+];
+
+const GROUPS: &[&str] = &["q", "dq", "p", "dp", "p_des"];
+
+fn parse_lags(s: &str) -> Result<Vec<usize>, String> {
+    let one = |x: &str| -> Result<usize, String> {
+        let x = x.trim();
+        if x == "t" {
+            return Ok(0);
+        }
+        x.strip_prefix("t-")
+            .and_then(|k| k.trim().parse::<usize>().ok())
+            .filter(|&k| k <= 1000)
+            .ok_or_else(|| format!("bad lag `{x}` (expected t, t-1, t-2, ...)"))
+    };
+    if let Some((a, b)) = s.split_once("..") {
+        let (a, b) = (one(a)?, one(b)?);
+        if b < a {
+            return Err(format!("lag range `{s}` must go from newer to older, e.g. t..t-2"));
+        }
+        Ok((a..=b).collect())
+    } else {
+        Ok(vec![one(s)?])
+    }
+}
+
+impl FeatureSpec {
+    /// Parses a spec or a preset name (`s1`..`s5`).
+    pub fn parse(text: &str) -> Result<FeatureSpec, String> {
+        let text = PRESETS
+            .iter()
+            .find(|(n, _)| *n == text.trim())
+            .map_or(text, |(_, s)| s);
+        let mut terms = Vec::new();
+        let mut rest = text.trim();
+        while !rest.is_empty() {
+            let open = rest
+                .find('[')
+                .ok_or_else(|| format!("term `{rest}` lacks its lags, e.g. q[t..t-2]"))?;
+            let close = rest[open..]
+                .find(']')
+                .map(|c| open + c)
+                .ok_or_else(|| format!("unclosed `[` in `{rest}`"))?;
+            let name = rest[..open].trim().trim_start_matches(',').trim().to_string();
+            if name.is_empty() {
+                return Err(format!("a term without a name in `{text}`"));
+            }
+            terms.push(Term {
+                name,
+                lags: parse_lags(&rest[open + 1..close])?,
+            });
+            rest = rest[close + 1..].trim_start();
+            rest = rest.strip_prefix(',').unwrap_or(rest).trim_start();
+        }
+        if terms.is_empty() {
+            return Err("empty state composition".into());
+        }
+        Ok(FeatureSpec { terms })
+    }
+
+    /// The spec in its canonical text form.
+    pub fn to_text(&self) -> String {
+        self.terms
+            .iter()
+            .map(|t| {
+                let lag = |k: usize| if k == 0 { "t".to_string() } else { format!("t-{k}") };
+                let l = if t.lags.len() == 1 {
+                    lag(t.lags[0])
+                } else {
+                    format!("{}..{}", lag(t.lags[0]), lag(*t.lags.last().unwrap()))
+                };
+                format!("{}[{l}]", t.name)
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The largest lag used (including the action at lag 0).
+    pub fn max_lag(&self) -> usize {
+        self.terms
+            .iter()
+            .flat_map(|t| t.lags.iter().copied())
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Whether the spec already contains the joint's current action `p_des[t]`.
+    fn has_action(&self) -> bool {
+        self.terms.iter().any(|t| t.name == "p_des" && t.lags.contains(&0))
+    }
+
+    /// The input columns of the model of `joint` as (column name, lag), in input order,
+    /// with the action `p_des[t]` appended unless present.
+    pub fn inputs(&self, joint: usize) -> Vec<(String, usize)> {
+        let mut out = Vec::new();
+        let cols = |name: &str| -> Vec<String> {
+            match name {
+                "q" | "dq" => vec![format!("{name}_{joint}")],
+                "p" | "dp" | "p_des" => {
+                    vec![format!("{name}_{}", 2 * joint), format!("{name}_{}", 2 * joint + 1)]
+                }
+                other => vec![other.to_string()],
+            }
+        };
+        for t in &self.terms {
+            for &lag in &t.lags {
+                for c in cols(&t.name) {
+                    out.push((c, lag));
+                }
+            }
+        }
+        if !self.has_action() {
+            for c in cols("p_des") {
+                out.push((c, 0));
+            }
+        }
+        out
+    }
+
+    /// Human-readable input names (`q_0[t-1]`).
+    pub fn input_names(&self, joint: usize) -> Vec<String> {
+        self.inputs(joint)
+            .into_iter()
+            .map(|(c, l)| if l == 0 { format!("{c}[t]") } else { format!("{c}[t-{l}]") })
+            .collect()
+    }
+
+    pub fn is_group(name: &str) -> bool {
+        GROUPS.contains(&name)
+    }
+}
+
+/// A design matrix for one joint: rows are the usable time steps `t = max_lag .. n-2`
+/// (every lag and the next step exist), row-major `x` with `d` columns, targets `y`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub d: usize,
+    /// The table row `t` of each design row.
+    pub rows: Vec<usize>,
+}
+
+/// Builds the inputs and the target `target[t+1] - target[t]` for `joint`. `target` is the
+/// column whose change is predicted (default `q_j`; e.g. `q_j_f` for filtered targets).
+pub fn design(
+    table: &Table,
+    spec: &FeatureSpec,
+    joint: usize,
+    target: &str,
+) -> Result<Design, String> {
+    let inputs = spec.inputs(joint);
+    let mut cols = Vec::with_capacity(inputs.len());
+    for (name, lag) in &inputs {
+        let c = table.f64(name).ok_or_else(|| {
+            format!("the model needs column `{name}` (state composition `{}`)", spec.to_text())
+        })?;
+        cols.push((c, *lag));
+    }
+    let y_col = table
+        .f64(target)
+        .ok_or_else(|| format!("the model needs the target column `{target}`"))?;
+    let n = table.nrows();
+    let lag = spec.max_lag();
+    if n < lag + 2 {
+        return Err(format!(
+            "{n} rows are too few for lags up to t-{lag}: need at least {}",
+            lag + 2
+        ));
+    }
+    let rows: Vec<usize> = (lag..n - 1).collect();
+    let d = cols.len();
+    let mut x = Vec::with_capacity(rows.len() * d);
+    let mut y = Vec::with_capacity(rows.len());
+    for &t in &rows {
+        x.extend(cols.iter().map(|(c, l)| c[t - l]));
+        y.push(y_col[t + 1] - y_col[t]);
+    }
+    if let Some(i) = x.iter().chain(&y).position(|v| !v.is_finite()) {
+        return Err(format!("non-finite input or target value (design entry {i})"));
+    }
+    Ok(Design { x, y, d, rows })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::table::tests::sample;
+
+    #[test]
+    fn presets_expand_to_table_3_1() {
+        let s4 = FeatureSpec::parse("s4").unwrap();
+        assert_eq!(
+            s4.input_names(1),
+            [
+                "q_1[t]", "q_1[t-1]", "q_1[t-2]", "p_2[t]", "p_3[t]", "p_des_2[t-1]",
+                "p_des_3[t-1]", "p_des_2[t]", "p_des_3[t]"
+            ]
+        );
+        assert_eq!(FeatureSpec::parse("s1").unwrap().input_names(0), ["q_0[t]", "p_des_0[t]", "p_des_1[t]"]);
+        for (name, text) in PRESETS {
+            let s = FeatureSpec::parse(name).unwrap();
+            assert_eq!(s.to_text(), *text);
+            assert_eq!(FeatureSpec::parse(&s.to_text()).unwrap(), s);
+        }
+        assert_eq!(FeatureSpec::parse("s2").unwrap().max_lag(), 2);
+    }
+
+    #[test]
+    fn bad_specs_are_explained() {
+        assert!(FeatureSpec::parse("q").unwrap_err().contains("lags"));
+        assert!(FeatureSpec::parse("q[t+1]").unwrap_err().contains("bad lag"));
+        assert!(FeatureSpec::parse("q[t-2..t]").unwrap_err().contains("newer to older"));
+        assert!(FeatureSpec::parse("").is_err());
+    }
+
+    #[test]
+    fn design_rows_and_targets() {
+        let t = sample(10);
+        let s = FeatureSpec::parse("q[t..t-1]").unwrap();
+        let d = design(&t, &s, 2, "q_2").unwrap();
+        assert_eq!(d.d, 4);
+        assert_eq!(d.rows, (1..9).collect::<Vec<_>>());
+        let q = t.f64("q_2").unwrap();
+        assert_eq!(&d.x[0..2], &[q[1], q[0]]);
+        assert_eq!(d.y[0], q[2] - q[1]);
+        let err = design(&t.take_rows(&[0, 1]), &FeatureSpec::parse("s2").unwrap(), 0, "q_0").unwrap_err();
+        assert!(err.contains("too few"), "{err}");
+    }
+}
