@@ -57,7 +57,9 @@ fn parse_lags(s: &str) -> Result<Vec<usize>, String> {
     if let Some((a, b)) = s.split_once("..") {
         let (a, b) = (one(a)?, one(b)?);
         if b < a {
-            return Err(format!("lag range `{s}` must go from newer to older, e.g. t..t-2"));
+            return Err(format!(
+                "lag range `{s}` must go from newer to older, e.g. t..t-2"
+            ));
         }
         Ok((a..=b).collect())
     } else {
@@ -82,7 +84,11 @@ impl FeatureSpec {
                 .find(']')
                 .map(|c| open + c)
                 .ok_or_else(|| format!("unclosed `[` in `{rest}`"))?;
-            let name = rest[..open].trim().trim_start_matches(',').trim().to_string();
+            let name = rest[..open]
+                .trim()
+                .trim_start_matches(',')
+                .trim()
+                .to_string();
             if name.is_empty() {
                 return Err(format!("a term without a name in `{text}`"));
             }
@@ -104,7 +110,13 @@ impl FeatureSpec {
         self.terms
             .iter()
             .map(|t| {
-                let lag = |k: usize| if k == 0 { "t".to_string() } else { format!("t-{k}") };
+                let lag = |k: usize| {
+                    if k == 0 {
+                        "t".to_string()
+                    } else {
+                        format!("t-{k}")
+                    }
+                };
                 let l = if t.lags.len() == 1 {
                     lag(t.lags[0])
                 } else {
@@ -127,7 +139,9 @@ impl FeatureSpec {
 
     /// Whether the spec already contains the joint's current action `p_des[t]`.
     fn has_action(&self) -> bool {
-        self.terms.iter().any(|t| t.name == "p_des" && t.lags.contains(&0))
+        self.terms
+            .iter()
+            .any(|t| t.name == "p_des" && t.lags.contains(&0))
     }
 
     /// The input columns of the model of `joint` as (column name, lag), in input order,
@@ -138,7 +152,10 @@ impl FeatureSpec {
             match name {
                 "q" | "dq" => vec![format!("{name}_{joint}")],
                 "p" | "dp" | "p_des" => {
-                    vec![format!("{name}_{}", 2 * joint), format!("{name}_{}", 2 * joint + 1)]
+                    vec![
+                        format!("{name}_{}", 2 * joint),
+                        format!("{name}_{}", 2 * joint + 1),
+                    ]
                 }
                 other => vec![other.to_string()],
             }
@@ -162,7 +179,13 @@ impl FeatureSpec {
     pub fn input_names(&self, joint: usize) -> Vec<String> {
         self.inputs(joint)
             .into_iter()
-            .map(|(c, l)| if l == 0 { format!("{c}[t]") } else { format!("{c}[t-{l}]") })
+            .map(|(c, l)| {
+                if l == 0 {
+                    format!("{c}[t]")
+                } else {
+                    format!("{c}[t-{l}]")
+                }
+            })
             .collect()
     }
 
@@ -194,7 +217,10 @@ pub fn design(
     let mut cols = Vec::with_capacity(inputs.len());
     for (name, lag) in &inputs {
         let c = table.f64(name).ok_or_else(|| {
-            format!("the model needs column `{name}` (state composition `{}`)", spec.to_text())
+            format!(
+                "the model needs column `{name}` (state composition `{}`)",
+                spec.to_text()
+            )
         })?;
         cols.push((c, *lag));
     }
@@ -218,7 +244,9 @@ pub fn design(
         y.push(y_col[t + 1] - y_col[t]);
     }
     if let Some(i) = x.iter().chain(&y).position(|v| !v.is_finite()) {
-        return Err(format!("non-finite input or target value (design entry {i})"));
+        return Err(format!(
+            "non-finite input or target value (design entry {i})"
+        ));
     }
     Ok(Design { x, y, d, rows })
 }
@@ -234,11 +262,21 @@ mod tests {
         assert_eq!(
             s4.input_names(1),
             [
-                "q_1[t]", "q_1[t-1]", "q_1[t-2]", "p_2[t]", "p_3[t]", "p_des_2[t-1]",
-                "p_des_3[t-1]", "p_des_2[t]", "p_des_3[t]"
+                "q_1[t]",
+                "q_1[t-1]",
+                "q_1[t-2]",
+                "p_2[t]",
+                "p_3[t]",
+                "p_des_2[t-1]",
+                "p_des_3[t-1]",
+                "p_des_2[t]",
+                "p_des_3[t]"
             ]
         );
-        assert_eq!(FeatureSpec::parse("s1").unwrap().input_names(0), ["q_0[t]", "p_des_0[t]", "p_des_1[t]"]);
+        assert_eq!(
+            FeatureSpec::parse("s1").unwrap().input_names(0),
+            ["q_0[t]", "p_des_0[t]", "p_des_1[t]"]
+        );
         for (name, text) in PRESETS {
             let s = FeatureSpec::parse(name).unwrap();
             assert_eq!(s.to_text(), *text);
@@ -250,8 +288,12 @@ mod tests {
     #[test]
     fn bad_specs_are_explained() {
         assert!(FeatureSpec::parse("q").unwrap_err().contains("lags"));
-        assert!(FeatureSpec::parse("q[t+1]").unwrap_err().contains("bad lag"));
-        assert!(FeatureSpec::parse("q[t-2..t]").unwrap_err().contains("newer to older"));
+        assert!(FeatureSpec::parse("q[t+1]")
+            .unwrap_err()
+            .contains("bad lag"));
+        assert!(FeatureSpec::parse("q[t-2..t]")
+            .unwrap_err()
+            .contains("newer to older"));
         assert!(FeatureSpec::parse("").is_err());
     }
 
@@ -265,7 +307,13 @@ mod tests {
         let q = t.f64("q_2").unwrap();
         assert_eq!(&d.x[0..2], &[q[1], q[0]]);
         assert_eq!(d.y[0], q[2] - q[1]);
-        let err = design(&t.take_rows(&[0, 1]), &FeatureSpec::parse("s2").unwrap(), 0, "q_0").unwrap_err();
+        let err = design(
+            &t.take_rows(&[0, 1]),
+            &FeatureSpec::parse("s2").unwrap(),
+            0,
+            "q_0",
+        )
+        .unwrap_err();
         assert!(err.contains("too few"), "{err}");
     }
 }
