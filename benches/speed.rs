@@ -4,11 +4,16 @@
 //! - plant control steps per second on one core, realistic preset (target >= 200 000);
 //! - k-means on 100 000 x 10 points, k = 100, one init, against scikit-learn's KMeans on the
 //!   same data (target: no slower). sklearn runs when `python3 -c "import sklearn"` works.
+//! - exact GP fit (constant x RBF-ARD + white noise, 2 restarts) on N = 100 .. 2000 points of
+//!   10 inputs against scikit-learn's GaussianProcessRegressor, and mean + variance
+//!   prediction at 10 000 points (targets: fit >= 10x faster at an equal or higher log
+//!   marginal likelihood; prediction no slower). `PAM_GP_BENCH_N=100,500` picks the sizes.
 
 use std::time::Instant;
 
 use pam::control::{run, Driver, Excitation};
 use pam::data::subsample::{benchmark_data, kmeans};
+use pam::gp::{FitOptions, Gp};
 use pam::plant::{Plant, PlantConfig, SimArm};
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -121,6 +126,121 @@ fn bench_kmeans() {
     }
 }
 
+/// A smooth function of 10 inputs with graded relevance plus an interaction, noise 0.1:
+/// `f(x) = sum_k 0.8^k sin(2 x_k) + 0.3 x_0 x_1`, `x ~ U(-1, 1)^10`.
+fn gp_bench_data(n: usize, d: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    // Point by point (inputs, then the target's noise), so that the first N points are the
+    // same whatever the total.
+    let mut rng = pam::rng::Rng::new(seed);
+    let mut x = Vec::with_capacity(n * d);
+    let mut y = Vec::with_capacity(n);
+    for _ in 0..n {
+        let r: Vec<f64> = (0..d).map(|_| 2.0 * rng.uniform() - 1.0).collect();
+        let f: f64 = r
+            .iter()
+            .enumerate()
+            .map(|(k, v)| 0.8f64.powi(k as i32) * (2.0 * v).sin())
+            .sum();
+        y.push(f + 0.3 * r[0] * r[1] + 0.1 * rng.normal());
+        x.extend(r);
+    }
+    (x, y)
+}
+
+fn f64_file(path: &std::path::Path, v: &[f64]) {
+    let bytes: Vec<u8> = v.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(path, bytes).unwrap();
+}
+
+fn bench_gp() {
+    let (d, m, restarts) = (10, 10_000, 2);
+    let sizes: Vec<usize> = std::env::var("PAM_GP_BENCH_N")
+        .ok()
+        .map(|s| s.split(',').filter_map(|t| t.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![100, 500, 1000, 2000]);
+    let nmax = sizes.iter().copied().max().unwrap_or(0);
+    let (x, y) = gp_bench_data(nmax, d, 0);
+    let (xs, _) = gp_bench_data(m, d, 1);
+    let dir = tempfile::tempdir().unwrap();
+    f64_file(&dir.path().join("gp_xs.f64"), &xs);
+    let opts = FitOptions {
+        restarts,
+        ..FitOptions::default()
+    };
+    let mut ours = Vec::new();
+    for &n in &sizes {
+        f64_file(&dir.path().join(format!("gp_x_{n}.f64")), &x[..n * d]);
+        f64_file(&dir.path().join(format!("gp_y_{n}.f64")), &y[..n]);
+        let start = Instant::now();
+        let gp = Gp::fit(&x[..n * d], n, d, &y[..n], &opts).unwrap();
+        let fit_s = start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        let (mean, var) = gp.predict(&xs, m);
+        let pred_s = start.elapsed().as_secs_f64();
+        assert!(mean.iter().chain(&var).all(|v| v.is_finite()));
+        let evals: usize = gp.starts.iter().map(|s| s.evaluations).sum();
+        let per_start: Vec<String> = gp
+            .starts
+            .iter()
+            .map(|s| format!("{:.3} ({} it, {} ev)", s.lml, s.iterations, s.evaluations))
+            .collect();
+        println!(
+            "gp_pam: N = {n} x {d}, {restarts} restarts: fit {fit_s:.3} s ({evals} evaluations, \
+             start LMLs [{}]), LML {:.4}; predict {m}: {pred_s:.3} s",
+            per_start.join(", "),
+            gp.lml
+        );
+        ours.push((n, fit_s, gp.lml, pred_s));
+    }
+    let have_sklearn = std::process::Command::new("python3")
+        .args(["-c", "import sklearn"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have_sklearn {
+        println!("gp_sklearn: skipped (pip install scikit-learn to compare)");
+        return;
+    }
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/gp_sklearn.py");
+    // Without this machine's OpenBLAS overrides, which slow a current numpy.
+    let out = std::process::Command::new("python3")
+        .env_remove("OPENBLAS_CORETYPE")
+        .env_remove("OPENBLAS_L2_SIZE")
+        .arg(script)
+        .arg(dir.path())
+        .arg(d.to_string())
+        .arg(restarts.to_string())
+        .args(sizes.iter().map(|n| n.to_string()))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    print!("{text}");
+    println!(
+        "gp_table: N | pam fit s | sklearn fit s | ratio | pam LML | sklearn LML | \
+         pam predict s | sklearn predict s"
+    );
+    for (n, fit_s, lml, pred_s) in ours {
+        let line = text.lines().find(|l| {
+            l.starts_with("sklearn_gp") && l.split_whitespace().nth(2) == Some(&n.to_string())
+        });
+        let field = |name: &str| -> Option<f64> {
+            let mut it = line?.split_whitespace();
+            it.position(|w| w == name)?;
+            it.next()?.parse().ok()
+        };
+        match (field("fit_seconds"), field("lml"), field("predict_seconds")) {
+            (Some(sk_fit), Some(sk_lml), Some(sk_pred)) => println!(
+                "gp_table: {n} | {fit_s:.3} | {sk_fit:.3} | {:.1}x | {lml:.4} | {sk_lml:.4} | \
+                 {pred_s:.3} | {sk_pred:.3}",
+                sk_fit / fit_s
+            ),
+            _ => println!(
+                "gp_sklearn: N = {n} failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ),
+        }
+    }
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test` runs benches only with --benches.
     if std::env::args().any(|a| a == "--list") {
@@ -136,5 +256,8 @@ fn main() {
     }
     if want("kmeans") {
         bench_kmeans();
+    }
+    if want("gp") {
+        bench_gp();
     }
 }

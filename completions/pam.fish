@@ -32,6 +32,8 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "filter" -d 'Zero-phase low-
 complete -c pam -n "__fish_pam_needs_command" -f -a "subsample" -d 'Select N rows of a time series as a training set'
 complete -c pam -n "__fish_pam_needs_command" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
 complete -c pam -n "__fish_pam_needs_command" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_needs_command" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
+complete -c pam -n "__fish_pam_needs_command" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
 complete -c pam -n "__fish_pam_needs_command" -f -a "generate"
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
@@ -50,11 +52,12 @@ complete -c pam -n "__fish_pam_using_subcommand record" -s V -l version -d 'Prin
 complete -c pam -n "__fish_pam_using_subcommand filter" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand filter" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r
-complete -c pam -n "__fish_pam_using_subcommand filter" -l columns -d 'Columns to filter (comma-separated; q_*, p_*, p_des_*, dq_* name their groups)' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l columns -d 'Columns to filter (comma-separated; `*` stands for a number: q_*, p_des_*, dq_*_f)' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l order -d 'Butterworth order (1-20; the thesis filters targets with order 10)' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l cutoff -d 'Cut-off frequency in Hz (below half the sampling rate)' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l suffix -d 'Keep the raw columns and add the filtered ones with this suffix' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l derivatives -d 'Add d<column> derivative columns of the (filtered) columns'
+complete -c pam -n "__fish_pam_using_subcommand filter" -l derivatives-only -d 'Do not filter: only add d<column> derivatives of the raw columns (the noisy finite differences of the thesis\'s s^noisy state, Eq. 3.12)'
 complete -c pam -n "__fish_pam_using_subcommand filter" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand filter" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand filter" -s V -l version -d 'Print version'
@@ -65,7 +68,7 @@ complete -c pam -n "__fish_pam_using_subcommand subsample" -l method -d 'Selecti
 equidistant\t''
 kmeans\t''"
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s n -l count -d 'Number of rows to keep' -r
-complete -c pam -n "__fish_pam_using_subcommand subsample" -l columns -d 'Columns that span the space k-means clusters in (q_*, p_*, p_des_*, dq_* name groups)' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l columns -d 'Columns that span the space k-means clusters in (`*` stands for a number: q_*, dq_*_f)' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l seed -d 'Seed of random and k-means selection' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l max-iter -d 'Largest number of Lloyd iterations of k-means' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
@@ -85,13 +88,39 @@ complete -c pam -n "__fish_pam_using_subcommand convert" -l input-format -d 'Inp
 complete -c pam -n "__fish_pam_using_subcommand convert" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand convert" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand convert" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s o -l output -d 'Model file to write (JSON); `-` or omitted writes stdout' -r -F
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l features -d 'State composition: s1..s5 or a spec like \'q[t..t-2], p[t], p_des[t-1]\'' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l kernel -d 'Covariance function: se (squared exponential ARD, Eq. 3.8) or matern52 (Eq. 2.11)' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l select -d 'Training-point selection: kmeans, random, equidistant, or all usable rows' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s n -l points -d 'Number of training points per joint' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l restarts -d 'Optimiser restarts beyond the first start (drawn in the log bounds)' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l seed -d 'Seed of the selection and the restarts' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l target-suffix -d 'Learn the change of q_j<SUFFIX> (e.g. _f after pam filter --suffix _f) instead of q_j' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l joints -d 'Joints to model' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s m -l model -d 'Model file from pam fit-gp' -r -F
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l against -d 'Compare with the raw angles or with the filtered ones (q_j<suffix>)' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l suffix -d 'Suffix of the filtered angle columns' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l threshold -d 'Free-run error (rad) that ends the prediction horizon' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l format -d 'Table format: md (Markdown), csv or json' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s o -l output -d 'Write the table here instead of stdout' -r -F
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l free-run -d 'Also evaluate a free-run rollout'
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s h -l help -d 'Print help'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "record" -d 'Record a time series from the simulated arm'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "generate"
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert generate help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "generate"
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

@@ -31,6 +31,8 @@ pub enum Command {
     Subsample(cmd::subsample::Args),
     Plant(cmd::plant::Args),
     Convert(cmd::convert::Args),
+    FitGp(cmd::fit_gp::Args),
+    EvalNrmse(cmd::eval_nrmse::Args),
     #[command(hide = true)]
     Generate(cmd::generate::Args),
 }

@@ -8,5 +8,7 @@
 
 pub mod control;
 pub mod data;
+pub mod dynamics;
+pub mod gp;
 pub mod plant;
 pub mod rng;

@@ -11,6 +11,8 @@ mod cli;
 mod filter;
 #[path = "it/formats.rs"]
 mod formats;
+#[path = "it/gp.rs"]
+mod gp;
 #[path = "it/physics.rs"]
 mod physics;
 #[path = "it/record.rs"]

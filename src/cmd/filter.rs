@@ -31,7 +31,7 @@ use pam::data::{read_table, write_table};
 pub struct Args {
     #[command(flatten)]
     pub io: IoArgs,
-    /// Columns to filter (comma-separated; q_*, p_*, p_des_*, dq_* name their groups).
+    /// Columns to filter (comma-separated; `*` stands for a number: q_*, p_des_*, dq_*_f).
     #[arg(long, value_delimiter = ',', default_value = "q_*,p_*")]
     pub columns: Vec<String>,
     /// Butterworth order (1-20; the thesis filters targets with order 10).
@@ -46,6 +46,10 @@ pub struct Args {
     /// Add d<column> derivative columns of the (filtered) columns.
     #[arg(long)]
     pub derivatives: bool,
+    /// Do not filter: only add d<column> derivatives of the raw columns (the noisy finite
+    /// differences of the thesis's s^noisy state, Eq. 3.12).
+    #[arg(long, conflicts_with = "suffix")]
+    pub derivatives_only: bool,
 }
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
@@ -54,13 +58,13 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;
-    let columns = expand_columns(&args.columns);
+    let columns = expand_columns(&args.columns, &table);
+    if columns.is_empty() {
+        bail!("{name}: --columns matches no column");
+    }
     table
         .check_finite_f64(&columns)
         .map_err(|e| anyhow!("{name}: {e}"))?;
-    if columns.is_empty() {
-        bail!("--columns names no column");
-    }
     let dt = table
         .dt()
         .ok_or_else(|| anyhow!("{name}: needs at least 2 rows to filter"))?;
@@ -69,12 +73,16 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let t = table.f64("t").expect("validated").to_vec();
     for c in &columns {
         let x = table.f64(c).expect("checked above");
-        let y = filtfilt(&sos, x).map_err(|e| anyhow!("{name}: column `{c}`: {e}"))?;
+        let y = if args.derivatives_only {
+            x.to_vec()
+        } else {
+            filtfilt(&sos, x).map_err(|e| anyhow!("{name}: column `{c}`: {e}"))?
+        };
         let out = match &args.suffix {
             Some(s) => format!("{c}{s}"),
             None => c.clone(),
         };
-        if args.derivatives {
+        if args.derivatives || args.derivatives_only {
             let d = central_difference(&y, &t).map_err(|e| anyhow!("{name}: {e}"))?;
             table.set_f64(&format!("d{out}"), d);
         }

@@ -2,7 +2,9 @@
 //! No numerics here.
 
 pub mod convert;
+pub mod eval_nrmse;
 pub mod filter;
+pub mod fit_gp;
 pub mod generate;
 pub mod plant;
 pub mod record;
@@ -21,6 +23,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Subsample(a) => subsample::run(a, quiet),
         Command::Plant(a) => plant::run(a),
         Command::Convert(a) => convert::run(a),
+        Command::FitGp(a) => fit_gp::run(a, quiet),
+        Command::EvalNrmse(a) => eval_nrmse::run(a),
         Command::Generate(a) => generate::run(a),
     }
 }
@@ -47,20 +51,34 @@ impl PlantArgs {
     }
 }
 
-/// Column names from a comma-separated list where `q_*`, `p_*`, `p_des_*`, `dq_*` stand for
-/// their contract groups.
-pub fn expand_columns(list: &[String]) -> Vec<String> {
-    use pam::data::{N_JOINTS, N_MUSCLES};
+/// Column names from a comma-separated list: `*` matches a number (a run of digits) against
+/// the table's columns (`q_*`, `dq_*_f`; `p_*` is not `p_des_0`), in table order; a name
+/// without `*` is kept as given (a missing one is reported by the contract check).
+pub fn expand_columns(list: &[String], table: &pam::data::Table) -> Vec<String> {
+    fn matches(pat: &str, name: &str) -> bool {
+        match pat.split_once('*') {
+            None => pat == name,
+            Some((head, rest)) => {
+                let Some(tail) = name.strip_prefix(head) else {
+                    return false;
+                };
+                let digits = tail.bytes().take_while(u8::is_ascii_digit).count();
+                (1..=digits).any(|i| matches(rest, &tail[i..]))
+            }
+        }
+    }
     let mut out = Vec::new();
     for item in list {
-        let group =
-            |prefix: &str, n: usize| (0..n).map(|i| format!("{prefix}_{i}")).collect::<Vec<_>>();
-        match item.as_str() {
-            "q_*" => out.extend(group("q", N_JOINTS)),
-            "dq_*" => out.extend(group("dq", N_JOINTS)),
-            "p_*" => out.extend(group("p", N_MUSCLES)),
-            "p_des_*" => out.extend(group("p_des", N_MUSCLES)),
-            s => out.push(s.to_string()),
+        if item.contains('*') {
+            out.extend(
+                table
+                    .names()
+                    .into_iter()
+                    .filter(|n| matches(item, n))
+                    .map(String::from),
+            );
+        } else {
+            out.push(item.clone());
         }
     }
     let mut seen = std::collections::HashSet::new();
@@ -93,4 +111,22 @@ pub fn out_format(
         Some(p) if p.as_os_str() != "-" => pam::data::Format::from_path(p),
         _ => Some(pam::data::Format::Csv),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn star_stands_for_a_number() {
+        let mut t = pam::data::Table::new();
+        for c in ["t", "q_0", "q_1", "p_0", "p_des_0", "dq_0_f", "q_10_f"] {
+            t.set_f64(c, vec![0.0]);
+        }
+        let e = |s: &str| {
+            super::expand_columns(&s.split(',').map(String::from).collect::<Vec<_>>(), &t)
+        };
+        assert_eq!(e("q_*"), ["q_0", "q_1"]);
+        assert_eq!(e("p_*"), ["p_0"]);
+        assert_eq!(e("dq_*_f,q_*_f,q_0"), ["dq_0_f", "q_10_f", "q_0"]);
+        assert_eq!(e("p_des_*,x"), ["p_des_0", "x"]);
+    }
 }

@@ -37,7 +37,7 @@ pub struct Args {
     /// Number of rows to keep.
     #[arg(short = 'n', long = "count", value_name = "N")]
     pub n: usize,
-    /// Columns that span the space k-means clusters in (q_*, p_*, p_des_*, dq_* name groups).
+    /// Columns that span the space k-means clusters in (`*` stands for a number: q_*, dq_*_f).
     #[arg(long, value_delimiter = ',', default_value = "q_*,p_*")]
     pub columns: Vec<String>,
     /// Seed of random and k-means selection.
@@ -65,7 +65,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         Method::Random => subsample::random(n_rows, args.n, args.seed),
         Method::Equidistant => subsample::equidistant(n_rows, args.n),
         Method::Kmeans => {
-            let columns = expand_columns(&args.columns);
+            let columns = expand_columns(&args.columns, &table);
             if columns.is_empty() {
                 bail!("--columns names no column");
             }

@@ -205,8 +205,40 @@ pub struct Design {
     pub rows: Vec<usize>,
 }
 
+/// Rows `t` whose window `t - lag .. t + 1` is contiguous: no gap in `t` (a step over 1.5
+/// times the median step, as after `pam subsample`) and no change of `episode`.
+pub fn contiguous_rows(table: &Table, lag: usize) -> Vec<usize> {
+    let n = table.nrows();
+    if n < lag + 2 {
+        return Vec::new();
+    }
+    let t = table.f64("t").unwrap_or(&[]);
+    let dt = table.dt().unwrap_or(f64::INFINITY);
+    let episode: Option<Vec<f64>> = table.column("episode").map(|c| match &c.data {
+        super::ColumnData::U32(v) => v.iter().map(|&x| x as f64).collect(),
+        super::ColumnData::I64(v) => v.iter().map(|&x| x as f64).collect(),
+        super::ColumnData::F64(v) => v.clone(),
+        _ => vec![0.0; n],
+    });
+    // broken[i]: rows i-1 and i are not neighbours.
+    let broken: Vec<bool> = (0..n)
+        .map(|i| {
+            i > 0
+                && (t.len() == n && t[i] - t[i - 1] > 1.5 * dt
+                    || episode.as_ref().is_some_and(|e| e[i] != e[i - 1]))
+        })
+        .collect();
+    // Rows since the last break, to test a window in O(1).
+    let mut run = vec![0usize; n];
+    for i in 1..n {
+        run[i] = if broken[i] { 0 } else { run[i - 1] + 1 };
+    }
+    (lag..n - 1).filter(|&r| run[r + 1] > lag).collect()
+}
+
 /// Builds the inputs and the target `target[t+1] - target[t]` for `joint`. `target` is the
 /// column whose change is predicted (default `q_j`; e.g. `q_j_f` for filtered targets).
+/// Only rows with a contiguous window are used (see [`contiguous_rows`]).
 pub fn design(
     table: &Table,
     spec: &FeatureSpec,
@@ -235,7 +267,14 @@ pub fn design(
             lag + 2
         ));
     }
-    let rows: Vec<usize> = (lag..n - 1).collect();
+    let rows = contiguous_rows(table, lag);
+    if rows.is_empty() {
+        return Err(format!(
+            "no {} consecutive rows (gaps in `t` or `episode` changes everywhere): models need the \
+             full recording, they select training points themselves",
+            lag + 2
+        ));
+    }
     let d = cols.len();
     let mut x = Vec::with_capacity(rows.len() * d);
     let mut y = Vec::with_capacity(rows.len());
@@ -315,5 +354,14 @@ mod tests {
         )
         .unwrap_err();
         assert!(err.contains("too few"), "{err}");
+        // A subsampled table has gaps: windows across them are left out.
+        let gappy = t.take_rows(&[0, 1, 2, 5, 6, 7, 8]);
+        assert_eq!(contiguous_rows(&gappy, 1), vec![1, 4, 5]);
+        let mut ep = t.clone();
+        ep.set(
+            "episode",
+            crate::data::ColumnData::U32(vec![0, 0, 0, 0, 1, 1, 1, 1, 1, 1]),
+        );
+        assert_eq!(contiguous_rows(&ep, 1), vec![1, 2, 5, 6, 7, 8]);
     }
 }

@@ -281,7 +281,7 @@ pub fn write_table(
 
 /// Writes `bytes` to a temporary file in `path`'s directory and renames it over `path`. On
 /// any error the temporary file is removed (by `NamedTempFile`'s drop) and `path` untouched.
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

@@ -10,5 +10,5 @@ pub mod parquet;
 pub mod subsample;
 pub mod table;
 
-pub use format::{decode, encode, read_table, write_table, DataError, Format};
+pub use format::{decode, encode, read_table, write_atomic, write_table, DataError, Format};
 pub use table::{Column, ColumnData, ContractError, Table, N_JOINTS, N_MUSCLES};

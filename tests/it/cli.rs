@@ -8,10 +8,18 @@ fn help_lists_the_working_subcommands_only() {
     let d = Dir::new();
     let r = d.ok(&["--help"]);
     let help = String::from_utf8(r.stdout).unwrap();
-    for c in ["record", "filter", "subsample", "plant", "convert"] {
+    for c in [
+        "record",
+        "filter",
+        "subsample",
+        "plant",
+        "convert",
+        "fit-gp",
+        "eval-nrmse",
+    ] {
         assert!(help.contains(&format!("  {c} ")), "{c} in help");
     }
-    for c in ["fit-gp", "generate", "tune-bo", "train-ppo"] {
+    for c in ["generate", "diagnose", "tune-bo", "train-ppo"] {
         assert!(!help.contains(c), "{c} is not working yet / hidden");
     }
 }

@@ -1,0 +1,135 @@
+//! `pam fit-gp`: fit one exact GP per joint that predicts the next change of the joint
+//! angle from a state composition, and write the model file.
+//!
+//! ```text
+//! pam fit-gp [INPUT] [--features s4] [--kernel se|matern52] [--select kmeans] [-n 100]
+//!            [--restarts 2] [--seed 0] [--target-suffix _f] [--joints 0,1,2,3] -o model.json
+//! ```
+
+use anyhow::{anyhow, bail, Context};
+
+use crate::cli::command_line;
+use crate::cmd::{input_name, output_name};
+use pam::data::features::FeatureSpec;
+use pam::data::{read_table, write_atomic, Format, N_JOINTS};
+use pam::dynamics::{DynamicsModel, FitSpec, Selection};
+use pam::gp::{FitOptions, Kernel};
+
+/// Fit GP forward-dynamics models (thesis ch. 3) on a recording.
+///
+/// For each joint j the GP input is the state composition plus the joint's action p_des[t]
+/// (Eq. 3.7), standardised; the target is q_j<suffix>[t+1] - q_j<suffix>[t]. Training points
+/// are chosen by --select among all rows whose lag window is contiguous (give fit-gp the
+/// whole recording: it selects, as pam subsample would, but over the GP inputs).
+/// Hyperparameters maximise the log marginal likelihood (L-BFGS-B in log space, seeded
+/// restarts), with sklearn's semantics (constant x SE-ARD or Matérn-5/2-ARD + white noise,
+/// normalize_y).
+///
+/// State compositions: s1 = q[t]; s2 = q[t..t-2]; s3 = q[t..t-2], p[t];
+/// s4 = q[t..t-2], p[t], p_des[t-1]; s5 = q[t], dq[t], p[t] (Table 3.1), or your own:
+/// terms NAME[LAGS] with NAME a joint-local group (q, dq, p, dp, p_des) or any column.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Pipeline (Table 3.1, one cell):\n  pam record --excite mixed --duration 60 --seed 1 -o mixed.parquet\n  pam filter mixed.parquet --columns 'q_*' --order 10 --cutoff 4 --suffix _f -o mixed-f.parquet\n  pam fit-gp mixed-f.parquet --features s4 --select kmeans -n 100 --target-suffix _f --seed 1 -o s4.json\n  pam record --excite mixed --duration 60 --seed 2 | pam filter --columns 'q_*' --order 10 --cutoff 4 --suffix _f -o test.parquet\n  pam eval-nrmse test.parquet --model s4.json --against filtered"
+)]
+pub struct Args {
+    /// Training recording (.parquet, .mcap, .csv); `-` or omitted reads stdin.
+    pub input: Option<std::path::PathBuf>,
+    /// Model file to write (JSON); `-` or omitted writes stdout.
+    #[arg(short, long)]
+    pub output: Option<std::path::PathBuf>,
+    /// State composition: s1..s5 or a spec like 'q[t..t-2], p[t], p_des[t-1]'.
+    #[arg(long, default_value = "s4")]
+    pub features: String,
+    /// Covariance function: se (squared exponential ARD, Eq. 3.8) or matern52 (Eq. 2.11).
+    #[arg(long, default_value = "se", value_name = "se|matern52")]
+    pub kernel: Kernel,
+    /// Training-point selection: kmeans, random, equidistant, or all usable rows.
+    #[arg(long, default_value = "kmeans", value_name = "METHOD")]
+    pub select: Selection,
+    /// Number of training points per joint.
+    #[arg(short = 'n', long = "points", default_value_t = 100)]
+    pub n: usize,
+    /// Optimiser restarts beyond the first start (drawn in the log bounds).
+    #[arg(long, default_value_t = 2)]
+    pub restarts: usize,
+    /// Seed of the selection and the restarts.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Learn the change of q_j<SUFFIX> (e.g. _f after pam filter --suffix _f) instead of q_j.
+    #[arg(long, default_value = "")]
+    pub target_suffix: String,
+    /// Joints to model.
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3")]
+    pub joints: Vec<usize>,
+    /// Input format (default: from the extension, else sniffed).
+    #[arg(long, value_name = "parquet|mcap|csv")]
+    pub input_format: Option<Format>,
+}
+
+pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
+    let name = input_name(&args.input);
+    let features = FeatureSpec::parse(&args.features).map_err(|e| anyhow!("--features: {e}"))?;
+    if let Some(j) = args.joints.iter().find(|&&j| j >= N_JOINTS) {
+        bail!("--joints: no joint {j} (0 to {})", N_JOINTS - 1);
+    }
+    let table = read_table(args.input.as_deref(), args.input_format)?;
+    table
+        .validate_contract()
+        .map_err(|e| anyhow!("{name}: {e}"))?;
+    let spec = FitSpec {
+        features,
+        target_suffix: args.target_suffix.clone(),
+        joints: args.joints.clone(),
+        selection: args.select,
+        points: args.n,
+        seed: args.seed,
+        gp: FitOptions {
+            kernel: args.kernel,
+            restarts: args.restarts,
+            seed: args.seed,
+            ..FitOptions::default()
+        },
+    };
+    let spin = crate::progress::spinner(quiet, "fitting GPs");
+    let mut model = DynamicsModel::fit(&table, &spec).map_err(|e| anyhow!("{name}: {e}"))?;
+    spin.finish_and_clear();
+    model.provenance = table.meta.clone();
+    model.provenance.remove("plant");
+    model
+        .provenance
+        .insert("training_data".into(), name.clone());
+    model.provenance.insert("command".into(), command_line());
+    model
+        .provenance
+        .insert("pam_version".into(), env!("CARGO_PKG_VERSION").into());
+    let json = model.to_json();
+    match &args.output {
+        Some(p) if p.as_os_str() != "-" => write_atomic(p, json.as_bytes())
+            .with_context(|| format!("{}: cannot write", p.display()))?,
+        _ => {
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            out.write_all(json.as_bytes())
+                .and_then(|()| out.flush())
+                .context("<stdout>: cannot write")?;
+        }
+    }
+    if !quiet {
+        for jm in &model.joints {
+            for w in &jm.gp.warnings {
+                eprintln!("pam: warning: joint {}: {w}", jm.joint);
+            }
+            eprintln!(
+                "pam: joint {}: {} points, {} inputs, log marginal likelihood {:.2}",
+                jm.joint, jm.gp.n, jm.gp.d, jm.gp.lml
+            );
+        }
+        eprintln!(
+            "pam: model ({}) written to {}",
+            model.features,
+            output_name(&args.output)
+        );
+    }
+    Ok(())
+}

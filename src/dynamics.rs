@@ -1,0 +1,470 @@
+//! Learned forward-dynamics models of the arm (thesis ch. 3): one exact GP per joint that
+//! predicts the next change of the joint angle from a state composition (Eq. 3.7, Table
+//! 3.1); the versioned model file; one-step and free-run predictions and their NRMSE
+//! (Eq. 3.15).
+//!
+//! NRMSE (Eq. 3.15): the thesis's typesetting puts the range inside the root and drops the
+//! square of the error; we use the standard form, the root mean squared error of the
+//! predicted next state divided by the range of that state component over the evaluated
+//! data: `sqrt(mean((q^_{t+1} - q_{t+1})^2)) / (max q - min q)`. For a one-step prediction
+//! `q^_{t+1} = q_t + dq^_t`, so the error is that of the predicted change.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::data::features::{contiguous_rows, design, FeatureSpec};
+use crate::data::subsample;
+use crate::data::Table;
+use crate::gp::{FitOptions, Gp};
+
+pub const MODEL_FORMAT: &str = "pam-model";
+pub const MODEL_VERSION: u32 = 1;
+
+/// How training points are chosen from the usable rows (thesis 3.2.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Selection {
+    Random,
+    Equidistant,
+    Kmeans,
+    All,
+}
+
+impl std::str::FromStr for Selection {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "random" => Ok(Selection::Random),
+            "equidistant" => Ok(Selection::Equidistant),
+            "kmeans" => Ok(Selection::Kmeans),
+            "all" => Ok(Selection::All),
+            _ => Err(format!(
+                "unknown selection `{s}` (random, equidistant, kmeans, all)"
+            )),
+        }
+    }
+}
+
+/// The GP of one joint, with its input normalisation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct JointModel {
+    pub joint: usize,
+    /// Input names in order, e.g. `q_0[t-1]`.
+    pub inputs: Vec<String>,
+    /// The column whose next change is predicted.
+    pub target_column: String,
+    pub x_mean: Vec<f64>,
+    pub x_std: Vec<f64>,
+    /// Table rows (time steps t) of the training points.
+    pub train_rows: Vec<usize>,
+    pub gp: Gp,
+}
+
+/// A model file: what `pam fit-gp` writes and every later subcommand reads.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DynamicsModel {
+    pub format: String,
+    pub version: u32,
+    pub kind: String,
+    /// The state composition, canonical text.
+    pub features: String,
+    /// Suffix of the target column (`""` raw, `"_f"` filtered).
+    pub target_suffix: String,
+    pub selection: Selection,
+    pub joints: Vec<JointModel>,
+    pub provenance: BTreeMap<String, String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct FitSpec {
+    pub features: FeatureSpec,
+    pub target_suffix: String,
+    pub joints: Vec<usize>,
+    pub selection: Selection,
+    pub points: usize,
+    pub seed: u64,
+    pub gp: FitOptions,
+}
+
+/// Per-column mean and standard deviation (1 where constant) of a row-major matrix.
+fn column_stats(x: &[f64], d: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = (x.len() / d) as f64;
+    let mut mean = vec![0.0; d];
+    for row in x.chunks_exact(d) {
+        for (m, v) in mean.iter_mut().zip(row) {
+            *m += v / n;
+        }
+    }
+    let mut var = vec![0.0; d];
+    for row in x.chunks_exact(d) {
+        for k in 0..d {
+            var[k] += (row[k] - mean[k]).powi(2) / n;
+        }
+    }
+    let std = var
+        .iter()
+        .map(|v| if v.sqrt() > 0.0 { v.sqrt() } else { 1.0 })
+        .collect();
+    (mean, std)
+}
+
+fn normalise(x: &mut [f64], mean: &[f64], std: &[f64]) {
+    let d = mean.len();
+    for row in x.chunks_exact_mut(d) {
+        for k in 0..d {
+            row[k] = (row[k] - mean[k]) / std[k];
+        }
+    }
+}
+
+impl DynamicsModel {
+    /// Fits one GP per joint on `points` rows chosen by `selection` over the GP inputs.
+    pub fn fit(table: &Table, spec: &FitSpec) -> Result<DynamicsModel, String> {
+        let mut joints = Vec::new();
+        for &j in &spec.joints {
+            let target = format!("q_{j}{}", spec.target_suffix);
+            let des = design(table, &spec.features, j, &target)?;
+            let n_all = des.rows.len();
+            let k = if spec.selection == Selection::All {
+                n_all
+            } else {
+                spec.points
+            };
+            if k == 0 || k > n_all {
+                return Err(format!(
+                    "cannot select {k} training points from {n_all} usable rows"
+                ));
+            }
+            let pick = match spec.selection {
+                Selection::All => Ok((0..n_all).collect()),
+                Selection::Random => subsample::random(n_all, k, spec.seed),
+                Selection::Equidistant => subsample::equidistant(n_all, k),
+                // k-means over the standardised GP inputs (thesis 3.2.2).
+                Selection::Kmeans => subsample::kmeans_select(
+                    &des.x,
+                    n_all,
+                    des.d,
+                    k,
+                    spec.seed,
+                    subsample::DEFAULT_MAX_ITER,
+                    subsample::DEFAULT_TOL,
+                ),
+            }
+            .map_err(|e| e.to_string())?;
+            let d = des.d;
+            let mut x: Vec<f64> = pick
+                .iter()
+                .flat_map(|&i| des.x[i * d..(i + 1) * d].iter().copied())
+                .collect();
+            let y: Vec<f64> = pick.iter().map(|&i| des.y[i]).collect();
+            let (x_mean, x_std) = column_stats(&x, d);
+            normalise(&mut x, &x_mean, &x_std);
+            let opts = FitOptions {
+                seed: spec.gp.seed.wrapping_add(j as u64),
+                ..spec.gp.clone()
+            };
+            let gp = Gp::fit(&x, k, d, &y, &opts).map_err(|e| format!("joint {j}: {e}"))?;
+            joints.push(JointModel {
+                joint: j,
+                inputs: spec.features.input_names(j),
+                target_column: target,
+                x_mean,
+                x_std,
+                train_rows: pick.iter().map(|&i| des.rows[i]).collect(),
+                gp,
+            });
+        }
+        Ok(DynamicsModel {
+            format: MODEL_FORMAT.into(),
+            version: MODEL_VERSION,
+            kind: "gp".into(),
+            features: spec.features.to_text(),
+            target_suffix: spec.target_suffix.clone(),
+            selection: spec.selection,
+            joints,
+            provenance: BTreeMap::new(),
+        })
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a model serialises") + "\n"
+    }
+
+    /// Reads a model file, checking its format and version first.
+    pub fn from_json(text: &str) -> Result<DynamicsModel, String> {
+        let v: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| format!("not a JSON model file: {e}"))?;
+        if v.get("format").and_then(|f| f.as_str()) != Some(MODEL_FORMAT) {
+            return Err("not a pam model file (no \"format\": \"pam-model\")".into());
+        }
+        match v.get("version").and_then(|f| f.as_u64()) {
+            Some(x) if x == MODEL_VERSION as u64 => {}
+            Some(x) => {
+                return Err(format!(
+                "model file version {x} is not supported (this pam reads version {MODEL_VERSION})"
+            ))
+            }
+            None => return Err("model file has no version".into()),
+        }
+        let m: DynamicsModel =
+            serde_json::from_value(v).map_err(|e| format!("corrupt model file: {e}"))?;
+        FeatureSpec::parse(&m.features).map_err(|e| format!("corrupt model file: {e}"))?;
+        for jm in &m.joints {
+            if jm.x_mean.len() != jm.gp.d || jm.x_std.len() != jm.gp.d || jm.inputs.len() != jm.gp.d
+            {
+                return Err(format!(
+                    "corrupt model file: joint {} has inconsistent sizes",
+                    jm.joint
+                ));
+            }
+        }
+        Ok(m)
+    }
+
+    pub fn spec(&self) -> FeatureSpec {
+        FeatureSpec::parse(&self.features).expect("checked on load")
+    }
+}
+
+/// Per-joint evaluation.
+#[derive(Debug, Clone, Serialize)]
+pub struct JointScore {
+    pub joint: usize,
+    /// Column the predictions are compared with.
+    pub truth: String,
+    pub rows: usize,
+    pub nrmse: f64,
+    pub rmse: f64,
+    /// Mean predicted standard deviation of the change (one-step only).
+    pub mean_std: Option<f64>,
+    /// Free run: seconds until the absolute error first exceeds the threshold (the whole
+    /// run if it never does).
+    pub horizon_s: Option<f64>,
+}
+
+/// The GP input rows of `jm` for the design rows of `table`, normalised.
+fn inputs_for(
+    jm: &JointModel,
+    table: &Table,
+    spec: &FeatureSpec,
+) -> Result<(Vec<f64>, Vec<usize>), String> {
+    let des = design(table, spec, jm.joint, &jm.target_column).or_else(|_| {
+        // The target column itself is not needed for inputs: fall back to q_j.
+        design(table, spec, jm.joint, &format!("q_{}", jm.joint))
+    })?;
+    let mut x = des.x;
+    normalise(&mut x, &jm.x_mean, &jm.x_std);
+    Ok((x, des.rows))
+}
+
+fn nrmse(err: &[f64], truth_range: f64) -> (f64, f64) {
+    let rmse = (err.iter().map(|e| e * e).sum::<f64>() / err.len() as f64).sqrt();
+    let range = if truth_range > 0.0 { truth_range } else { 1.0 };
+    (rmse / range, rmse)
+}
+
+/// One-step-ahead NRMSE per joint against `truth_suffix` columns (`""` raw, `"_f"`
+/// filtered): the predicted change from each row of the test data versus the true change.
+pub fn one_step(
+    model: &DynamicsModel,
+    table: &Table,
+    truth_suffix: &str,
+) -> Result<Vec<JointScore>, String> {
+    let spec = model.spec();
+    let mut out = Vec::new();
+    for jm in &model.joints {
+        let truth_name = format!("q_{}{truth_suffix}", jm.joint);
+        let truth = table
+            .f64(&truth_name)
+            .ok_or_else(|| format!("the evaluation needs column `{truth_name}`"))?;
+        let (x, rows) = inputs_for(jm, table, &spec)?;
+        let (mean, var) = jm.gp.predict(&x, rows.len());
+        let err: Vec<f64> = rows
+            .iter()
+            .zip(&mean)
+            .map(|(&t, m)| m - (truth[t + 1] - truth[t]))
+            .collect();
+        let used: Vec<f64> = rows.iter().map(|&t| truth[t + 1]).collect();
+        let range = used.iter().cloned().fold(f64::MIN, f64::max)
+            - used.iter().cloned().fold(f64::MAX, f64::min);
+        let (n, r) = nrmse(&err, range);
+        out.push(JointScore {
+            joint: jm.joint,
+            truth: truth_name,
+            rows: rows.len(),
+            nrmse: n,
+            rmse: r,
+            mean_std: Some(var.iter().map(|v| v.sqrt()).sum::<f64>() / var.len() as f64),
+            horizon_s: None,
+        });
+    }
+    Ok(out)
+}
+
+/// Free-run rollout: from the first usable row, every joint's predicted angle is fed back
+/// into the angle inputs of all models (`q_j` at any lag; `dq_j` as the backward difference
+/// of the predicted angle), while pressures and commands come from the data. Stops at the
+/// first gap or episode change. Returns scores and the predicted angles (NaN before start).
+pub fn free_run(
+    model: &DynamicsModel,
+    table: &Table,
+    truth_suffix: &str,
+    threshold: f64,
+) -> Result<(Vec<JointScore>, Vec<Vec<f64>>), String> {
+    let spec = model.spec();
+    let n = table.nrows();
+    let lag = spec.max_lag().max(1);
+    let rows = contiguous_rows(table, lag);
+    let start = *rows.first().ok_or("no contiguous rows to roll out from")?;
+    // The run lasts while rows stay contiguous.
+    let mut end = start;
+    while rows.binary_search(&(end + 1)).is_ok() {
+        end += 1;
+    }
+    let t = table.f64("t").ok_or("the evaluation needs column `t`")?;
+    let dt = table.dt().unwrap_or(0.01);
+    let nj = crate::data::N_JOINTS;
+    // Predicted angle series per joint (data before `start`, predictions after).
+    let mut qhat: Vec<Vec<f64>> = (0..nj)
+        .map(|j| {
+            table
+                .f64(&format!("q_{j}"))
+                .map(|c| c.to_vec())
+                .unwrap_or_else(|| vec![f64::NAN; n])
+        })
+        .collect();
+    let predicted: Vec<usize> = model.joints.iter().map(|m| m.joint).collect();
+    let inputs: Vec<Vec<(String, usize)>> =
+        model.joints.iter().map(|m| spec.inputs(m.joint)).collect();
+    let data_cols: Vec<Vec<Option<&[f64]>>> = inputs
+        .iter()
+        .map(|inp| inp.iter().map(|(c, _)| table.f64(c)).collect())
+        .collect();
+    for (k, inp) in inputs.iter().enumerate() {
+        for (i, (c, _)) in inp.iter().enumerate() {
+            if data_cols[k][i].is_none() && !c.starts_with("q_") && !c.starts_with("dq_") {
+                return Err(format!("the model needs column `{c}`"));
+            }
+        }
+    }
+    let value = |qhat: &Vec<Vec<f64>>, col: &str, data: Option<&[f64]>, r: usize| -> f64 {
+        if let Some(j) = col.strip_prefix("q_").and_then(|s| s.parse::<usize>().ok()) {
+            if predicted.contains(&j) {
+                return qhat[j][r];
+            }
+        }
+        if let Some(j) = col
+            .strip_prefix("dq_")
+            .and_then(|s| s.parse::<usize>().ok())
+        {
+            if predicted.contains(&j) && r > 0 {
+                return (qhat[j][r] - qhat[j][r - 1]) / dt;
+            }
+        }
+        data.map_or(f64::NAN, |c| c[r])
+    };
+    for r in start..=end {
+        let mut next = Vec::with_capacity(model.joints.len());
+        for (k, jm) in model.joints.iter().enumerate() {
+            let mut x: Vec<f64> = inputs[k]
+                .iter()
+                .zip(&data_cols[k])
+                .map(|((c, l), data)| value(&qhat, c, *data, r - l))
+                .collect();
+            normalise(&mut x, &jm.x_mean, &jm.x_std);
+            next.push(jm.gp.predict_mean(&x, 1)[0]);
+        }
+        for (k, jm) in model.joints.iter().enumerate() {
+            qhat[jm.joint][r + 1] = qhat[jm.joint][r] + next[k];
+        }
+    }
+    let mut scores = Vec::new();
+    for jm in &model.joints {
+        let truth_name = format!("q_{}{truth_suffix}", jm.joint);
+        let truth = table
+            .f64(&truth_name)
+            .ok_or_else(|| format!("the evaluation needs column `{truth_name}`"))?;
+        let span = start + 1..end + 2;
+        let err: Vec<f64> = span.clone().map(|r| qhat[jm.joint][r] - truth[r]).collect();
+        let used = &truth[span.clone()];
+        let range = used.iter().cloned().fold(f64::MIN, f64::max)
+            - used.iter().cloned().fold(f64::MAX, f64::min);
+        let (nr, rmse) = nrmse(&err, range);
+        let first_bad = err.iter().position(|e| e.abs() > threshold);
+        let horizon = match first_bad {
+            Some(i) => t[start + 1 + i] - t[start],
+            None => t[end + 1] - t[start],
+        };
+        scores.push(JointScore {
+            joint: jm.joint,
+            truth: truth_name,
+            rows: err.len(),
+            nrmse: nr,
+            rmse,
+            mean_std: None,
+            horizon_s: Some(horizon),
+        });
+    }
+    for (j, q) in qhat.iter_mut().enumerate() {
+        if predicted.contains(&j) {
+            for v in q.iter_mut().take(start + 1) {
+                *v = f64::NAN;
+            }
+        }
+    }
+    Ok((scores, qhat))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nrmse_is_rmse_over_range() {
+        let (n, r) = nrmse(&[3.0, -4.0], 10.0);
+        assert!((r - (12.5f64).sqrt()).abs() < 1e-12);
+        assert!((n - r / 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn model_file_round_trip_keeps_predictions() {
+        use crate::control::{run, Driver, Excitation};
+        use crate::plant::{PlantConfig, SimArm};
+        let cfg = PlantConfig::preset("ideal").unwrap();
+        let mut arm = SimArm::new(&cfg, 1);
+        let mut drv = Driver::OpenLoop(Excitation::new("slow", 5.0, 1).unwrap());
+        let table = run(&mut arm, &mut drv, 500, |_| {});
+        let spec = FitSpec {
+            features: FeatureSpec::parse("s2").unwrap(),
+            target_suffix: String::new(),
+            joints: vec![0, 2],
+            selection: Selection::Kmeans,
+            points: 30,
+            seed: 4,
+            gp: FitOptions::default(),
+        };
+        let m = DynamicsModel::fit(&table, &spec).unwrap();
+        let back = DynamicsModel::from_json(&m.to_json()).unwrap();
+        let a = one_step(&m, &table, "").unwrap();
+        let b = one_step(&back, &table, "").unwrap();
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.nrmse.to_bits(), y.nrmse.to_bits());
+            assert_eq!(x.mean_std.unwrap().to_bits(), y.mean_std.unwrap().to_bits());
+        }
+        assert_eq!(back.joints[1].train_rows, m.joints[1].train_rows);
+        assert_eq!(back.to_json(), m.to_json());
+    }
+
+    #[test]
+    fn model_file_checks_format_and_version() {
+        assert!(DynamicsModel::from_json("{}")
+            .unwrap_err()
+            .contains("not a pam model"));
+        let e = DynamicsModel::from_json("{\"format\":\"pam-model\",\"version\":9}").unwrap_err();
+        assert!(e.contains("version 9"), "{e}");
+        assert!(DynamicsModel::from_json("[1, 2")
+            .unwrap_err()
+            .contains("not a JSON"));
+    }
+}

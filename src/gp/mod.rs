@@ -1,0 +1,586 @@
+//! Exact Gaussian-process regression (thesis 2.3.3, 3.2): kernels, marginal-likelihood fit,
+//! predictions. Reused by the dynamics models, BO and VRC.
+//!
+//! - Kernels: squared exponential ARD (Eq. 3.8) and Matérn 5/2 ARD (Eq. 2.11), signal
+//!   variance times correlation plus white noise ([`Kernel`], [`kernel`]).
+//! - Posterior (Eqs. 2.8-2.10, 3.9): mean `k_*^T alpha`, `alpha = (K + sn2 I)^-1 y`, and
+//!   variance `k_** - k_*^T (K + sn2 I)^-1 k_*` through the Cholesky factor (faer).
+//! - Hyperparameters (log lengthscales, log signal variance, log noise variance) maximise
+//!   the log marginal likelihood ([`log_marginal_likelihood`], analytic gradient) by a
+//!   bounded L-BFGS in log space ([`lbfgsb`]) from the initial values and then from
+//!   `restarts` points drawn log-uniformly within the bounds, keeping the best.
+//!
+//! The reference semantics are scikit-learn's `GaussianProcessRegressor(kernel =
+//! ConstantKernel(1, (1e-5, 1e5)) * RBF(ones(D), (1e-5, 1e5)) + WhiteKernel(1, (1e-5, 1e5)),
+//! normalize_y = True, n_restarts_optimizer = R)`: targets are standardised (mean, population
+//! standard deviation) before fitting and predictions are mapped back; [`Gp::lml`] is the
+//! likelihood of the standardised targets, as sklearn's `log_marginal_likelihood_value_`.
+//! Unlike sklearn's `predict(return_std=True)`, whose white-noise kernel adds the noise
+//! variance to every prediction, [`Gp::predict`] returns the variance of the latent `f`;
+//! add [`Gp::noise_var`] for the variance of a new observation. Inputs are used as given:
+//! the caller standardises them.
+//!
+//! If the covariance at the chosen hyperparameters is not numerically positive definite,
+//! jitter of 1e-10, 1e-9, ... up to 1e-4 times the mean diagonal is added until the
+//! Cholesky factorisation succeeds, and a warning is recorded in [`Gp::warnings`].
+
+// The kernels take the data, hyperparameters and output buffers explicitly (no hidden
+// state in the inner loops), and comparisons written `!(lo <= hi)` also reject NaN.
+#![allow(
+    clippy::too_many_arguments,
+    clippy::type_complexity,
+    clippy::neg_cmp_op_on_partial_ord,
+    clippy::neg_multiply
+)]
+
+pub mod kernel;
+pub mod lbfgsb;
+mod lml;
+
+#[cfg(test)]
+mod tests;
+
+use serde::{Deserialize, Serialize};
+
+pub use kernel::Kernel;
+
+use crate::rng::Rng;
+use lml::{available_threads, evaluate, Workspace};
+
+/// Errors of fitting, loading and evaluating a GP.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum GpError {
+    #[error("GP data: {0}")]
+    Shape(String),
+    #[error("GP data: {0}")]
+    NonFinite(String),
+    #[error("the GP covariance matrix is not positive definite")]
+    NotPositiveDefinite,
+    #[error(
+        "the GP covariance matrix is not positive definite even with jitter {0:.0e} on its \
+         diagonal (duplicate inputs with tiny noise, or extreme hyperparameters)"
+    )]
+    IllConditioned(f64),
+    #[error("no optimiser start could evaluate the marginal likelihood: {0}")]
+    NoStart(String),
+}
+
+/// Hyperparameters in natural-log space: lengthscales `l_d`, signal variance `sigma_f^2`,
+/// noise variance `sigma_n^2` (of the standardised targets).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Hyper {
+    pub log_lengthscale: Vec<f64>,
+    pub log_signal_var: f64,
+    pub log_noise_var: f64,
+}
+
+impl Hyper {
+    /// scikit-learn's initial values: all lengthscales, signal and noise variance 1.
+    pub fn ones(d: usize) -> Self {
+        Hyper {
+            log_lengthscale: vec![0.0; d],
+            log_signal_var: 0.0,
+            log_noise_var: 0.0,
+        }
+    }
+
+    /// The optimiser's vector: log lengthscales, log signal variance, log noise variance.
+    pub fn to_vec(&self) -> Vec<f64> {
+        let mut v = self.log_lengthscale.clone();
+        v.push(self.log_signal_var);
+        v.push(self.log_noise_var);
+        v
+    }
+
+    /// Inverse of [`Hyper::to_vec`].
+    pub fn from_slice(v: &[f64]) -> Self {
+        let d = v.len() - 2;
+        Hyper {
+            log_lengthscale: v[..d].to_vec(),
+            log_signal_var: v[d],
+            log_noise_var: v[d + 1],
+        }
+    }
+}
+
+/// Box bounds on the hyperparameters, `(lo, hi)` in natural-log space.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bounds {
+    pub log_lengthscale: (f64, f64),
+    pub log_signal_var: (f64, f64),
+    pub log_noise_var: (f64, f64),
+}
+
+impl Default for Bounds {
+    /// scikit-learn's defaults: every hyperparameter in [1e-5, 1e5].
+    fn default() -> Self {
+        let b = (1e-5f64.ln(), 1e5f64.ln());
+        Bounds {
+            log_lengthscale: b,
+            log_signal_var: b,
+            log_noise_var: b,
+        }
+    }
+}
+
+impl Bounds {
+    fn vectors(&self, d: usize) -> (Vec<f64>, Vec<f64>) {
+        let mut lo = vec![self.log_lengthscale.0; d];
+        let mut hi = vec![self.log_lengthscale.1; d];
+        lo.push(self.log_signal_var.0);
+        hi.push(self.log_signal_var.1);
+        lo.push(self.log_noise_var.0);
+        hi.push(self.log_noise_var.1);
+        (lo, hi)
+    }
+}
+
+/// How to fit: kernel, optimiser starts and limits, bounds, initial hyperparameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FitOptions {
+    pub kernel: Kernel,
+    /// Extra optimiser starts after the one from `initial` (sklearn's
+    /// `n_restarts_optimizer`), drawn log-uniformly within the bounds from `seed`.
+    pub restarts: usize,
+    pub seed: u64,
+    /// L-BFGS iterations per start (scipy's default 15000).
+    pub max_iter: usize,
+    pub bounds: Bounds,
+    /// The first start; `None` is all ones (sklearn's default).
+    pub initial: Option<Hyper>,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            kernel: Kernel::SquaredExp,
+            restarts: 0,
+            seed: 0,
+            max_iter: 15_000,
+            bounds: Bounds::default(),
+            initial: None,
+        }
+    }
+}
+
+/// What one optimiser start reached.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StartResult {
+    pub start: Hyper,
+    pub hyper: Hyper,
+    /// Log marginal likelihood reached (`-inf` if the start could not be evaluated).
+    pub lml: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+}
+
+/// A GP conditioned on its training data. Serialises as kernel, hyperparameters and data;
+/// loading refactorises the covariance (same result, no optimisation).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(try_from = "GpFile", into = "GpFile")]
+pub struct Gp {
+    pub kernel: Kernel,
+    pub hyper: Hyper,
+    /// Training inputs, n x d row-major.
+    pub x: Vec<f64>,
+    pub n: usize,
+    pub d: usize,
+    /// Training targets as given.
+    pub y: Vec<f64>,
+    /// Target standardisation (sklearn's `normalize_y`).
+    pub y_mean: f64,
+    pub y_std: f64,
+    /// `(K + sn2 I)^-1 y_normalised`.
+    pub alpha: Vec<f64>,
+    /// Lower Cholesky factor of `K + (sn2 + jitter) I`, n x n column-major (lower triangle).
+    chol: Vec<f64>,
+    /// Log marginal likelihood of the standardised targets at `hyper`.
+    pub lml: f64,
+    /// Jitter added to the diagonal (0 unless the covariance was ill-conditioned).
+    pub jitter: f64,
+    pub warnings: Vec<String>,
+    /// Per optimiser start, in order (empty for [`Gp::with_hyper`]).
+    pub starts: Vec<StartResult>,
+}
+
+/// The serialised form of [`Gp`].
+#[derive(Serialize, Deserialize)]
+struct GpFile {
+    kernel: Kernel,
+    hyper: Hyper,
+    n: usize,
+    d: usize,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    lml: f64,
+    #[serde(default)]
+    warnings: Vec<String>,
+    #[serde(default)]
+    starts: Vec<StartResult>,
+}
+
+impl From<Gp> for GpFile {
+    fn from(g: Gp) -> Self {
+        GpFile {
+            kernel: g.kernel,
+            hyper: g.hyper,
+            n: g.n,
+            d: g.d,
+            x: g.x,
+            y: g.y,
+            lml: g.lml,
+            warnings: g.warnings,
+            starts: g.starts,
+        }
+    }
+}
+
+impl TryFrom<GpFile> for Gp {
+    type Error = GpError;
+    fn try_from(f: GpFile) -> Result<Self, GpError> {
+        let mut g = Gp::with_hyper(&f.x, f.n, f.d, &f.y, f.kernel, &f.hyper)?;
+        g.warnings = f.warnings;
+        g.starts = f.starts;
+        Ok(g)
+    }
+}
+
+fn check_data(x: &[f64], n: usize, d: usize, y: &[f64]) -> Result<(), GpError> {
+    if n == 0 || d == 0 {
+        return Err(GpError::Shape(format!(
+            "need at least one point and one input dimension (got n = {n}, d = {d})"
+        )));
+    }
+    if x.len() != n * d || y.len() != n {
+        return Err(GpError::Shape(format!(
+            "{} input values and {} targets for n = {n}, d = {d}",
+            x.len(),
+            y.len()
+        )));
+    }
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(GpError::NonFinite(format!(
+            "input {i} (row {}) is {}",
+            i / d,
+            x[i]
+        )));
+    }
+    if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+        return Err(GpError::NonFinite(format!("target {i} is {}", y[i])));
+    }
+    Ok(())
+}
+
+fn check_hyper(h: &Hyper, d: usize) -> Result<(), GpError> {
+    if h.log_lengthscale.len() != d {
+        return Err(GpError::Shape(format!(
+            "{} lengthscales for {d} input dimensions",
+            h.log_lengthscale.len()
+        )));
+    }
+    if !h.to_vec().iter().all(|v| v.is_finite()) {
+        return Err(GpError::NonFinite(format!("hyperparameters {h:?}")));
+    }
+    Ok(())
+}
+
+/// Mean and population standard deviation (1 if zero), as sklearn's `normalize_y`.
+fn standardise(y: &[f64]) -> (Vec<f64>, f64, f64) {
+    let n = y.len() as f64;
+    let mean = y.iter().sum::<f64>() / n;
+    let var = y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
+    let std = if var.sqrt() > 0.0 { var.sqrt() } else { 1.0 };
+    (y.iter().map(|v| (v - mean) / std).collect(), mean, std)
+}
+
+/// Log marginal likelihood of targets `y` (used as given: standardise them first for
+/// sklearn's `normalize_y` semantics) and its gradient with respect to
+/// [`Hyper::to_vec`] (log lengthscales, log signal variance, log noise variance). No
+/// jitter: a covariance that is not positive definite is an error.
+pub fn log_marginal_likelihood(
+    x: &[f64],
+    n: usize,
+    d: usize,
+    y: &[f64],
+    kernel: Kernel,
+    hyper: &Hyper,
+) -> Result<(f64, Vec<f64>), GpError> {
+    check_data(x, n, d, y)?;
+    check_hyper(hyper, d)?;
+    let mut ws = Workspace::new(n, available_threads());
+    let (lml, g, _) = evaluate(&mut ws, x, n, d, y, kernel, hyper, 0.0, true)?;
+    Ok((lml, g))
+}
+
+/// Jitter levels tried when the factorisation fails, relative to the mean diagonal.
+const JITTER_LADDER: [f64; 7] = [1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4];
+
+/// Test points per block in prediction: bounds the n x block cross-covariance buffer.
+const PREDICT_BLOCK: usize = 256;
+
+impl Gp {
+    /// Fit hyperparameters by maximising the log marginal likelihood, then condition.
+    pub fn fit(x: &[f64], n: usize, d: usize, y: &[f64], opts: &FitOptions) -> Result<Gp, GpError> {
+        check_data(x, n, d, y)?;
+        let (lo, hi) = opts.bounds.vectors(d);
+        if (0..d + 2).any(|i| !(lo[i] <= hi[i]) || !lo[i].is_finite() || !hi[i].is_finite()) {
+            return Err(GpError::Shape(format!(
+                "hyperparameter bounds must be finite with lo <= hi: {:?}",
+                opts.bounds
+            )));
+        }
+        let initial = opts.initial.clone().unwrap_or_else(|| Hyper::ones(d));
+        check_hyper(&initial, d)?;
+        let (yn, _, _) = standardise(y);
+        // The starts: the initial values, then `restarts` log-uniform draws from one
+        // stream, so that R restarts are the first R of R + 1.
+        let mut rng = Rng::new(opts.seed);
+        let mut starts = vec![initial.to_vec()];
+        for _ in 0..opts.restarts {
+            starts.push(
+                (0..d + 2)
+                    .map(|i| lo[i] + (hi[i] - lo[i]) * rng.uniform())
+                    .collect(),
+            );
+        }
+        let lopts = lbfgsb::Options {
+            max_iter: opts.max_iter,
+            ..lbfgsb::Options::default()
+        };
+        // Starts run side by side, one per thread, each with its own buffers; when starts
+        // finish and the queue is empty, the remaining ones take over the idle threads for
+        // their evaluations. Every evaluation gives the same bits whatever its number of
+        // threads, so results do not depend on the schedule.
+        let hw = available_threads();
+        let workers = hw.min(starts.len()).max(1);
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let active = std::sync::atomic::AtomicUsize::new(workers);
+        let run_worker = || {
+            use std::sync::atomic::Ordering::Relaxed;
+            let mut ws = Workspace::new(n, 1);
+            let mut done = Vec::new();
+            loop {
+                let k = next.fetch_add(1, Relaxed);
+                let Some(s) = starts.get(k) else { break };
+                let out = lbfgsb::minimize(
+                    |theta| {
+                        ws.set_threads(hw / active.load(Relaxed).max(1));
+                        let h = Hyper::from_slice(theta);
+                        match evaluate(&mut ws, x, n, d, &yn, opts.kernel, &h, 0.0, true) {
+                            Ok((l, g, _)) => (-l, g.iter().map(|v| -v).collect()),
+                            Err(_) => (f64::NAN, Vec::new()),
+                        }
+                    },
+                    s,
+                    &lo,
+                    &hi,
+                    &lopts,
+                );
+                done.push((k, out));
+            }
+            active.fetch_sub(1, Relaxed);
+            done
+        };
+        let mut outcomes: Vec<(usize, lbfgsb::Outcome)> = if workers == 1 {
+            run_worker()
+        } else {
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = (0..workers).map(|_| scope.spawn(run_worker)).collect();
+                handles
+                    .into_iter()
+                    .flat_map(|h| h.join().expect("GP optimiser thread panicked"))
+                    .collect()
+            })
+        };
+        outcomes.sort_by_key(|(k, _)| *k);
+        let mut results = Vec::with_capacity(starts.len());
+        let mut warnings = Vec::new();
+        for ((k, out), s) in outcomes.into_iter().zip(&starts) {
+            let failed = out.status == lbfgsb::Status::StartFailed;
+            if failed {
+                warnings.push(format!(
+                    "optimiser start {k} skipped: the covariance at {:?} is not positive \
+                     definite",
+                    Hyper::from_slice(s)
+                ));
+            }
+            results.push(StartResult {
+                start: Hyper::from_slice(s),
+                hyper: Hyper::from_slice(&out.x),
+                lml: if failed { f64::NEG_INFINITY } else { -out.f },
+                iterations: out.iterations,
+                evaluations: out.evaluations,
+            });
+        }
+        // Best start; ties go to the earlier one.
+        let best = results
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.lml.is_finite())
+            .fold(None::<(usize, f64)>, |acc, (i, r)| match acc {
+                Some((_, l)) if l >= r.lml => acc,
+                _ => Some((i, r.lml)),
+            });
+        let Some((best, _)) = best else {
+            return Err(GpError::NoStart(warnings.join("; ")));
+        };
+        let mut gp = Gp::with_hyper(x, n, d, y, opts.kernel, &results[best].hyper)?;
+        warnings.append(&mut gp.warnings);
+        gp.warnings = warnings;
+        gp.starts = results;
+        Ok(gp)
+    }
+
+    /// Condition on the data at given hyperparameters (no optimisation), escalating jitter
+    /// if the covariance is numerically singular.
+    pub fn with_hyper(
+        x: &[f64],
+        n: usize,
+        d: usize,
+        y: &[f64],
+        kernel: Kernel,
+        hyper: &Hyper,
+    ) -> Result<Gp, GpError> {
+        check_data(x, n, d, y)?;
+        check_hyper(hyper, d)?;
+        let (yn, y_mean, y_std) = standardise(y);
+        let mut ws = Workspace::new(n, available_threads());
+        let mean_diag = hyper.log_signal_var.exp() + hyper.log_noise_var.exp();
+        let mut warnings = Vec::new();
+        let mut jitter = 0.0;
+        let mut ladder = JITTER_LADDER.iter();
+        let (lml, _, alpha) = loop {
+            match evaluate(&mut ws, x, n, d, &yn, kernel, hyper, jitter, false) {
+                Ok(r) => break r,
+                Err(_) => match ladder.next() {
+                    Some(rel) => jitter = rel * mean_diag,
+                    None => return Err(GpError::IllConditioned(jitter)),
+                },
+            }
+        };
+        if jitter > 0.0 {
+            warnings.push(format!(
+                "added jitter {jitter:.0e} to the kernel diagonal: the covariance was \
+                 ill-conditioned"
+            ));
+        }
+        Ok(Gp {
+            kernel,
+            hyper: hyper.clone(),
+            x: x.to_vec(),
+            n,
+            d,
+            y: y.to_vec(),
+            y_mean,
+            y_std,
+            alpha,
+            chol: std::mem::take(&mut ws.a),
+            lml,
+            jitter,
+            warnings,
+            starts: Vec::new(),
+        })
+    }
+
+    /// Lengthscales (input units).
+    pub fn lengthscales(&self) -> Vec<f64> {
+        self.hyper.log_lengthscale.iter().map(|v| v.exp()).collect()
+    }
+
+    /// Signal variance in target units (`sigma_f^2 y_std^2`).
+    pub fn signal_var(&self) -> f64 {
+        self.hyper.log_signal_var.exp() * self.y_std * self.y_std
+    }
+
+    /// Noise variance in target units (`sigma_n^2 y_std^2`): add it to [`Gp::predict`]'s
+    /// variance for the predictive variance of a new noisy observation.
+    pub fn noise_var(&self) -> f64 {
+        self.hyper.log_noise_var.exp() * self.y_std * self.y_std
+    }
+
+    /// Posterior mean (Eq. 2.9) and variance of the latent function (Eq. 2.10, clipped at
+    /// 0), in target units, at `m` points `xs` (m x d row-major).
+    pub fn predict(&self, xs: &[f64], m: usize) -> (Vec<f64>, Vec<f64>) {
+        let mut mean = vec![0.0; m];
+        let mut var = vec![0.0; m];
+        self.predict_into(xs, m, &mut mean, Some(&mut var));
+        (mean, var)
+    }
+
+    /// Posterior mean only (no triangular solves).
+    pub fn predict_mean(&self, xs: &[f64], m: usize) -> Vec<f64> {
+        let mut mean = vec![0.0; m];
+        self.predict_into(xs, m, &mut mean, None);
+        mean
+    }
+
+    fn predict_into(&self, xs: &[f64], m: usize, mean: &mut [f64], var: Option<&mut [f64]>) {
+        assert_eq!(
+            xs.len(),
+            m * self.d,
+            "predict: {m} points of {} inputs",
+            self.d
+        );
+        let (n, d) = (self.n, self.d);
+        let ls = self.lengthscales();
+        let z = kernel::scaled_dim_major(&self.x, n, d, &ls);
+        let sf2 = self.hyper.log_signal_var.exp();
+        // Blocks of test points; each thread takes every T-th block and writes only its
+        // blocks' outputs, so results do not depend on the number of threads.
+        let nblocks = m.div_ceil(PREDICT_BLOCK);
+        let threads = available_threads().min(nblocks).max(1);
+        let mut mean_parts: Vec<&mut [f64]> = mean.chunks_mut(PREDICT_BLOCK).collect();
+        let mut var_parts: Vec<Option<&mut [f64]>> = match var {
+            Some(v) => v.chunks_mut(PREDICT_BLOCK).map(Some).collect(),
+            None => (0..nblocks).map(|_| None).collect(),
+        };
+        let mut jobs: Vec<Vec<(usize, &mut [f64], Option<&mut [f64]>)>> =
+            (0..threads).map(|_| Vec::new()).collect();
+        for (b, (mp, vp)) in mean_parts.drain(..).zip(var_parts.drain(..)).enumerate() {
+            jobs[b % threads].push((b, mp, vp));
+        }
+        let run = |jobs: Vec<(usize, &mut [f64], Option<&mut [f64]>)>| {
+            let mut kstar = vec![0.0; n * PREDICT_BLOCK];
+            for (b, mp, vp) in jobs {
+                let t0 = b * PREDICT_BLOCK;
+                let mb = mp.len();
+                let zs = kernel::scaled_dim_major(&xs[t0 * d..(t0 + mb) * d], mb, d, &ls);
+                let ks = &mut kstar[..n * mb];
+                kernel::cross_columns(self.kernel, &z, n, d, &zs, mb, sf2, ks);
+                for (t, out) in mp.iter_mut().enumerate() {
+                    let col = &ks[t * n..(t + 1) * n];
+                    let f: f64 = col.iter().zip(&self.alpha).map(|(a, b)| a * b).sum();
+                    *out = self.y_mean + self.y_std * f;
+                }
+                if let Some(vp) = vp {
+                    let l = faer::MatRef::from_column_major_slice(&self.chol, n, n);
+                    let rhs = faer::MatMut::from_column_major_slice_mut(ks, n, mb);
+                    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+                        l,
+                        rhs,
+                        faer::Par::Seq,
+                    );
+                    lml::clear_upper_simd_state();
+                    for (t, out) in vp.iter_mut().enumerate() {
+                        let v = &ks[t * n..(t + 1) * n];
+                        let q: f64 = v.iter().map(|a| a * a).sum();
+                        *out = (sf2 - q).max(0.0) * self.y_std * self.y_std;
+                    }
+                }
+            }
+        };
+        if threads == 1 {
+            for j in jobs {
+                run(j);
+            }
+        } else {
+            let run = &run;
+            std::thread::scope(|s| {
+                for j in jobs {
+                    s.spawn(move || run(j));
+                }
+            });
+        }
+    }
+}
