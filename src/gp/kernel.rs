@@ -32,13 +32,14 @@ pub enum Kernel {
     Matern52,
 }
 
-/// Beyond these distances the correlation is below 1e-140 and is set to exactly 0 (SE:
-/// `r^2 > 644`, Matérn: `sqrt(5) r > 335`). Such values cannot change any sum at double
-/// precision, but products of two of them are subnormal numbers, on which the
-/// factorisation runs orders of magnitude slower (met at the small lengthscales of random
-/// optimiser restarts).
-const SE_MAX_R2: f64 = 644.0;
-const MATERN_MAX_A: f64 = 335.0;
+/// Beyond these distances the correlation is below 1e-30 and is set to exactly 0 (SE:
+/// `r^2 > 138`, Matérn: `sqrt(5) r > 80`). Within the hyperparameter bounds (signal and
+/// noise variances in [1e-5, 1e5]) such entries change no likelihood or prediction beyond
+/// about 1e-13 relative, but products of a few of them are subnormal numbers, on which the
+/// factorisation and inverse run many times slower (met along the paths of random
+/// optimiser restarts: a 1.2x faster fit at N = 500 in the benchmark).
+const SE_MAX_R2: f64 = 138.0;
+const MATERN_MAX_A: f64 = 80.0;
 
 impl Kernel {
     /// The covariance at scaled squared distance `r2`, signal variance `sf2` (no noise term).
@@ -258,15 +259,16 @@ mod tests {
         let m = (1.0 + 5f64.sqrt() + 5.0 / 3.0) * (-(5f64.sqrt())).exp();
         assert!((Kernel::Matern52.eval(1.0, 1.0) - m).abs() < 1e-15);
         assert!((m - 0.523_994_108_831_820_3).abs() < 1e-12, "{m}");
-        // Far apart: exactly uncorrelated, continuous up to 1e-140 at the cut.
+        // Far apart: exactly uncorrelated, continuous up to 1e-30 at the cut.
         for kernel in [Kernel::SquaredExp, Kernel::Matern52] {
             assert_eq!(kernel.eval(1e6, 1.0), 0.0);
             assert_eq!(kernel.eval_with_slope(1e6, 1.0), (0.0, 0.0));
         }
-        assert!(Kernel::SquaredExp.eval(SE_MAX_R2, 1.0) < 1e-139);
+        assert!(Kernel::SquaredExp.eval(SE_MAX_R2, 1.0) < 1.1e-30);
+        assert_eq!(Kernel::SquaredExp.eval(SE_MAX_R2 + 1e-9, 1.0), 0.0);
         let r2 = MATERN_MAX_A * MATERN_MAX_A / 5.0;
-        assert!(Kernel::Matern52.eval(r2, 1.0) < 1e-139);
-        assert!(Kernel::Matern52.eval(r2, 1.0) > 1e-145);
+        assert!(Kernel::Matern52.eval(r2, 1.0) < 1e-30);
+        assert!(Kernel::Matern52.eval(r2, 1.0) > 1e-33);
     }
 
     #[test]

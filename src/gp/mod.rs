@@ -20,6 +20,12 @@
 //! add [`Gp::noise_var`] for the variance of a new observation. Inputs are used as given:
 //! the caller standardises them.
 //!
+//! Optimiser starts run side by side on the available cores (each with its own n x n
+//! buffers); a lone start parallelises its own evaluations from n = 640 on. Every
+//! evaluation is bitwise independent of the thread count (fixed-order reductions), so a fit
+//! is deterministic for a seed. During optimisation a covariance that is not positive
+//! definite is a failed evaluation, which the line search backtracks from.
+//!
 //! If the covariance at the chosen hyperparameters is not numerically positive definite,
 //! jitter of 1e-10, 1e-9, ... up to 1e-4 times the mean diagonal is added until the
 //! Cholesky factorisation succeeds, and a warning is recorded in [`Gp::warnings`].
