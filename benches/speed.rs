@@ -192,6 +192,10 @@ fn bench_gp() {
         );
         ours.push((n, fit_s, gp.lml, pred_s));
     }
+    if std::env::var_os("PAM_BENCH_NO_REFERENCE").is_some() {
+        println!("gp_sklearn: skipped (PAM_BENCH_NO_REFERENCE is set)");
+        return;
+    }
     let have_sklearn = std::process::Command::new("python3")
         .args(["-c", "import sklearn"])
         .output()

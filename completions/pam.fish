@@ -34,6 +34,8 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "plant" -d 'Print the plant\
 complete -c pam -n "__fish_pam_needs_command" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
 complete -c pam -n "__fish_pam_needs_command" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
 complete -c pam -n "__fish_pam_needs_command" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
+complete -c pam -n "__fish_pam_needs_command" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
+complete -c pam -n "__fish_pam_needs_command" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
 complete -c pam -n "__fish_pam_needs_command" -f -a "generate"
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
@@ -112,15 +114,51 @@ complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l free-run -d 'Also
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l model -d 'Start from this physics model file (its effects and calibrated values); --with adds effects to it' -r -F
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l free -d 'Free parameters instead of the defaults: EFFECT.PARAM, EFFECT.PARAM[i], EFFECT.scale or arm.PARAM[i] (a per-joint parameter without index frees all of its elements)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l fix -d 'Parameters to hold at their values (removed from the free set)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l horizon -d 'Rows between re-anchoring to the measurement (1 = one-step error)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l cutoff -d 'Low-pass cut-off (Hz) of the angles the anchoring velocities come from' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-iter -d 'Levenberg-Marquardt iterations at most' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l format -d 'Report on stderr as text (default) or json on stdout' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -s o -l output -d 'Model file to write (JSON); `-` or omitted writes stdout' -r -F
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l no-robust -d 'Plain least squares instead of Huber-weighted'
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -s m -l model -d 'Model file (pam calibrate or pam fit-gp)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l horizon -d 'Rows between re-anchoring for the horizon error (default: the model\'s)' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report format: text or json' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -s o -l output -d 'Write the report here instead of stdout' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write an SVG plot: measured against predicted per joint, worst windows shaded (and the ladder\'s error after each step)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the ladder\'s recalibrations' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Ladder steps at most' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Write the ladder\'s final model here' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l permutations -d 'Shifts of the null distribution per effect' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l alpha -d 'Significance level' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-score -d 'Smallest held-out fraction of residual variance an effect must explain' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l seed -d 'Seed of the null distributions' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l ladder -d 'Add significant effects one at a time, recalibrating on --train'
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s h -l help -d 'Print help'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "record" -d 'Record a time series from the simulated arm'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "generate"
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse generate help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "generate"
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

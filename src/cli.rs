@@ -33,6 +33,8 @@ pub enum Command {
     Convert(cmd::convert::Args),
     FitGp(cmd::fit_gp::Args),
     EvalNrmse(cmd::eval_nrmse::Args),
+    Calibrate(cmd::calibrate::Args),
+    Diagnose(cmd::diagnose::Args),
     #[command(hide = true)]
     Generate(cmd::generate::Args),
 }

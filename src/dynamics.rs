@@ -264,6 +264,27 @@ fn nrmse(err: &[f64], truth_range: f64) -> (f64, f64) {
     (rmse / range, rmse)
 }
 
+/// One joint's one-step predictions: joint, rows `t`, predicted change, its variance.
+pub type JointPredictions = (usize, Vec<usize>, Vec<f64>, Vec<f64>);
+
+/// Per joint, the rows `t` predicted one step ahead and the predicted change `q_{t+1} - q_t`
+/// with its variance (for residual analysis: `pam diagnose`).
+pub fn one_step_rows(
+    model: &DynamicsModel,
+    table: &Table,
+) -> Result<Vec<JointPredictions>, String> {
+    let spec = model.spec();
+    model
+        .joints
+        .iter()
+        .map(|jm| {
+            let (x, rows) = inputs_for(jm, table, &spec)?;
+            let (mean, var) = jm.gp.predict(&x, rows.len());
+            Ok((jm.joint, rows, mean, var))
+        })
+        .collect()
+}
+
 /// One-step-ahead NRMSE per joint against `truth_suffix` columns (`""` raw, `"_f"`
 /// filtered): the predicted change from each row of the test data versus the true change.
 pub fn one_step(

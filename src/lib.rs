@@ -8,7 +8,10 @@
 
 pub mod control;
 pub mod data;
+pub mod diagnose;
 pub mod dynamics;
 pub mod gp;
+pub mod physics;
 pub mod plant;
+pub mod report;
 pub mod rng;

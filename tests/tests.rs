@@ -7,6 +7,8 @@ mod common;
 mod bad_input;
 #[path = "it/cli.rs"]
 mod cli;
+#[path = "it/diagnose.rs"]
+mod diagnose;
 #[path = "it/filter.rs"]
 mod filter;
 #[path = "it/formats.rs"]

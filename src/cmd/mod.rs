@@ -1,7 +1,10 @@
 //! One module per subcommand: parse its flags, call the library, write the result.
 //! No numerics here.
 
+pub mod calibrate;
 pub mod convert;
+pub mod diagnose;
+pub mod diagnose_plot;
 pub mod eval_nrmse;
 pub mod filter;
 pub mod fit_gp;
@@ -25,6 +28,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Convert(a) => convert::run(a),
         Command::FitGp(a) => fit_gp::run(a, quiet),
         Command::EvalNrmse(a) => eval_nrmse::run(a),
+        Command::Calibrate(a) => calibrate::run(a, quiet),
+        Command::Diagnose(a) => diagnose::run(a, quiet),
         Command::Generate(a) => generate::run(a),
     }
 }

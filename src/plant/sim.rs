@@ -224,6 +224,9 @@ pub struct SimArm {
     noise: Rng,
     obs: Observation,
     substep_count: u64,
+    /// Pressures forced along a line over the current control step (start, end, substep
+    /// index), instead of the pneumatics: for predicting the mechanics from measured pressures.
+    forced: Option<([f64; N_MUSCLES], [f64; N_MUSCLES], usize)>,
 }
 
 impl SimArm {
@@ -250,6 +253,7 @@ impl SimArm {
             noise: Rng::stream(seed, 0x5e5e),
             obs: Observation::default(),
             substep_count: 0,
+            forced: None,
         };
         let settle = (1.0 / arm.par.period).round() as usize;
         for _ in 0..settle * arm.par.substeps {
@@ -264,6 +268,38 @@ impl SimArm {
 
     pub fn true_state(&self) -> &TrueState {
         &self.s
+    }
+
+    /// Re-anchor the observable state to measured values (angles, velocities, pressures),
+    /// keeping every unobserved state (braid hysteresis, rubber temperature, tendon slack,
+    /// the commands in the delay line). This is how a physics model predicts from measured
+    /// data: anchor at a row, then step with the recorded commands.
+    pub fn anchor(&mut self, q: &[f64; N_JOINTS], dq: &[f64; N_JOINTS], p: &[f64; N_MUSCLES]) {
+        self.s.q = *q;
+        self.s.dq = *dq;
+        for m in 0..N_MUSCLES {
+            self.s.p[m] = p[m].max(0.0);
+        }
+    }
+
+    /// One control step with the pressures forced to go linearly from `p0` to `p1` (measured
+    /// pressures at both ends of the step) instead of following the pneumatics; the command
+    /// still enters the delay line. Isolates the mechanics from the pneumatics.
+    pub fn step_with_pressures(
+        &mut self,
+        p_des: &[f64; N_MUSCLES],
+        p0: &[f64; N_MUSCLES],
+        p1: &[f64; N_MUSCLES],
+    ) {
+        self.forced = Some((*p0, *p1, 0));
+        self.step(p_des);
+        self.forced = None;
+    }
+
+    /// Forget the commands in the delay line: the valve sees `u` until the next `step`'s
+    /// command comes due (the history before a recording starts is unknown).
+    pub fn reset_commands(&mut self, u: &[f64; N_MUSCLES]) {
+        self.cmds = VecDeque::from([(f64::NEG_INFINITY, *u)]);
     }
 
     pub fn substep_seconds(&self) -> f64 {
@@ -302,7 +338,13 @@ impl SimArm {
 
         // Pneumatics: first-order lag (exact over the substep), valve flow-rate limit, and
         // supply cross-talk slowing every filling muscle by the total demanded inflow.
-        if par.lag_on {
+        if let Some((p0, p1, k)) = self.forced.as_mut() {
+            *k += 1;
+            let f = *k as f64 / par.substeps as f64;
+            for m in 0..N_MUSCLES {
+                s.p[m] = (p0[m] + (p1[m] - p0[m]) * f).max(0.0);
+            }
+        } else if par.lag_on {
             let mut inflow = 0.0;
             let mut step = [0.0; N_MUSCLES];
             for m in 0..N_MUSCLES {

@@ -16,10 +16,12 @@ fn help_lists_the_working_subcommands_only() {
         "convert",
         "fit-gp",
         "eval-nrmse",
+        "calibrate",
+        "diagnose",
     ] {
         assert!(help.contains(&format!("  {c} ")), "{c} in help");
     }
-    for c in ["generate", "diagnose", "tune-bo", "train-ppo"] {
+    for c in ["generate", "tune-bo", "train-ppo"] {
         assert!(!help.contains(c), "{c} is not working yet / hidden");
     }
 }

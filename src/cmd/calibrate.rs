@@ -1,0 +1,218 @@
+//! `pam calibrate`: fit the free parameters of a physics model (the plant's own equations
+//! with a chosen set of effects) to a recording.
+//!
+//! ```text
+//! pam calibrate DATA (--preset P | --plant FILE | --model M) [--with E,..] [--without E,..]
+//!               [--free P,..] [--fix P,..] [--horizon 25] [--cutoff 10] [--max-iter 40]
+//!               [--no-robust] [--format text|json] -o model.json
+//! ```
+
+use std::fmt::Write as _;
+
+use anyhow::{anyhow, bail, Context};
+
+use crate::cli::{command_line, PlantArgs};
+use crate::cmd::input_name;
+use pam::data::{read_table, write_atomic, Format};
+use pam::physics::{
+    calibrate, default_free, default_free_of, parse_free, CalibrateOptions, FreeParam,
+    PhysicsModel, Prepared,
+};
+
+/// Calibrate a physics model to measured data.
+///
+/// The model is the simulated arm's own physics with the effects you choose (a preset or
+/// plant file with --with/--without, or a previous model file with --model, e.g. to add one
+/// effect). Its free parameters (by default those of every enabled effect: pressure_lag.scale,
+/// viscous.damping[0..3], gravity.mgl[0..3], ...; see --free) are fitted by robust
+/// Levenberg-Marquardt to the angle prediction error: the model is anchored to the measured
+/// state (filtered angles and velocities, measured pressures) every --horizon rows and steps
+/// with the recorded commands; --horizon 1 fits the one-step error. Each parameter is
+/// reported with one standard deviation (Gauss-Newton covariance, inflated for autocorrelated
+/// residuals) and the model file records the fit reached (NRMSE one-step and at the horizon).
+/// Works on any recording in the time-series contract, not only the simulator's.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:
+  pam record --preset ideal --with hysteresis --excite random --duration 40 --seed 1 -o train.parquet
+  pam calibrate train.parquet --preset ideal -o model.json
+  pam diagnose test.parquet --model model.json          # names the missing effect
+  pam calibrate train.parquet --model model.json --with hysteresis -o model+hysteresis.json")]
+pub struct Args {
+    /// Recording to calibrate on; `-` or omitted reads stdin.
+    pub input: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// Start from this physics model file (its effects and calibrated values); --with adds
+    /// effects to it.
+    #[arg(long, conflicts_with_all = ["plant", "preset"])]
+    pub model: Option<std::path::PathBuf>,
+    /// Free parameters instead of the defaults: EFFECT.PARAM, EFFECT.PARAM[i], EFFECT.scale or
+    /// arm.PARAM[i] (a per-joint parameter without index frees all of its elements).
+    #[arg(long, value_delimiter = ',', value_name = "P,..")]
+    pub free: Vec<String>,
+    /// Parameters to hold at their values (removed from the free set).
+    #[arg(long, value_delimiter = ',', value_name = "P,..")]
+    pub fix: Vec<String>,
+    /// Rows between re-anchoring to the measurement (1 = one-step error).
+    #[arg(long, default_value_t = 25)]
+    pub horizon: usize,
+    /// Low-pass cut-off (Hz) of the angles the anchoring velocities come from.
+    #[arg(long, default_value_t = 10.0)]
+    pub cutoff: f64,
+    /// Levenberg-Marquardt iterations at most.
+    #[arg(long, default_value_t = 40)]
+    pub max_iter: usize,
+    /// Plain least squares instead of Huber-weighted.
+    #[arg(long)]
+    pub no_robust: bool,
+    /// Report on stderr as text (default) or json on stdout.
+    #[arg(long, default_value = "text", value_name = "text|json")]
+    pub format: String,
+    /// Model file to write (JSON); `-` or omitted writes stdout.
+    #[arg(short, long)]
+    pub output: Option<std::path::PathBuf>,
+    /// Input format (default: from the extension, else sniffed).
+    #[arg(long, value_name = "parquet|mcap|csv")]
+    pub input_format: Option<Format>,
+}
+
+/// The parameter table of a calibrated model.
+pub fn parameter_table(free: &[FreeParam]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{:<28} {:>12} {:>12}  unit", "parameter", "value", "std");
+    for f in free {
+        let _ = writeln!(
+            s,
+            "{:<28} {:>12.5} {:>12}  {}",
+            f.name(),
+            f.value,
+            f.std.map_or("-".into(), |v| format!("{v:.2e}")),
+            f.unit
+        );
+    }
+    s
+}
+
+pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
+    let name = input_name(&args.input);
+    if args.horizon == 0 {
+        bail!("--horizon must be at least 1");
+    }
+    if !["text", "json"].contains(&args.format.as_str()) {
+        bail!("--format: `{}` is neither text nor json", args.format);
+    }
+    let (mut cfg, mut free, cutoff) = match &args.model {
+        Some(path) => {
+            let p = path.display().to_string();
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("{p}: cannot read"))?;
+            let m = PhysicsModel::from_json(&text).map_err(|e| anyhow!("{p}: {e}"))?;
+            let cfg = m.config().map_err(|e| anyhow!("{p}: {e}"))?;
+            (cfg, m.free, m.cutoff_hz)
+        }
+        None => {
+            let cfg = args.plant.load()?;
+            let free = default_free(&pam::physics::model_config(&cfg));
+            (cfg, free, args.cutoff)
+        }
+    };
+    if args.model.is_some() {
+        for e in &args.plant.with {
+            cfg.set_enabled(e, true).context("--with")?;
+            free.retain(|f| &f.effect != e);
+            free.extend(default_free_of(&cfg, e));
+        }
+        for e in &args.plant.without {
+            cfg.set_enabled(e, false).context("--without")?;
+            free.retain(|f| &f.effect != e);
+        }
+    }
+    let cfg = pam::physics::model_config(&cfg);
+    if !args.free.is_empty() {
+        free = Vec::new();
+        for f in &args.free {
+            free.extend(parse_free(&cfg, f).map_err(|e| anyhow!("--free: {e}"))?);
+        }
+    }
+    for f in &args.fix {
+        let fixed = parse_free(&cfg, f).map_err(|e| anyhow!("--fix: {e}"))?;
+        free.retain(|x| !fixed.iter().any(|y| y.name() == x.name()));
+    }
+    // Every free parameter's effect must be on (a parameter of a switched-off effect has no
+    // influence and no defined uncertainty).
+    if let Some(f) = free
+        .iter()
+        .find(|f| f.effect != "arm" && !cfg.enabled(&f.effect))
+    {
+        bail!(
+            "free parameter {} belongs to effect `{}`, which the model does not include (add --with {})",
+            f.name(),
+            f.effect,
+            f.effect
+        );
+    }
+    let table = read_table(args.input.as_deref(), args.input_format)?;
+    let data = Prepared::from_table(&table, cutoff).map_err(|e| anyhow!("{name}: {e}"))?;
+    let opts = CalibrateOptions {
+        horizon: args.horizon,
+        max_iter: args.max_iter,
+        robust: !args.no_robust,
+    };
+    let bar = crate::progress::spinner(quiet, "calibrating");
+    let (fitted, report) = calibrate(&cfg, &data, &mut free, &opts, |it, cost| {
+        bar.set_message(format!("calibrating: iteration {it}, cost {cost:.4e}"));
+    })
+    .map_err(|e| anyhow!("{name}: {e}"))?;
+    bar.finish_and_clear();
+    let mut model = PhysicsModel::new(&fitted, free, cutoff, args.horizon);
+    model.fit = Some(report.clone());
+    model.data = args.input.as_ref().map(|p| p.display().to_string());
+    model.provenance.insert("command".into(), command_line());
+    model
+        .provenance
+        .insert("pam_version".into(), env!("CARGO_PKG_VERSION").into());
+    let json = model.to_json();
+    match &args.output {
+        Some(p) if p.as_os_str() != "-" => write_atomic(p, json.as_bytes())
+            .with_context(|| format!("{}: cannot write", p.display()))?,
+        _ => {
+            use std::io::Write;
+            let mut o = std::io::stdout().lock();
+            o.write_all(json.as_bytes())
+                .context("<stdout>: cannot write")?;
+        }
+    }
+    if args.format == "json" && args.output.as_ref().is_some_and(|p| p.as_os_str() != "-") {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else if !quiet {
+        let mut s = format!(
+            "calibrated {} parameters on {name} ({} rows, effects: {}) in {} iterations, {} simulations\n",
+            model.free.len(),
+            report.rows,
+            model.effects().join(", "),
+            report.iterations,
+            report.simulations
+        );
+        s += &parameter_table(&model.free);
+        let _ = writeln!(
+            s,
+            "NRMSE one-step {}\nNRMSE {}-step {}",
+            fmt4(&report.nrmse_one_step),
+            report.horizon,
+            fmt4(&report.nrmse_horizon)
+        );
+        eprint!("{s}");
+    }
+    Ok(())
+}
+
+pub fn fmt4(v: &[f64; 4]) -> String {
+    let mean = v.iter().sum::<f64>() / 4.0;
+    format!(
+        "{} (mean {mean:.4e})",
+        v.iter()
+            .map(|x| format!("{x:.4e}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    )
+}

@@ -1,0 +1,304 @@
+//! `pam diagnose`: compare a model with measurements, show where it fails, name the missing
+//! physical effect, and (with --ladder) add effects one at a time and watch the error fall.
+//!
+//! ```text
+//! pam diagnose DATA --model M [--horizon 25] [--format text|json] [-o REPORT] [--plot F.svg]
+//!              [--ladder --train TRAIN [--max-steps 4] [--save-model OUT.json]]
+//!              [--permutations 199] [--alpha 0.01] [--min-score 0.05] [--seed 0]
+//! ```
+
+use std::fmt::Write as _;
+
+use anyhow::{anyhow, bail, Context};
+
+use crate::cmd::calibrate::fmt4;
+use crate::cmd::input_name;
+use pam::data::{read_table, write_atomic, Format, N_JOINTS};
+use pam::diagnose::{diagnose, ladder, LadderStep, Model, Options, Report};
+
+/// Diagnose a model on held-out data: where it fails and which physical effect is missing.
+///
+/// The model is a physics model from pam calibrate or a GP from pam fit-gp. The report gives
+/// the NRMSE (one-step, anchored every --horizon rows, free run), the error by regime (speed,
+/// direction, rising/falling pressure, near-zero velocity, angle, co-contraction, elapsed
+/// time, cumulative pneumatic work, excitation segment), the worst one-second windows, a
+/// check of what the excitation can reveal, and the candidate effects (delay, hysteresis,
+/// friction, viscous, slack, thermal, missing-state, quantization) ranked by evidence: the
+/// held-out fraction of the one-step residual's variance that the effect's signature
+/// explains, with a p-value against a circular-shift null, an estimate of its size and the
+/// command that adds it. --ladder then adds the significant effects one at a time
+/// (recalibrating on --train), printing the held-out error after each step, and stops when
+/// the fall is no longer significant.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:
+  pam diagnose test.parquet --model model.json --plot diagnosis.svg
+  pam diagnose test.parquet --model model.json --format json | jq '.effects[0].name'
+  pam diagnose test.parquet --model model.json --ladder --train train.parquet --save-model final.json")]
+pub struct Args {
+    /// Held-out recording; `-` or omitted reads stdin.
+    pub input: Option<std::path::PathBuf>,
+    /// Model file (pam calibrate or pam fit-gp).
+    #[arg(long, short)]
+    pub model: std::path::PathBuf,
+    /// Rows between re-anchoring for the horizon error (default: the model's).
+    #[arg(long)]
+    pub horizon: Option<usize>,
+    /// Report format: text or json.
+    #[arg(long, default_value = "text", value_name = "text|json")]
+    pub format: String,
+    /// Write the report here instead of stdout.
+    #[arg(short, long)]
+    pub output: Option<std::path::PathBuf>,
+    /// Also write an SVG plot: measured against predicted per joint, worst windows shaded
+    /// (and the ladder's error after each step).
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<std::path::PathBuf>,
+    /// Add significant effects one at a time, recalibrating on --train.
+    #[arg(long, requires = "train")]
+    pub ladder: bool,
+    /// Training recording for the ladder's recalibrations.
+    #[arg(long)]
+    pub train: Option<std::path::PathBuf>,
+    /// Ladder steps at most.
+    #[arg(long, default_value_t = 4)]
+    pub max_steps: usize,
+    /// Write the ladder's final model here.
+    #[arg(long, value_name = "FILE.json", requires = "ladder")]
+    pub save_model: Option<std::path::PathBuf>,
+    /// Shifts of the null distribution per effect.
+    #[arg(long, default_value_t = 199)]
+    pub permutations: usize,
+    /// Significance level.
+    #[arg(long, default_value_t = 0.01)]
+    pub alpha: f64,
+    /// Smallest held-out fraction of residual variance an effect must explain.
+    #[arg(long, default_value_t = 0.05)]
+    pub min_score: f64,
+    /// Seed of the null distributions.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Input format (default: from the extension, else sniffed).
+    #[arg(long, value_name = "parquet|mcap|csv")]
+    pub input_format: Option<Format>,
+}
+
+fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "diagnosis of a {} model ({}) on {name}: {} rows",
+        rep.model_kind,
+        if rep.model_effects.is_empty() {
+            "learned".to_string()
+        } else {
+            rep.model_effects.join(", ")
+        },
+        rep.rows
+    );
+    let _ = writeln!(s, "\nNRMSE per joint");
+    let _ = writeln!(s, "  one-step       {}", fmt4(&rep.nrmse_one_step));
+    if rep.model_kind == "physics" {
+        let _ = writeln!(
+            s,
+            "  {:>3}-step       {}",
+            rep.horizon,
+            fmt4(&rep.nrmse_horizon)
+        );
+    }
+    let _ = writeln!(s, "  free run       {}", fmt4(&rep.nrmse_free_run));
+    let e = &rep.excitation;
+    let _ = writeln!(
+        s,
+        "\nexcitation: {:.1} s, velocity reversals {:?}, fastest {:.2} rad/s, largest command step {:.3} bar",
+        e.duration_s,
+        e.reversals,
+        e.max_speed.iter().copied().fold(0.0, f64::max),
+        e.max_command_step
+    );
+    let _ = writeln!(s, "\nwhich effect is missing (evidence: held-out variance explained, p against a circular-shift null)");
+    for (k, ef) in rep.effects.iter().enumerate() {
+        let est: Vec<String> = ef
+            .estimate
+            .iter()
+            .filter(|(k, _)| k.as_str() != "explained_fraction")
+            .map(|(k, v)| format!("{k} {v:.3}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "  {}. {:<14} score {:>6.3}  p {:<6} {}{}",
+            k + 1,
+            ef.name,
+            ef.score,
+            ef.p_value.map_or("-".into(), |p| format!("{p:.3}")),
+            if ef.significant { "SIGNIFICANT " } else { "" },
+            est.join(", ")
+        );
+        if let Some(n) = &ef.note {
+            if !ef.significant && ef.p_value.is_some() && ef.name == "missing-state" {
+                continue;
+            }
+            let _ = writeln!(s, "       {n}");
+        }
+        if ef.significant {
+            if let Some(c) = &ef.command {
+                let _ = writeln!(s, "       add it: {c}");
+            }
+        }
+    }
+    if rep.significant().is_empty() {
+        let _ = writeln!(s, "  nothing significant is missing");
+    }
+    let _ = writeln!(
+        s,
+        "\nwhere it fails (RMS of the horizon angle error by regime, rad; most contrasting first)"
+    );
+    for r in rep.regimes.iter().take(5) {
+        let _ = writeln!(s, "  {} (contrast {:.2})", r.name, r.contrast);
+        for b in &r.bins {
+            let _ = writeln!(
+                s,
+                "    {:<36} rows {:>6}  rms {}",
+                b.label,
+                b.rows,
+                b.rms
+                    .iter()
+                    .map(|x| format!("{x:.2e}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
+        }
+    }
+    let _ = writeln!(s, "\nworst windows");
+    for w in &rep.worst_windows {
+        let _ = writeln!(
+            s,
+            "  t {:>8.2} - {:>8.2} s  error {:.2}x the overall RMS, worst joint {}",
+            w.t_start, w.t_end, w.ratio, w.worst_joint
+        );
+    }
+    if !ladder.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nladder (held-out {}-step NRMSE after each step)",
+            rep.horizon
+        );
+        for st in ladder {
+            let _ = writeln!(
+                s,
+                "  {}. {:<22} mean NRMSE {:.4e}  {}{}",
+                st.step,
+                st.added
+                    .as_deref()
+                    .map_or("start".to_string(), |a| format!("+ {a}")),
+                st.mean_nrmse,
+                st.p_value.map_or(String::new(), |p| format!("p {p:.3}  ")),
+                if st.accepted { "" } else { "rejected" }
+            );
+        }
+    }
+    s
+}
+
+pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
+    let name = input_name(&args.input);
+    let mpath = args.model.display().to_string();
+    if !["text", "json"].contains(&args.format.as_str()) {
+        bail!("--format: `{}` is neither text nor json", args.format);
+    }
+    if !(args.alpha > 0.0 && args.alpha < 1.0) {
+        bail!("--alpha must lie in (0, 1)");
+    }
+    if args.permutations < 19 {
+        bail!("--permutations must be at least 19");
+    }
+    let text =
+        std::fs::read_to_string(&args.model).with_context(|| format!("{mpath}: cannot read"))?;
+    let model = Model::from_json(&text).map_err(|e| anyhow!("{mpath}: {e}"))?;
+    if args.ladder && !matches!(model, Model::Physics(_)) {
+        bail!("{mpath}: --ladder recalibrates physics models (pam calibrate); for a GP, refit with the suggested pam fit-gp command");
+    }
+    let horizon = args.horizon.unwrap_or(match &model {
+        Model::Physics(m) => m.horizon,
+        Model::Gp(_) => 1,
+    });
+    if horizon == 0 {
+        bail!("--horizon must be at least 1");
+    }
+    let opts = Options {
+        horizon,
+        permutations: args.permutations,
+        alpha: args.alpha,
+        min_score: args.min_score,
+        seed: args.seed,
+        ..Options::default()
+    };
+    let table = read_table(args.input.as_deref(), args.input_format)?;
+    let train_path = match (&args.train, &model) {
+        (Some(p), _) => Some(p.display().to_string()),
+        (None, Model::Physics(m)) => m.data.clone(),
+        (None, Model::Gp(m)) => m.provenance.get("input").cloned(),
+    };
+    let (rep, steps, final_model) = if args.ladder {
+        let train_p = args.train.as_ref().expect("clap requires --train");
+        let tname = train_p.display().to_string();
+        let train = read_table(Some(train_p), None)?;
+        let Model::Physics(pm) = &model else {
+            unreachable!()
+        };
+        let (steps, fin, reports) = ladder(
+            pm,
+            &train,
+            &table,
+            &opts,
+            &tname,
+            &mpath,
+            args.max_steps,
+            |m| {
+                if !quiet {
+                    eprintln!("{m}");
+                }
+            },
+        )
+        .map_err(|e| anyhow!("{name}: {e}"))?;
+        let first = reports
+            .into_iter()
+            .next()
+            .ok_or_else(|| anyhow!("{name}: the ladder made no diagnosis"))?;
+        (first, steps, Some(fin))
+    } else {
+        let rep = diagnose(&model, &table, &opts, train_path.as_deref(), &mpath)
+            .map_err(|e| anyhow!("{name}: {e}"))?;
+        (rep, Vec::new(), None)
+    };
+    let out = match args.format.as_str() {
+        "json" => {
+            let mut v = serde_json::to_value(&rep)?;
+            v["data"] = name.clone().into();
+            v["model"] = mpath.clone().into();
+            v["ladder"] = serde_json::to_value(&steps)?;
+            serde_json::to_string_pretty(&v)? + "\n"
+        }
+        _ => render_text(&rep, &name, &steps),
+    };
+    if let Some(p) = &args.plot {
+        let svg = crate::cmd::diagnose_plot::figure(&rep, &steps, &name).to_svg();
+        write_atomic(p, svg.as_bytes())
+            .with_context(|| format!("{}: cannot write", p.display()))?;
+    }
+    if let (Some(p), Some(m)) = (&args.save_model, &final_model) {
+        write_atomic(p, m.to_json().as_bytes())
+            .with_context(|| format!("{}: cannot write", p.display()))?;
+    }
+    let _ = N_JOINTS;
+    match &args.output {
+        Some(p) if p.as_os_str() != "-" => write_atomic(p, out.as_bytes())
+            .with_context(|| format!("{}: cannot write", p.display())),
+        _ => {
+            use std::io::Write;
+            let mut o = std::io::stdout().lock();
+            o.write_all(out.as_bytes())
+                .and_then(|()| o.flush())
+                .context("<stdout>: cannot write")
+        }
+    }
+}

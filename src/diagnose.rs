@@ -1,0 +1,1442 @@
+//! The diagnosis loop: compare a model with measurements, show where it fails, name the
+//! physical effect that is missing, add it and watch the error fall.
+//!
+//! 1. **Residuals.** A physics model (`physics`) is rolled out anchored to the measurement:
+//!    every row (one step), every `horizon` rows, and free. Its *signature residual* is the
+//!    one-step error of the joint velocity, `dq_f[t+1] - dq^[t+1]`: the missing torque of one
+//!    control step, which the angle error only shows twice integrated. A GP model (`dynamics`)
+//!    gives its one-step error of the angle change.
+//! 2. **Where it fails.** The horizon angle error by regimes a roboticist thinks in (speed,
+//!    direction, rising or falling pressure difference, near-zero velocity, angle,
+//!    co-contraction, elapsed time, cumulative pneumatic work, excitation segment), and the
+//!    worst one-second windows.
+//! 3. **Which effect is missing.** Each candidate effect of the plant that the model lacks is
+//!    switched on in the reference physics at its default strength (and at a variant), and the
+//!    change of the one-step velocity prediction it causes is its *signature feature* at the
+//!    measured states: the direction in which that effect would move the prediction. Evidence
+//!    = held-out fraction of the signature residual's variance explained by that family
+//!    (least squares per joint, two-fold cross-fitting over alternating one-second blocks),
+//!    judged against a circular-shift null (the features shifted in time by at least two
+//!    blocks against the residual, which keeps both autocorrelations). `missing-state` is the
+//!    residual's own predictability from its past beyond what the significant effects
+//!    explain; `quantization` is the encoder noise floor, reported, never "added".
+//! 4. **Ladder** (`ladder`): add the strongest significant effect, recalibrate on training
+//!    data, measure the held-out horizon NRMSE, keep the step only if the fall is significant
+//!    (paired sign-flip test over blocks), repeat.
+
+use serde::Serialize;
+
+use crate::data::{Table, N_JOINTS};
+use crate::dynamics::{one_step_rows, DynamicsModel};
+use crate::physics::{
+    calibrate, default_free_of, nrmse, rollout, rollout_mechanics, rollout_pressures,
+    CalibrateOptions, FitReport, PhysicsModel, Prepared, Rollout,
+};
+use crate::plant::PlantConfig;
+use crate::rng::Rng;
+
+/// The physical candidates, in the vocabulary of the report.
+pub const CANDIDATES: [&str; 6] = [
+    "delay",
+    "hysteresis",
+    "friction",
+    "viscous",
+    "slack",
+    "thermal",
+];
+
+/// A model to diagnose.
+pub enum Model {
+    Physics(PhysicsModel),
+    Gp(DynamicsModel),
+}
+
+impl Model {
+    /// Reads a model file of either kind (by its `format` field).
+    pub fn from_json(text: &str) -> Result<Model, String> {
+        let v: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| format!("not a model file (JSON: {e})"))?;
+        match v.get("format").and_then(|f| f.as_str()) {
+            Some(crate::physics::PHYSICS_FORMAT) => {
+                PhysicsModel::from_json(text).map(Model::Physics)
+            }
+            Some(crate::dynamics::MODEL_FORMAT) => DynamicsModel::from_json(text).map(Model::Gp),
+            Some(other) => Err(format!("unknown model format `{other}`")),
+            None => Err("not a pam model file (no `format` field)".into()),
+        }
+    }
+
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Model::Physics(_) => "physics",
+            Model::Gp(_) => "gp",
+        }
+    }
+}
+
+/// Options of a diagnosis.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Rows between re-anchoring for the horizon error (physics models).
+    pub horizon: usize,
+    /// Rows per block of the cross-fitting and the null.
+    pub block: usize,
+    pub permutations: usize,
+    pub alpha: f64,
+    /// Smallest held-out fraction of variance an effect must explain to be reported.
+    pub min_score: f64,
+    pub seed: u64,
+    /// The reference physics for the signatures of a GP model (physics models use their own).
+    pub reference: PlantConfig,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            horizon: 25,
+            block: 100,
+            permutations: 199,
+            alpha: 0.01,
+            min_score: 0.05,
+            seed: 0,
+            reference: PlantConfig::preset("ideal").expect("preset"),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Effect {
+    pub name: String,
+    /// Held-out fraction of the signature residual's variance the effect explains.
+    pub score: f64,
+    /// Circular-shift null; `None` where no test applies (quantization).
+    pub p_value: Option<f64>,
+    pub significant: bool,
+    /// Size of the effect: `scale` (times the reference strength), `delay_ms`, ...
+    pub estimate: std::collections::BTreeMap<String, f64>,
+    /// Why the data cannot reveal it (then it is not scored), or a note.
+    pub note: Option<String>,
+    /// The command that adds it.
+    pub command: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RegimeBin {
+    pub label: String,
+    pub rows: usize,
+    /// Per joint: RMS and mean of the horizon angle error (rad).
+    pub rms: [f64; N_JOINTS],
+    pub mean: [f64; N_JOINTS],
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Regime {
+    pub name: String,
+    pub bins: Vec<RegimeBin>,
+    /// Largest over joints of (largest bin RMS / smallest bin RMS).
+    pub contrast: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Window {
+    pub t_start: f64,
+    pub t_end: f64,
+    /// RMS of the horizon error in the window over the overall RMS (mean over joints).
+    pub ratio: f64,
+    pub worst_joint: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Excitation {
+    pub duration_s: f64,
+    pub reversals: [usize; N_JOINTS],
+    pub max_speed: [f64; N_JOINTS],
+    pub max_command_step: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub model_kind: String,
+    pub model_effects: Vec<String>,
+    pub rows: usize,
+    pub horizon: usize,
+    pub nrmse_one_step: [f64; N_JOINTS],
+    pub nrmse_horizon: [f64; N_JOINTS],
+    pub nrmse_free_run: [f64; N_JOINTS],
+    pub excitation: Excitation,
+    /// Ordered: significant effects by score, then the rest by score, then untestable ones.
+    pub effects: Vec<Effect>,
+    pub regimes: Vec<Regime>,
+    pub worst_windows: Vec<Window>,
+    /// Encoder resolution found in the angles (rad, per joint; 0 when not quantised).
+    pub resolution: [f64; N_JOINTS],
+    /// The one-step NRMSE the encoder's rounding alone gives (resolution / sqrt(12) / range).
+    pub noise_floor_nrmse: [f64; N_JOINTS],
+    #[serde(skip)]
+    pub series: Series,
+}
+
+/// What the plot shows.
+#[derive(Debug, Clone, Default)]
+pub struct Series {
+    pub t: Vec<f64>,
+    pub measured: Vec<[f64; N_JOINTS]>,
+    pub horizon: Vec<[f64; N_JOINTS]>,
+    pub free_run: Vec<[f64; N_JOINTS]>,
+}
+
+impl Report {
+    pub fn significant(&self) -> Vec<&Effect> {
+        self.effects.iter().filter(|e| e.significant).collect()
+    }
+}
+
+fn mean_of(v: &[f64; N_JOINTS]) -> f64 {
+    v.iter().sum::<f64>() / N_JOINTS as f64
+}
+
+/// Residual and its candidate signature families on the scored rows.
+struct Scoring {
+    rows: Vec<usize>,
+    /// Per channel (joint or muscle), the residual on `rows`.
+    y: Vec<Vec<f64>>,
+    block: usize,
+    /// Per channel, nuisance features fitted alongside every family: the directions in which
+    /// the model's own free parameters move the prediction (so that an effect only scores
+    /// what recalibrating the model could not absorb).
+    nuisance: Vec<Vec<Vec<f64>>>,
+}
+
+/// Least squares of `y` on `[1, x...]` fitted on rows with `train[i]`, the SSE on the others.
+fn heldout_sse(y: &[f64], x: &[Vec<f64>], train: &[bool]) -> f64 {
+    let k = x.len() + 1;
+    let mut a = vec![0.0; k * k];
+    let mut b = vec![0.0; k];
+    let mut row = vec![0.0; k];
+    for i in 0..y.len() {
+        if !train[i] {
+            continue;
+        }
+        row[0] = 1.0;
+        for (c, f) in x.iter().enumerate() {
+            row[c + 1] = f[i];
+        }
+        for p in 0..k {
+            b[p] += row[p] * y[i];
+            for q in 0..k {
+                a[p * k + q] += row[p] * row[q];
+            }
+        }
+    }
+    let tr: f64 = (0..k).map(|p| a[p * k + p]).sum::<f64>() / k as f64;
+    for p in 0..k {
+        a[p * k + p] += 1e-9 * tr + 1e-300;
+    }
+    let beta = solve(&a, &b, k).unwrap_or_else(|| {
+        let mut z = vec![0.0; k];
+        z[0] = b[0] / a[0].max(1e-300);
+        z
+    });
+    let mut sse = 0.0;
+    for i in 0..y.len() {
+        if train[i] {
+            continue;
+        }
+        let mut pred = beta[0];
+        for (c, f) in x.iter().enumerate() {
+            pred += beta[c + 1] * f[i];
+        }
+        sse += (y[i] - pred).powi(2);
+    }
+    sse
+}
+
+/// Gaussian elimination with partial pivoting (small systems).
+fn solve(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut m: Vec<f64> = a.to_vec();
+    let mut x = b.to_vec();
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| m[i * n + c].abs().total_cmp(&m[j * n + c].abs()))?;
+        if m[p * n + c].abs() < 1e-300 {
+            return None;
+        }
+        for k in 0..n {
+            m.swap(c * n + k, p * n + k);
+        }
+        x.swap(c, p);
+        for r in c + 1..n {
+            let f = m[r * n + c] / m[c * n + c];
+            for k in c..n {
+                m[r * n + k] -= f * m[c * n + k];
+            }
+            x[r] -= f * x[c];
+        }
+    }
+    for c in (0..n).rev() {
+        for k in c + 1..n {
+            x[c] -= m[c * n + k] * x[k];
+        }
+        x[c] /= m[c * n + c];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+impl Scoring {
+    fn folds(&self) -> (Vec<bool>, Vec<bool>) {
+        let a: Vec<bool> = (0..self.rows.len())
+            .map(|i| (i / self.block) % 2 == 0)
+            .collect();
+        let b = a.iter().map(|v| !v).collect();
+        (a, b)
+    }
+
+    /// Held-out fraction of variance explained by `family` (per joint: features on `rows`),
+    /// pooled over joints; `shift` rotates the features in time (the null).
+    fn score(&self, family: &[Vec<Vec<f64>>], shift: usize) -> f64 {
+        let (fa, fb) = self.folds();
+        let n = self.rows.len();
+        let (mut sse, mut sse0) = (0.0, 0.0);
+        for j in 0..self.y.len() {
+            let y = &self.y[j];
+            let nu: &[Vec<f64>] = self.nuisance.get(j).map_or(&[], |v| v.as_slice());
+            let x: Vec<Vec<f64>> = nu
+                .iter()
+                .cloned()
+                .chain(
+                    family[j]
+                        .iter()
+                        .map(|f| (0..n).map(|i| f[(i + shift) % n]).collect()),
+                )
+                .collect();
+            sse += heldout_sse(y, &x, &fa) + heldout_sse(y, &x, &fb);
+            sse0 += heldout_sse(y, nu, &fa) + heldout_sse(y, nu, &fb);
+        }
+        if sse0 > 0.0 {
+            1.0 - sse / sse0
+        } else {
+            0.0
+        }
+    }
+
+    /// Score and its p-value against `b` circular shifts of at least two blocks.
+    fn test(&self, family: &[Vec<Vec<f64>>], b: usize, rng: &mut Rng) -> (f64, f64) {
+        let obs = self.score(family, 0);
+        let n = self.rows.len();
+        let lo = 2 * self.block;
+        if n <= 2 * lo {
+            return (obs, 1.0);
+        }
+        let mut ge = 0;
+        for _ in 0..b {
+            let s = lo + rng.below(n - 2 * lo);
+            if self.score(family, s) >= obs {
+                ge += 1;
+            }
+        }
+        (obs, (1 + ge) as f64 / (1 + b) as f64)
+    }
+
+    /// Least-squares coefficient of the first feature per joint, weighted by its energy.
+    fn coefficient(&self, family: &[Vec<Vec<f64>>]) -> f64 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for j in 0..self.y.len() {
+            let f = &family[j][0];
+            let y = &self.y[j];
+            let (mf, my) = (
+                f.iter().sum::<f64>() / f.len() as f64,
+                y.iter().sum::<f64>() / y.len() as f64,
+            );
+            for i in 0..f.len() {
+                num += (f[i] - mf) * (y[i] - my);
+                den += (f[i] - mf).powi(2);
+            }
+        }
+        if den > 0.0 {
+            num / den
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Rows where every series is finite.
+fn scored_rows(valid: &[bool]) -> Vec<usize> {
+    (0..valid.len()).filter(|&i| valid[i]).collect()
+}
+
+/// The change an effect causes in a one-step prediction, per channel on `rows`: the joint
+/// velocities of the mechanics (pressures forced to the measured ones), or for a pneumatic
+/// effect the pressures.
+fn signature(
+    base: &PlantConfig,
+    r0: &[Vec<f64>],
+    data: &Prepared,
+    rows: &[usize],
+    pneumatic: bool,
+    edit: impl Fn(&mut PlantConfig),
+) -> Vec<Vec<f64>> {
+    let mut c = base.clone();
+    edit(&mut c);
+    let r = predict_channels(&c, data, rows, pneumatic);
+    r.iter()
+        .zip(r0)
+        .map(|(a, b)| {
+            let mut d: Vec<f64> = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| if (x - y).is_finite() { x - y } else { 0.0 })
+                .collect();
+            if !pneumatic {
+                winsorize(&mut d);
+            }
+            d
+        })
+        .collect()
+}
+
+/// Per channel, the change of the one-step prediction when each free parameter moves by 5%
+/// of its typical size (columns without any effect dropped).
+fn nuisance(
+    base: &PlantConfig,
+    free: &[crate::physics::FreeParam],
+    data: &Prepared,
+    rows: &[usize],
+    pneumatic: bool,
+    r0: &[Vec<f64>],
+) -> Vec<Vec<Vec<f64>>> {
+    let mut out: Vec<Vec<Vec<f64>>> = vec![Vec::new(); r0.len()];
+    for fp in free {
+        let v = crate::physics::get_param(base, fp);
+        let step = 0.05 * v.abs().max(1e-3 * (fp.max - fp.min)).max(1e-9);
+        let v2 = if v + step <= fp.max {
+            v + step
+        } else {
+            v - step
+        };
+        let mut c = base.clone();
+        crate::physics::set_param(&mut c, fp, v2);
+        if c.validate().is_err() {
+            continue;
+        }
+        let r = predict_channels(&c, data, rows, pneumatic);
+        for (ch, (a, b)) in r.iter().zip(r0).enumerate() {
+            let mut d: Vec<f64> = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| if (x - y).is_finite() { x - y } else { 0.0 })
+                .collect();
+            if !pneumatic {
+                winsorize(&mut d);
+            }
+            if d.iter().any(|x| x.abs() > 1e-12) {
+                out[ch].push(d);
+            }
+        }
+    }
+    out
+}
+
+/// Clips a series to its 0.5% and 99.5% quantiles: stick-slip friction makes sensitivities
+/// and residuals spike at a few rows, which would otherwise dominate the least squares.
+fn winsorize(v: &mut [f64]) {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.len() < 200 {
+        return;
+    }
+    s.sort_by(|a, b| a.total_cmp(b));
+    let (lo, hi) = (s[s.len() / 200], s[s.len() - 1 - s.len() / 200]);
+    for x in v.iter_mut() {
+        *x = x.clamp(lo, hi);
+    }
+}
+
+/// One-step predictions per channel on `rows`: joint velocities of the mechanics, or
+/// pressures of the pneumatics.
+fn predict_channels(
+    c: &PlantConfig,
+    data: &Prepared,
+    rows: &[usize],
+    pneumatic: bool,
+) -> Vec<Vec<f64>> {
+    if pneumatic {
+        let (p, _) = rollout_pressures(c, data);
+        (0..crate::data::N_MUSCLES)
+            .map(|m| rows.iter().map(|&i| p[i][m]).collect())
+            .collect()
+    } else {
+        let r = rollout_mechanics(c, data);
+        (0..N_JOINTS)
+            .map(|j| rows.iter().map(|&i| r.dq[i][j]).collect())
+            .collect()
+    }
+}
+
+fn enable(c: &mut PlantConfig, e: &str) {
+    c.effects.get_mut(e).expect("known effect").enabled = true;
+    c.effects.get_mut(e).expect("known effect").scale = 1.0;
+}
+
+fn set(c: &mut PlantConfig, e: &str, p: &str, f: impl Fn(f64) -> f64) {
+    for v in c.effects.get_mut(e).unwrap().params.get_mut(p).unwrap() {
+        *v = f(*v);
+    }
+}
+
+/// Encoder resolution of one angle series: the smallest common step, if the values sit on
+/// its grid (0 when they do not).
+fn resolution(q: &[f64]) -> f64 {
+    let mut d: Vec<f64> = q
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .filter(|&x| x > 1e-12)
+        .collect();
+    if d.len() < 20 {
+        return 0.0;
+    }
+    d.sort_by(|a, b| a.total_cmp(b));
+    let small = d[d.len() / 100];
+    let step = {
+        let near: Vec<f64> = d.iter().copied().filter(|&x| x < 1.5 * small).collect();
+        near[near.len() / 2]
+    };
+    let on_grid = q
+        .iter()
+        .filter(|&&x| ((x / step) - (x / step).round()).abs() < 0.02)
+        .count();
+    if on_grid as f64 >= 0.98 * q.len() as f64 {
+        step
+    } else {
+        0.0
+    }
+}
+
+/// Zero-crossings of a velocity with at least `thr` on either side.
+fn reversals(v: &[f64], thr: f64) -> usize {
+    let mut last = 0.0f64;
+    let mut n = 0;
+    for &x in v {
+        if x.abs() < thr {
+            continue;
+        }
+        if last != 0.0 && x.signum() != last.signum() {
+            n += 1;
+        }
+        last = x;
+    }
+    n
+}
+
+fn quantile_edges(v: &[f64], k: usize) -> Vec<f64> {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    s.sort_by(|a, b| a.total_cmp(b));
+    if s.is_empty() {
+        return vec![];
+    }
+    (1..k).map(|i| s[i * s.len() / k]).collect()
+}
+
+fn regime(
+    name: &str,
+    labels: &[String],
+    bin_of: &[Option<usize>],
+    err: &[[f64; N_JOINTS]],
+) -> Regime {
+    let nb = labels.len();
+    let mut sum2 = vec![[0.0; N_JOINTS]; nb];
+    let mut sum = vec![[0.0; N_JOINTS]; nb];
+    let mut cnt = vec![0usize; nb];
+    for (i, b) in bin_of.iter().enumerate() {
+        let Some(b) = *b else { continue };
+        if err[i].iter().any(|e| !e.is_finite()) {
+            continue;
+        }
+        cnt[b] += 1;
+        for j in 0..N_JOINTS {
+            sum2[b][j] += err[i][j] * err[i][j];
+            sum[b][j] += err[i][j];
+        }
+    }
+    let bins: Vec<RegimeBin> = (0..nb)
+        .map(|b| {
+            let c = cnt[b].max(1) as f64;
+            RegimeBin {
+                label: labels[b].clone(),
+                rows: cnt[b],
+                rms: std::array::from_fn(|j| (sum2[b][j] / c).sqrt()),
+                mean: std::array::from_fn(|j| sum[b][j] / c),
+            }
+        })
+        .collect();
+    let contrast = (0..N_JOINTS)
+        .map(|j| {
+            let vals: Vec<f64> = bins
+                .iter()
+                .filter(|b| b.rows >= 20)
+                .map(|b| b.rms[j])
+                .collect();
+            let hi = vals.iter().copied().fold(0.0, f64::max);
+            let lo = vals.iter().copied().fold(f64::MAX, f64::min);
+            if lo > 0.0 && lo < f64::MAX {
+                hi / lo
+            } else {
+                1.0
+            }
+        })
+        .fold(1.0, f64::max);
+    Regime {
+        name: name.into(),
+        bins,
+        contrast,
+    }
+}
+
+fn regimes(table: &Table, data: &Prepared, err: &[[f64; N_JOINTS]]) -> Vec<Regime> {
+    let n = data.n;
+    let mut out = Vec::new();
+    let per_joint_bins = |name: &str, value: &dyn Fn(usize, usize) -> f64, k: usize| {
+        // Binned on joint 0..3 values pooled: one regime per joint quantity would be 4x the
+        // text; bin by the quantity of the joint with the largest error instead.
+        let j = (0..N_JOINTS)
+            .max_by(|&a, &b| {
+                let ea: f64 = err
+                    .iter()
+                    .map(|e| e[a] * e[a])
+                    .filter(|x| x.is_finite())
+                    .sum();
+                let eb: f64 = err
+                    .iter()
+                    .map(|e| e[b] * e[b])
+                    .filter(|x| x.is_finite())
+                    .sum();
+                ea.total_cmp(&eb)
+            })
+            .unwrap_or(0);
+        let v: Vec<f64> = (0..n).map(|i| value(i, j)).collect();
+        let edges = quantile_edges(&v, k);
+        let bin_of: Vec<Option<usize>> = v
+            .iter()
+            .map(|x| {
+                x.is_finite()
+                    .then(|| edges.iter().filter(|&&e| *x >= e).count())
+            })
+            .collect();
+        let mut labels = Vec::new();
+        for b in 0..k {
+            let lo = if b == 0 {
+                f64::NEG_INFINITY
+            } else {
+                edges[b - 1]
+            };
+            let hi = if b + 1 == k { f64::INFINITY } else { edges[b] };
+            labels.push(format!("joint {j}: [{lo:.3}, {hi:.3})"));
+        }
+        regime(name, &labels, &bin_of, err)
+    };
+    out.push(per_joint_bins(
+        "speed |dq| (rad/s)",
+        &|i, j| data.dqf[i][j].abs(),
+        4,
+    ));
+    out.push(per_joint_bins(
+        "joint angle q (rad)",
+        &|i, j| data.qf[i][j],
+        4,
+    ));
+    out.push(per_joint_bins(
+        "co-contraction (p_a + p_b) / 2 (bar)",
+        &|i, j| 0.5 * (data.p[i][2 * j] + data.p[i][2 * j + 1]),
+        3,
+    ));
+    out.push(per_joint_bins(
+        "elapsed time t (s)",
+        &|i, _| data.t[i] - data.t[0],
+        4,
+    ));
+    // Cumulative pneumatic work proxy: sum of (p_a + p_b) |dq| dt over all joints (bar rad).
+    let mut work = vec![0.0; n];
+    for i in 1..n {
+        let w: f64 = (0..N_JOINTS)
+            .map(|j| {
+                (data.p[i][2 * j] + data.p[i][2 * j + 1]) * (data.q[i][j] - data.q[i - 1][j]).abs()
+            })
+            .sum();
+        work[i] = work[i - 1] + w;
+    }
+    out.push(per_joint_bins(
+        "cumulative pneumatic work (bar rad)",
+        &|i, _| work[i],
+        4,
+    ));
+    let two = |name: &str, a: &str, b: &str, f: &dyn Fn(usize, usize) -> Option<bool>| {
+        let j = 0;
+        let _ = j;
+        let labels = [a.to_string(), b.to_string()];
+        // Per joint direction differs: pool each joint's own classification.
+        let mut bins = Vec::new();
+        for side in [true, false] {
+            let mut s2 = [0.0; N_JOINTS];
+            let mut s1 = [0.0; N_JOINTS];
+            let mut c = [0usize; N_JOINTS];
+            for i in 0..n {
+                for jj in 0..N_JOINTS {
+                    if f(i, jj) == Some(side) && err[i][jj].is_finite() {
+                        s2[jj] += err[i][jj] * err[i][jj];
+                        s1[jj] += err[i][jj];
+                        c[jj] += 1;
+                    }
+                }
+            }
+            bins.push(RegimeBin {
+                label: labels[if side { 0 } else { 1 }].clone(),
+                rows: c.iter().sum::<usize>() / N_JOINTS,
+                rms: std::array::from_fn(|jj| (s2[jj] / c[jj].max(1) as f64).sqrt()),
+                mean: std::array::from_fn(|jj| s1[jj] / c[jj].max(1) as f64),
+            });
+        }
+        let contrast = (0..N_JOINTS)
+            .map(|jj| {
+                let (a, b) = (bins[0].rms[jj], bins[1].rms[jj]);
+                if a.min(b) > 0.0 {
+                    a.max(b) / a.min(b)
+                } else {
+                    1.0
+                }
+            })
+            .fold(1.0, f64::max);
+        Regime {
+            name: name.into(),
+            bins,
+            contrast,
+        }
+    };
+    out.push(two("direction of motion", "dq > 0", "dq < 0", &|i, j| {
+        (data.dqf[i][j].abs() > 0.05).then_some(data.dqf[i][j] > 0.0)
+    }));
+    out.push(two(
+        "pressure difference p_a - p_b",
+        "rising",
+        "falling",
+        &|i, j| {
+            (i > 0).then(|| {
+                let d = |k: usize| data.p[k][2 * j] - data.p[k][2 * j + 1];
+                d(i) > d(i - 1)
+            })
+        },
+    ));
+    out.push(two(
+        "near-zero velocity",
+        "|dq| < 0.05 rad/s",
+        "moving",
+        &|i, j| Some(data.dqf[i][j].abs() < 0.05),
+    ));
+    // Excitation segment: `episode` or `segment` columns when present.
+    for col in ["segment", "episode"] {
+        if let Some(c) = table.column(col) {
+            let vals: Vec<f64> = match &c.data {
+                crate::data::ColumnData::F64(v) => v.clone(),
+                crate::data::ColumnData::I64(v) => v.iter().map(|&x| x as f64).collect(),
+                crate::data::ColumnData::U32(v) => v.iter().map(|&x| x as f64).collect(),
+                _ => continue,
+            };
+            let mut uniq: Vec<f64> = vals.clone();
+            uniq.sort_by(|a, b| a.total_cmp(b));
+            uniq.dedup();
+            if uniq.len() > 1 && uniq.len() <= 50 {
+                let labels: Vec<String> = uniq.iter().map(|u| format!("{col} {u}")).collect();
+                let bin_of: Vec<Option<usize>> = vals
+                    .iter()
+                    .map(|v| uniq.iter().position(|u| u == v))
+                    .collect();
+                out.push(regime(&format!("excitation {col}"), &labels, &bin_of, err));
+            }
+        }
+    }
+    out.sort_by(|a, b| b.contrast.total_cmp(&a.contrast));
+    out
+}
+
+fn worst_windows(data: &Prepared, err: &[[f64; N_JOINTS]], win: usize) -> Vec<Window> {
+    let n = data.n;
+    let overall: [f64; N_JOINTS] = std::array::from_fn(|j| {
+        let v: Vec<f64> = err.iter().map(|e| e[j]).filter(|x| x.is_finite()).collect();
+        (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64)
+            .sqrt()
+            .max(1e-300)
+    });
+    let mut cands = Vec::new();
+    let hop = (win / 2).max(1);
+    let mut s = 0;
+    while s + win <= n {
+        let mut ratio = [0.0; N_JOINTS];
+        for j in 0..N_JOINTS {
+            let v: Vec<f64> = err[s..s + win]
+                .iter()
+                .map(|e| e[j])
+                .filter(|x| x.is_finite())
+                .collect();
+            if !v.is_empty() {
+                ratio[j] =
+                    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() / overall[j];
+            }
+        }
+        let worst = (0..N_JOINTS)
+            .max_by(|&a, &b| ratio[a].total_cmp(&ratio[b]))
+            .unwrap_or(0);
+        cands.push(Window {
+            t_start: data.t[s],
+            t_end: data.t[s + win - 1],
+            ratio: mean_of(&ratio),
+            worst_joint: worst,
+        });
+        s += hop;
+    }
+    cands.sort_by(|a, b| b.ratio.total_cmp(&a.ratio));
+    let mut out: Vec<Window> = Vec::new();
+    for c in cands {
+        if out
+            .iter()
+            .all(|o| c.t_end < o.t_start || c.t_start > o.t_end)
+        {
+            out.push(c);
+        }
+        if out.len() == 5 {
+            break;
+        }
+    }
+    out
+}
+
+/// Diagnoses `model` on the recording `table` (held-out data).
+pub fn diagnose(
+    model: &Model,
+    table: &Table,
+    opts: &Options,
+    train_path: Option<&str>,
+    model_path: &str,
+) -> Result<Report, String> {
+    let cutoff = match model {
+        Model::Physics(m) => m.cutoff_hz,
+        Model::Gp(_) => 10.0,
+    };
+    let data = Prepared::from_table(table, cutoff)?;
+    let n = data.n;
+    let (base, effects_in) = match model {
+        Model::Physics(m) => (m.config()?, m.effects()),
+        Model::Gp(_) => (opts.reference.clone(), Vec::new()),
+    };
+    let h = opts.horizon.max(1);
+    // The physics reference's one-step rollouts: the full model, the mechanics alone
+    // (measured pressures) and the pneumatics alone; signatures are differences from them.
+    let r1 = rollout(&base, &data, Some(1));
+    let rm = rollout_mechanics(&base, &data);
+    let (p1, _) = rollout_pressures(&base, &data);
+    let (sig_y, err_h, nrmse_one, nrmse_h, nrmse_free, series) = match model {
+        Model::Physics(_) => {
+            let rh = rollout(&base, &data, Some(h));
+            let rf = rollout(&base, &data, None);
+            let y: Vec<[f64; N_JOINTS]> = (0..n)
+                .map(|i| std::array::from_fn(|j| data.dqf[i][j] - rm.dq[i][j]))
+                .collect();
+            let eh: Vec<[f64; N_JOINTS]> = (0..n)
+                .map(|i| {
+                    std::array::from_fn(|j| {
+                        if rh.valid[i] && !rh.anchored[i] {
+                            data.q[i][j] - rh.q[i][j]
+                        } else {
+                            f64::NAN
+                        }
+                    })
+                })
+                .collect();
+            let series = Series {
+                t: data.t.clone(),
+                measured: data.q.clone(),
+                horizon: rh.q.clone(),
+                free_run: rf.q.clone(),
+            };
+            (
+                y,
+                eh,
+                nrmse(&data, &r1),
+                nrmse(&data, &rh),
+                nrmse(&data, &rf),
+                series,
+            )
+        }
+        Model::Gp(g) => {
+            let pred = one_step_rows(g, table)?;
+            let mut y = vec![[f64::NAN; N_JOINTS]; n];
+            let mut q1 = vec![[f64::NAN; N_JOINTS]; n];
+            for (j, rows, mean, _) in &pred {
+                for (k, &t) in rows.iter().enumerate() {
+                    if t + 1 < n {
+                        y[t + 1][*j] = (data.q[t + 1][*j] - data.q[t][*j]) - mean[k];
+                        q1[t + 1][*j] = data.q[t][*j] + mean[k];
+                    }
+                }
+            }
+            let one: [f64; N_JOINTS] = std::array::from_fn(|j| {
+                let v: Vec<f64> = y.iter().map(|e| e[j]).filter(|x| x.is_finite()).collect();
+                (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+                    / data.range_of_joint(j)
+            });
+            let (_, free) = crate::dynamics::free_run(g, table, "", 0.05)?;
+            let nf: [f64; N_JOINTS] = std::array::from_fn(|j| {
+                let v: Vec<f64> = (0..n)
+                    .filter(|&i| free.get(j).is_some_and(|f| f[i].is_finite()))
+                    .map(|i| data.q[i][j] - free[j][i])
+                    .collect();
+                if v.is_empty() {
+                    f64::NAN
+                } else {
+                    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+                        / data.range_of_joint(j)
+                }
+            });
+            let fr: Vec<[f64; N_JOINTS]> = (0..n)
+                .map(|i| std::array::from_fn(|j| free.get(j).map_or(f64::NAN, |f| f[i])))
+                .collect();
+            let series = Series {
+                t: data.t.clone(),
+                measured: data.q.clone(),
+                horizon: q1,
+                free_run: fr,
+            };
+            (y.clone(), y, one, one, nf, series)
+        }
+    };
+    // Rows scored: every joint's residual and every prediction finite.
+    let valid: Vec<bool> = (0..n)
+        .map(|i| r1.valid[i] && sig_y[i].iter().all(|v| v.is_finite()))
+        .collect();
+    let rows = scored_rows(&valid);
+    if rows.len() < 4 * opts.block {
+        return Err(format!(
+            "{} usable rows; the diagnosis needs at least {} (4 blocks)",
+            rows.len(),
+            4 * opts.block
+        ));
+    }
+    let sc = Scoring {
+        y: (0..N_JOINTS)
+            .map(|j| {
+                let mut v: Vec<f64> = rows.iter().map(|&i| sig_y[i][j]).collect();
+                winsorize(&mut v);
+                v
+            })
+            .collect(),
+        rows: rows.clone(),
+        block: opts.block,
+        nuisance: Vec::new(),
+    };
+    // Pneumatic residual: measured minus predicted pressure one step after anchoring.
+    let sc_p = Scoring {
+        y: (0..crate::data::N_MUSCLES)
+            .map(|m| rows.iter().map(|&i| data.p[i][m] - p1[i][m]).collect())
+            .collect(),
+        rows: rows.clone(),
+        block: opts.block,
+        nuisance: Vec::new(),
+    };
+    let base_mech = predict_channels(&base, &data, &rows, false);
+    let base_pneu = predict_channels(&base, &data, &rows, true);
+    let (mut sc, mut sc_p) = (sc, sc_p);
+    if let Model::Physics(m) = model {
+        sc.nuisance = nuisance(&base, &m.free, &data, &rows, false, &base_mech);
+        sc_p.nuisance = nuisance(&base, &m.free, &data, &rows, true, &base_pneu);
+    }
+    // The excitation: what the data can reveal.
+    let dt = data.dt;
+    let duration = n as f64 * dt;
+    let exc = Excitation {
+        duration_s: duration,
+        reversals: std::array::from_fn(|j| {
+            reversals(&data.dqf.iter().map(|r| r[j]).collect::<Vec<_>>(), 0.05)
+        }),
+        max_speed: std::array::from_fn(|j| data.dqf.iter().map(|r| r[j].abs()).fold(0.0, f64::max)),
+        max_command_step: data
+            .p_des
+            .windows(2)
+            .map(|w| {
+                (0..w[0].len())
+                    .map(|m| (w[1][m] - w[0][m]).abs())
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max),
+    };
+    let max_rev = *exc.reversals.iter().max().unwrap_or(&0);
+    let max_speed = exc.max_speed.iter().copied().fold(0.0, f64::max);
+    let cannot = |e: &str| -> Option<String> {
+        match e {
+            "hysteresis" | "friction" if max_rev < 4 => Some(format!(
+                "the data has {max_rev} velocity reversals (at least 4 on one joint needed)"
+            )),
+            "viscous" | "slack" if max_speed < 0.5 => Some(format!(
+                "no fast segment: the fastest joint moves at {max_speed:.2} rad/s (0.5 needed)"
+            )),
+            "delay" if exc.max_command_step < 0.02 => Some(format!(
+                "commands change by at most {:.3} bar per step: too smooth to reveal a delay",
+                exc.max_command_step
+            )),
+            "thermal" if duration < 20.0 => Some(format!(
+                "{duration:.1} s of data: too short for a thermal drift (20 s needed)"
+            )),
+            _ => None,
+        }
+    };
+    let mut rng = Rng::stream(opts.seed, 0xd1a6);
+    let command = |e: &str| -> String {
+        let train = train_path.unwrap_or("TRAIN.parquet");
+        match model {
+            Model::Physics(_) => format!(
+                "pam calibrate {train} --model {model_path} --with {e} -o {}",
+                model_path
+                    .strip_suffix(".json")
+                    .map_or(format!("{model_path}+{e}"), |s| format!("{s}+{e}.json"))
+            ),
+            Model::Gp(g) => format!(
+                "pam fit-gp {train} --features '{},{}' -o {}",
+                g.features,
+                gp_terms(e),
+                model_path
+                    .strip_suffix(".json")
+                    .map_or(format!("{model_path}+{e}"), |s| format!("{s}+{e}.json"))
+            ),
+        }
+    };
+    let mut effects = Vec::new();
+    let mut families: Vec<(usize, Vec<Vec<Vec<f64>>>)> = Vec::new();
+    for e in CANDIDATES {
+        if effects_in.iter().any(|x| x == e) {
+            continue;
+        }
+        if let Some(why) = cannot(e) {
+            effects.push(Effect {
+                name: e.into(),
+                score: 0.0,
+                p_value: None,
+                significant: false,
+                estimate: Default::default(),
+                note: Some(format!("not testable: {why}")),
+                command: None,
+            });
+            continue;
+        }
+        // Delay acts on the pneumatics (physics models are scored on the pressure residual);
+        // a GP's residual mixes both, so its signatures are all of the velocity.
+        let pneumatic = e == "delay" && matches!(model, Model::Physics(_));
+        let (scr, r0) = if pneumatic {
+            (&sc_p, &base_pneu)
+        } else {
+            (&sc, &base_mech)
+        };
+        let sig = |edit: &dyn Fn(&mut PlantConfig)| {
+            if e == "delay" && !pneumatic {
+                // The full one-step model: the delay reaches the velocity through the pressure.
+                let mut c = base.clone();
+                edit(&mut c);
+                let r = rollout(&c, &data, Some(1));
+                (0..N_JOINTS)
+                    .map(|j| {
+                        rows.iter()
+                            .map(|&i| {
+                                let d = r.dq[i][j] - r1.dq[i][j];
+                                if d.is_finite() {
+                                    d
+                                } else {
+                                    0.0
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect::<Vec<Vec<f64>>>()
+            } else {
+                signature(&base, r0, &data, &rows, pneumatic, edit)
+            }
+        };
+        let mut estimate = std::collections::BTreeMap::new();
+        let family: Vec<Vec<Vec<f64>>> = match e {
+            "delay" => {
+                // Scan the dead time: the best single signature gives the estimate.
+                let mut best = (f64::MIN, 0.0, Vec::new());
+                for ms in [4.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0] {
+                    let f = sig(&|c| {
+                        enable(c, "delay");
+                        set(c, "delay", "delay_ms", |_| ms);
+                    });
+                    let fam: Vec<Vec<Vec<f64>>> = f.into_iter().map(|x| vec![x]).collect();
+                    let s = scr.score(&fam, 0);
+                    if s > best.0 {
+                        best = (s, ms, fam);
+                    }
+                }
+                estimate.insert("delay_ms".into(), best.1);
+                best.2
+            }
+            _ => {
+                let f1 = sig(&|c| enable(c, e));
+                let f2 = sig(&|c| {
+                    enable(c, e);
+                    match e {
+                        "hysteresis" => set(c, e, "length_scale", |v| 4.0 * v),
+                        "friction" => {
+                            let cou = c.effects[e].params["coulomb"].clone();
+                            c.effects
+                                .get_mut(e)
+                                .unwrap()
+                                .params
+                                .insert("stiction".into(), cou);
+                        }
+                        "slack" => set(c, e, "slack", |v| 2.0 * v),
+                        "thermal" => set(c, e, "time_constant", |v| 0.25 * v),
+                        _ => c.effects.get_mut(e).unwrap().scale = 2.0,
+                    }
+                });
+                let fam: Vec<Vec<Vec<f64>>> = (0..f1.len())
+                    .map(|j| {
+                        if e == "viscous" {
+                            vec![f1[j].clone()]
+                        } else {
+                            vec![f1[j].clone(), f2[j].clone()]
+                        }
+                    })
+                    .collect();
+                estimate.insert("scale".into(), scr.coefficient(&fam));
+                fam
+            }
+        };
+        let (score, p) = scr.test(&family, opts.permutations, &mut rng);
+        let significant = p <= opts.alpha && score >= opts.min_score;
+        estimate.insert("explained_fraction".into(), score);
+        effects.push(Effect {
+            name: e.into(),
+            score,
+            p_value: Some(p),
+            significant,
+            estimate,
+            note: None,
+            command: Some(command(e)),
+        });
+        if significant && !pneumatic {
+            families.push((effects.len() - 1, family));
+        }
+    }
+    // Missing state: the residual's predictability from its own past (10, 20, 40 rows back,
+    // beyond the filter's memory) after the significant effects.
+    {
+        let nr = rows.len();
+        let mut resid = sc.y.clone();
+        if !families.is_empty() {
+            for j in 0..N_JOINTS {
+                let x: Vec<Vec<f64>> = families.iter().flat_map(|(_, f)| f[j].clone()).collect();
+                let all = vec![true; nr];
+                // In-sample removal (the partial residual).
+                let k = x.len() + 1;
+                let mut a = vec![0.0; k * k];
+                let mut b = vec![0.0; k];
+                for i in 0..nr {
+                    let row: Vec<f64> =
+                        std::iter::once(1.0).chain(x.iter().map(|f| f[i])).collect();
+                    for p in 0..k {
+                        b[p] += row[p] * resid[j][i];
+                        for q in 0..k {
+                            a[p * k + q] += row[p] * row[q];
+                        }
+                    }
+                }
+                let _ = all;
+                if let Some(beta) = solve(&a, &b, k) {
+                    for i in 0..nr {
+                        let pred = beta[0]
+                            + x.iter()
+                                .enumerate()
+                                .map(|(c, f)| beta[c + 1] * f[i])
+                                .sum::<f64>();
+                        resid[j][i] -= pred;
+                    }
+                }
+            }
+        }
+        let lagged: Vec<Vec<Vec<f64>>> = (0..N_JOINTS)
+            .map(|j| {
+                [10usize, 20, 40]
+                    .iter()
+                    .map(|&l| {
+                        (0..nr)
+                            .map(|i| if i >= l { resid[j][i - l] } else { 0.0 })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        let sc2 = Scoring {
+            rows: rows.clone(),
+            y: resid,
+            block: opts.block,
+            nuisance: sc.nuisance.clone(),
+        };
+        let (score, p) = sc2.test(&lagged, opts.permutations, &mut rng);
+        let significant = p <= opts.alpha && score >= opts.min_score;
+        effects.push(Effect {
+            name: "missing-state".into(),
+            score,
+            p_value: Some(p),
+            significant,
+            estimate: [("explained_fraction".to_string(), score)]
+                .into_iter()
+                .collect(),
+            note: Some(
+                "the residual is predictable from its own past: an unobserved state no candidate \
+                 effect explains (add lagged states, e.g. a GP with q[t..t-3])"
+                    .into(),
+            ),
+            command: match model {
+                Model::Gp(_) => Some(command("missing-state")),
+                Model::Physics(_) => None,
+            },
+        });
+    }
+    // Quantisation: the encoder floor.
+    let res: [f64; N_JOINTS] =
+        std::array::from_fn(|j| resolution(&data.q.iter().map(|r| r[j]).collect::<Vec<_>>()));
+    let floor: [f64; N_JOINTS] =
+        std::array::from_fn(|j| res[j] / 12f64.sqrt() / data.range_of_joint(j));
+    if res.iter().any(|&r| r > 0.0) {
+        let ratio = (0..N_JOINTS)
+            .filter(|&j| res[j] > 0.0)
+            .map(|j| floor[j] / nrmse_one[j].max(1e-300))
+            .fold(0.0, f64::max);
+        let mut est = std::collections::BTreeMap::new();
+        est.insert(
+            "resolution_deg".to_string(),
+            res.iter().copied().fold(0.0, f64::max).to_degrees(),
+        );
+        est.insert("floor_over_one_step_nrmse".to_string(), ratio);
+        effects.push(Effect {
+            name: "quantization".into(),
+            score: ratio.min(1.0).powi(2),
+            p_value: None,
+            significant: false,
+            estimate: est,
+            note: Some(format!(
+                "encoder floor: rounding alone gives a one-step NRMSE of {:.2e}; {}",
+                floor.iter().copied().fold(0.0, f64::max),
+                if ratio > 0.67 {
+                    "the model is at the noise floor: stop here"
+                } else {
+                    "the model is above it"
+                }
+            )),
+            command: None,
+        });
+    }
+    effects.sort_by(|a, b| {
+        let key = |e: &Effect| (e.significant, e.p_value.is_some(), e.score);
+        let (ka, kb) = (key(a), key(b));
+        kb.0.cmp(&ka.0)
+            .then(kb.1.cmp(&ka.1))
+            .then(kb.2.total_cmp(&ka.2))
+    });
+    Ok(Report {
+        model_kind: model.kind().into(),
+        model_effects: effects_in,
+        rows: rows.len(),
+        horizon: h,
+        nrmse_one_step: nrmse_one,
+        nrmse_horizon: nrmse_h,
+        nrmse_free_run: nrmse_free,
+        excitation: exc,
+        effects,
+        regimes: regimes(table, &data, &err_h),
+        worst_windows: worst_windows(&data, &err_h, (1.0 / dt).round() as usize),
+        resolution: res,
+        noise_floor_nrmse: floor,
+        series,
+    })
+}
+
+/// GP feature terms that carry an effect (`pam fit-gp --features`).
+pub fn gp_terms(effect: &str) -> &'static str {
+    match effect {
+        "delay" => "p_des[t-1..t-3]",
+        "hysteresis" => "p[t-1..t-2]",
+        "friction" | "viscous" => "dq[t]",
+        "slack" => "dq[t-1],p[t-1]",
+        "thermal" => "t[t]",
+        _ => "q[t-1..t-3]",
+    }
+}
+
+/// One step of the ladder.
+#[derive(Debug, Clone, Serialize)]
+pub struct LadderStep {
+    pub step: usize,
+    /// The effect added (None for the starting model).
+    pub added: Option<String>,
+    pub effects: Vec<String>,
+    /// Held-out horizon NRMSE per joint and its mean.
+    pub nrmse: [f64; N_JOINTS],
+    pub mean_nrmse: f64,
+    /// Paired sign-flip test of the fall against the previous step.
+    pub p_value: Option<f64>,
+    pub accepted: bool,
+    pub fit: Option<FitReport>,
+}
+
+/// Mean squared range-normalised horizon error per block of the held-out data.
+fn block_mse(data: &Prepared, r: &Rollout, block: usize) -> Vec<f64> {
+    let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
+    let mut out = Vec::new();
+    let (mut s, mut k) = (0.0, 0usize);
+    for i in 0..data.n {
+        if r.valid[i] && !r.anchored[i] {
+            for j in 0..N_JOINTS {
+                let e = (data.q[i][j] - r.q[i][j]) / ranges[j];
+                if e.is_finite() {
+                    s += e * e;
+                    k += 1;
+                }
+            }
+        }
+        if (i + 1) % block == 0 && k > 0 {
+            out.push(s / k as f64);
+            s = 0.0;
+            k = 0;
+        }
+    }
+    out
+}
+
+/// One-sided paired sign-flip test that `after` is below `before` on average.
+fn paired_test(before: &[f64], after: &[f64], b: usize, rng: &mut Rng) -> f64 {
+    let d: Vec<f64> = before.iter().zip(after).map(|(x, y)| x - y).collect();
+    let obs: f64 = d.iter().sum();
+    let mut ge = 0;
+    for _ in 0..b {
+        let s: f64 = d
+            .iter()
+            .map(|x| if rng.below(2) == 0 { *x } else { -*x })
+            .sum();
+        if s >= obs {
+            ge += 1;
+        }
+    }
+    (1 + ge) as f64 / (1 + b) as f64
+}
+
+/// Ladder: add effects one at a time in order of evidence. Returns the steps and the final
+/// model.
+#[allow(clippy::too_many_arguments)]
+pub fn ladder(
+    model: &PhysicsModel,
+    train: &Table,
+    test: &Table,
+    opts: &Options,
+    train_path: &str,
+    model_path: &str,
+    max_steps: usize,
+    mut log: impl FnMut(&str),
+) -> Result<(Vec<LadderStep>, PhysicsModel, Vec<Report>), String> {
+    let test_data = Prepared::from_table(test, model.cutoff_hz)?;
+    let train_data = Prepared::from_table(train, model.cutoff_hz)?;
+    let h = Some(opts.horizon.max(1));
+    let mut current = model.clone();
+    let cfg = current.config()?;
+    let r = rollout(&cfg, &test_data, h);
+    let first = nrmse(&test_data, &r);
+    let mut prev_blocks = block_mse(&test_data, &r, opts.block);
+    let mut steps = vec![LadderStep {
+        step: 0,
+        added: None,
+        effects: current.effects(),
+        nrmse: first,
+        mean_nrmse: mean_of(&first),
+        p_value: None,
+        accepted: true,
+        fit: current.fit.clone(),
+    }];
+    let mut reports = Vec::new();
+    let mut rng = Rng::stream(opts.seed, 0x1add);
+    let mut tried: Vec<String> = Vec::new();
+    for _ in 1..=max_steps {
+        let rep = diagnose(
+            &Model::Physics(current.clone()),
+            test,
+            opts,
+            Some(train_path),
+            model_path,
+        )?;
+        let queue: Vec<String> = rep
+            .effects
+            .iter()
+            .filter(|e| {
+                e.significant && CANDIDATES.contains(&e.name.as_str()) && !tried.contains(&e.name)
+            })
+            .map(|e| e.name.clone())
+            .collect();
+        reports.push(rep);
+        if queue.is_empty() {
+            log("ladder: no further significant effect; stop");
+            break;
+        }
+        // The strongest candidate first; a rejected one gives way to the next.
+        let mut taken = false;
+        for e in queue {
+            tried.push(e.clone());
+            log(&format!(
+                "ladder step {}: adding {e}, recalibrating",
+                steps.len()
+            ));
+            let mut cfg = current.config()?;
+            enable(&mut cfg, &e);
+            let mut free = current.free.clone();
+            free.extend(default_free_of(&cfg, &e));
+            let copts = CalibrateOptions {
+                horizon: current.horizon,
+                ..CalibrateOptions::default()
+            };
+            let (fitted, fit) = calibrate(&cfg, &train_data, &mut free, &copts, |_, _| {})?;
+            let r = rollout(&fitted, &test_data, h);
+            let after = nrmse(&test_data, &r);
+            let blocks = block_mse(&test_data, &r, opts.block);
+            let p = paired_test(&prev_blocks, &blocks, 999, &mut rng);
+            let last = steps.iter().rev().find(|s| s.accepted).expect("step 0");
+            let gain = 1.0 - mean_of(&after) / mean_of(&last.nrmse);
+            let accepted = p <= opts.alpha && gain >= 0.02;
+            let mut effects = current.effects();
+            effects.push(e.clone());
+            effects.sort();
+            steps.push(LadderStep {
+                step: steps.len(),
+                added: Some(e.clone()),
+                effects,
+                nrmse: after,
+                mean_nrmse: mean_of(&after),
+                p_value: Some(p),
+                accepted,
+                fit: Some(fit.clone()),
+            });
+            if !accepted {
+                log(&format!(
+                    "ladder: adding {e} does not lower the held-out error significantly \
+                     (p = {p:.3}, {:.1}%)",
+                    100.0 * gain
+                ));
+                continue;
+            }
+            let mut m = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
+            m.fit = Some(fit);
+            m.data = current.data.clone();
+            m.provenance = current.provenance.clone();
+            current = m;
+            prev_blocks = blocks;
+            taken = true;
+            break;
+        }
+        if !taken {
+            log("ladder: no significant effect lowers the held-out error; stop");
+            break;
+        }
+    }
+    Ok((steps, current, reports))
+}

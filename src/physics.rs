@@ -1,0 +1,896 @@
+//! Physics models of the arm that a user calibrates to measured data: the simulated plant's
+//! own equations (`plant::SimArm`) with a chosen set of effects, whose free parameters are
+//! fitted by robust Levenberg-Marquardt to the prediction error on a recording.
+//!
+//! Prediction from measurements ("anchored rollout"): at every `horizon`-th row the model's
+//! observable state is set to the measured one (angles and velocities from the zero-phase
+//! filtered angles, measured pressures); then it steps with the recorded commands. Its
+//! unobserved states (braid hysteresis, rubber temperature, tendon slack, the delay line)
+//! run on along the whole segment. `horizon = 1` is one-step-ahead prediction, a large
+//! horizon a free run. Sensor effects (quantisation, pressure noise) are never part of a
+//! model: it predicts the true state, which the measurement then differs from.
+//!
+//! NRMSE as in Eq. 3.15 (standard form, see `dynamics`): RMSE of the predicted angle over the
+//! predicted rows divided by the range of the measured angle.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::data::filter::{butter_lowpass_sos, central_difference, filtfilt};
+use crate::data::{Table, N_JOINTS, N_MUSCLES};
+use crate::plant::config::{effect_spec, Per, ARM};
+use crate::plant::{Plant, PlantConfig, SimArm};
+
+pub const PHYSICS_FORMAT: &str = "pam-physics";
+pub const PHYSICS_VERSION: u32 = 1;
+
+/// Effects a physics model never includes (they act on the sensors, not the arm).
+pub const SENSOR_EFFECTS: [&str; 2] = ["quantization", "pressure_noise"];
+
+/// A recording prepared for physics models: raw and filtered angles, velocities of the
+/// filtered angles, pressures and commands, and its contiguous segments.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    pub n: usize,
+    pub dt: f64,
+    pub t: Vec<f64>,
+    pub q: Vec<[f64; N_JOINTS]>,
+    pub qf: Vec<[f64; N_JOINTS]>,
+    pub dqf: Vec<[f64; N_JOINTS]>,
+    pub p: Vec<[f64; N_MUSCLES]>,
+    pub p_des: Vec<[f64; N_MUSCLES]>,
+    /// `[start, end)` row ranges without a time gap or an episode change.
+    pub segments: Vec<(usize, usize)>,
+    /// Low-pass cut-off used for `qf` and `dqf` (Hz).
+    pub cutoff_hz: f64,
+}
+
+fn rows_of<const K: usize>(table: &Table, prefix: &str) -> Result<Vec<[f64; K]>, String> {
+    let cols: Vec<&[f64]> = (0..K)
+        .map(|i| {
+            let name = format!("{prefix}{i}");
+            table
+                .f64(&name)
+                .ok_or_else(|| format!("missing column `{name}` (f64)"))
+        })
+        .collect::<Result<_, _>>()?;
+    Ok((0..table.nrows())
+        .map(|r| std::array::from_fn(|i| cols[i][r]))
+        .collect())
+}
+
+impl Prepared {
+    /// Reads the contract columns and filters the angles (4th-order zero-phase Butterworth at
+    /// `cutoff_hz`, per segment) for the velocities the model is anchored with.
+    pub fn from_table(table: &Table, cutoff_hz: f64) -> Result<Prepared, String> {
+        table.validate_contract().map_err(|e| e.to_string())?;
+        let n = table.nrows();
+        let t = table.f64("t").ok_or("missing column `t`")?.to_vec();
+        let dt = table
+            .dt()
+            .ok_or("cannot tell the sample interval from column `t`")?;
+        let q: Vec<[f64; N_JOINTS]> = rows_of(table, "q_")?;
+        let p = rows_of(table, "p_")?;
+        let p_des = rows_of(table, "p_des_")?;
+        let episode: Option<Vec<f64>> = table.column("episode").map(|c| match &c.data {
+            crate::data::ColumnData::F64(v) => v.clone(),
+            crate::data::ColumnData::I64(v) => v.iter().map(|&x| x as f64).collect(),
+            crate::data::ColumnData::U32(v) => v.iter().map(|&x| x as f64).collect(),
+            _ => vec![0.0; n],
+        });
+        let mut segments = Vec::new();
+        let mut start = 0;
+        for i in 1..=n {
+            let split = i == n
+                || (t[i] - t[i - 1]) > 1.5 * dt
+                || t[i] <= t[i - 1]
+                || episode.as_ref().is_some_and(|e| e[i] != e[i - 1]);
+            if split {
+                if i - start >= 2 {
+                    segments.push((start, i));
+                }
+                start = i;
+            }
+        }
+        if segments.is_empty() {
+            return Err("no segment of at least 2 contiguous rows".into());
+        }
+        let fs = 1.0 / dt;
+        if !(cutoff_hz > 0.0 && cutoff_hz < 0.5 * fs) {
+            return Err(format!(
+                "cut-off {cutoff_hz} Hz must lie between 0 and the Nyquist frequency {} Hz",
+                0.5 * fs
+            ));
+        }
+        let sos = butter_lowpass_sos(4, cutoff_hz, fs).map_err(|e| e.to_string())?;
+        let mut qf = q.clone();
+        let mut dqf = vec![[0.0; N_JOINTS]; n];
+        for &(s, e) in &segments {
+            for j in 0..N_JOINTS {
+                let raw: Vec<f64> = (s..e).map(|i| q[i][j]).collect();
+                // Too short for the filter's edge handling: use the raw angles.
+                let f = filtfilt(&sos, &raw).unwrap_or(raw);
+                let d = central_difference(&f, &t[s..e]).map_err(|e| e.to_string())?;
+                for (k, i) in (s..e).enumerate() {
+                    qf[i][j] = f[k];
+                    dqf[i][j] = d[k];
+                }
+            }
+        }
+        Ok(Prepared {
+            n,
+            dt,
+            t,
+            q,
+            qf,
+            dqf,
+            p,
+            p_des,
+            segments,
+            cutoff_hz,
+        })
+    }
+
+    /// The rows `[a, b)` only (segments clipped), e.g. for windows.
+    pub fn range_of_joint(&self, j: usize) -> f64 {
+        let (lo, hi) = self
+            .q
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), r| (l.min(r[j]), h.max(r[j])));
+        if hi > lo {
+            hi - lo
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Predicted angles and velocities per row (made from earlier rows); `valid[i]` is false
+/// where no prediction exists (the first row of each segment).
+#[derive(Debug, Clone)]
+pub struct Rollout {
+    pub q: Vec<[f64; N_JOINTS]>,
+    pub dq: Vec<[f64; N_JOINTS]>,
+    pub valid: Vec<bool>,
+    /// Rows where the model was anchored to the measurement.
+    pub anchored: Vec<bool>,
+}
+
+/// The configuration a model simulates: sensor effects off.
+pub fn model_config(cfg: &PlantConfig) -> PlantConfig {
+    let mut c = cfg.clone();
+    for e in SENSOR_EFFECTS {
+        if let Some(x) = c.effects.get_mut(e) {
+            x.enabled = false;
+        }
+    }
+    c
+}
+
+/// Anchored rollout of `cfg` over `data`, re-anchoring every `horizon` rows (`None`: only at
+/// the start of each segment, a free run).
+pub fn rollout(cfg: &PlantConfig, data: &Prepared, horizon: Option<usize>) -> Rollout {
+    let cfg = model_config(cfg);
+    let n = data.n;
+    let mut out = Rollout {
+        q: vec![[f64::NAN; N_JOINTS]; n],
+        dq: vec![[f64::NAN; N_JOINTS]; n],
+        valid: vec![false; n],
+        anchored: vec![false; n],
+    };
+    let h = horizon.unwrap_or(usize::MAX).max(1);
+    for &(s, e) in &data.segments {
+        let mut sim = SimArm::new(&cfg, 0);
+        sim.reset_commands(&data.p_des[s]);
+        for i in s..e - 1 {
+            if (i - s) % h == 0 {
+                sim.anchor(&data.qf[i], &data.dqf[i], &data.p[i]);
+                out.anchored[i] = true;
+            }
+            sim.step(&data.p_des[i]);
+            let st = sim.true_state();
+            out.q[i + 1] = st.q;
+            out.dq[i + 1] = st.dq;
+            out.valid[i + 1] = true;
+        }
+    }
+    out
+}
+
+/// One-step predictions of the mechanics alone: anchored at every row, with the pressures
+/// forced along the measured ones over the step (the pneumatics play no part).
+pub fn rollout_mechanics(cfg: &PlantConfig, data: &Prepared) -> Rollout {
+    let cfg = model_config(cfg);
+    let n = data.n;
+    let mut out = Rollout {
+        q: vec![[f64::NAN; N_JOINTS]; n],
+        dq: vec![[f64::NAN; N_JOINTS]; n],
+        valid: vec![false; n],
+        anchored: vec![false; n],
+    };
+    for &(s, e) in &data.segments {
+        let mut sim = SimArm::new(&cfg, 0);
+        sim.reset_commands(&data.p_des[s]);
+        for i in s..e - 1 {
+            sim.anchor(&data.qf[i], &data.dqf[i], &data.p[i]);
+            out.anchored[i] = true;
+            sim.step_with_pressures(&data.p_des[i], &data.p[i], &data.p[i + 1]);
+            let st = sim.true_state();
+            out.q[i + 1] = st.q;
+            out.dq[i + 1] = st.dq;
+            out.valid[i + 1] = true;
+        }
+    }
+    out
+}
+
+/// One-step predictions of the pneumatics: the pressures one step after anchoring at the
+/// measured ones (`valid` as in [`Rollout`]).
+pub fn rollout_pressures(cfg: &PlantConfig, data: &Prepared) -> (Vec<[f64; N_MUSCLES]>, Vec<bool>) {
+    let cfg = model_config(cfg);
+    let n = data.n;
+    let mut p = vec![[f64::NAN; N_MUSCLES]; n];
+    let mut valid = vec![false; n];
+    for &(s, e) in &data.segments {
+        let mut sim = SimArm::new(&cfg, 0);
+        sim.reset_commands(&data.p_des[s]);
+        for i in s..e - 1 {
+            sim.anchor(&data.qf[i], &data.dqf[i], &data.p[i]);
+            sim.step(&data.p_des[i]);
+            p[i + 1] = sim.true_state().p;
+            valid[i + 1] = true;
+        }
+    }
+    (p, valid)
+}
+
+/// NRMSE per joint of a rollout's angles against the measured (raw) angles.
+pub fn nrmse(data: &Prepared, r: &Rollout) -> [f64; N_JOINTS] {
+    std::array::from_fn(|j| {
+        let (mut s, mut k) = (0.0, 0usize);
+        for i in 0..data.n {
+            if r.valid[i] && !r.anchored[i] {
+                let e = data.q[i][j] - r.q[i][j];
+                if e.is_finite() {
+                    s += e * e;
+                    k += 1;
+                }
+            }
+        }
+        if k == 0 {
+            f64::NAN
+        } else {
+            (s / k as f64).sqrt() / data.range_of_joint(j)
+        }
+    })
+}
+
+pub fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+/// One free parameter: `effect.param[index]`, or `effect.scale`, or `arm.param[index]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FreeParam {
+    pub effect: String,
+    pub param: String,
+    pub index: Option<usize>,
+    pub value: f64,
+    /// One standard deviation from the calibration (None before it).
+    pub std: Option<f64>,
+    pub min: f64,
+    pub max: f64,
+    pub unit: String,
+}
+
+impl FreeParam {
+    pub fn name(&self) -> String {
+        match self.index {
+            Some(i) => format!("{}.{}[{i}]", self.effect, self.param),
+            None => format!("{}.{}", self.effect, self.param),
+        }
+    }
+
+    fn typical(&self) -> f64 {
+        let span = if self.max.is_finite() {
+            self.max - self.min
+        } else {
+            1.0
+        };
+        self.value.abs().max(1e-3 * span).max(1e-12)
+    }
+}
+
+/// Reads the current value of a parameter from a configuration.
+pub fn get_param(cfg: &PlantConfig, fp: &FreeParam) -> f64 {
+    if fp.effect == "arm" {
+        return cfg.arm[&fp.param][fp.index.unwrap_or(0)];
+    }
+    let e = &cfg.effects[&fp.effect];
+    if fp.param == "scale" {
+        e.scale
+    } else {
+        e.params[&fp.param][fp.index.unwrap_or(0)]
+    }
+}
+
+/// Writes a parameter value into a configuration (a scalar parameter without index).
+pub fn set_param(cfg: &mut PlantConfig, fp: &FreeParam, v: f64) {
+    if fp.effect == "arm" {
+        cfg.arm.get_mut(&fp.param).expect("checked")[fp.index.unwrap_or(0)] = v;
+        return;
+    }
+    let e = cfg.effects.get_mut(&fp.effect).expect("checked");
+    if fp.param == "scale" {
+        e.scale = v;
+    } else {
+        let vals = e.params.get_mut(&fp.param).expect("checked");
+        match fp.index {
+            Some(i) => vals[i] = v,
+            None => vals.iter_mut().for_each(|x| *x = v),
+        }
+    }
+}
+
+/// Parses `effect.param`, `effect.param[i]`, `effect.scale` or `arm.param[i]`; a per-joint
+/// or per-muscle parameter without an index expands to all of its elements.
+pub fn parse_free(cfg: &PlantConfig, text: &str) -> Result<Vec<FreeParam>, String> {
+    let (head, index) = match text.split_once('[') {
+        Some((h, rest)) => {
+            let i = rest
+                .strip_suffix(']')
+                .and_then(|s| s.parse::<usize>().ok())
+                .ok_or_else(|| format!("`{text}`: expected NAME[INDEX]"))?;
+            (h, Some(i))
+        }
+        None => (text, None),
+    };
+    let (effect, param) = head
+        .split_once('.')
+        .ok_or_else(|| format!("`{text}`: expected EFFECT.PARAM (e.g. viscous.damping[2])"))?;
+    let spec = if effect == "arm" {
+        ARM.iter().find(|s| s.name == param)
+    } else {
+        let es =
+            effect_spec(effect).ok_or_else(|| format!("`{text}`: unknown effect `{effect}`"))?;
+        if param == "scale" {
+            return Ok(vec![FreeParam {
+                effect: effect.into(),
+                param: "scale".into(),
+                index: None,
+                value: cfg.effects[effect].scale,
+                std: None,
+                min: 0.0,
+                max: 100.0,
+                unit: "1".into(),
+            }]);
+        }
+        es.params.iter().find(|s| s.name == param)
+    }
+    .ok_or_else(|| format!("`{text}`: `{effect}` has no parameter `{param}`"))?;
+    let len = spec.per.len();
+    let idx: Vec<Option<usize>> = match (index, spec.per) {
+        (Some(i), _) if i >= len => {
+            return Err(format!("`{text}`: index {i} out of range (0..{len})"));
+        }
+        (Some(_), Per::Scalar) => return Err(format!("`{text}`: a scalar takes no index")),
+        (Some(i), _) => vec![Some(i)],
+        (None, Per::Scalar) => vec![None],
+        (None, _) => (0..len).map(Some).collect(),
+    };
+    let mut out = Vec::new();
+    for index in idx {
+        let mut fp = FreeParam {
+            effect: effect.into(),
+            param: param.into(),
+            index,
+            value: 0.0,
+            std: None,
+            min: spec.min,
+            max: spec.max,
+            unit: spec.unit.into(),
+        };
+        fp.value = get_param(cfg, &fp);
+        out.push(fp);
+    }
+    Ok(out)
+}
+
+/// The parameters `pam calibrate` frees by default for each enabled effect.
+pub const DEFAULT_FREE: &[(&str, &[&str])] = &[
+    ("delay", &["delay.delay_ms"]),
+    ("pressure_lag", &["pressure_lag.scale"]),
+    ("force_velocity", &["force_velocity.v_max"]),
+    (
+        "hysteresis",
+        &["hysteresis.friction", "hysteresis.length_scale"],
+    ),
+    ("slack", &["slack.slack", "slack.free_speed"]),
+    ("viscous", &["viscous.damping"]),
+    ("friction", &["friction.coulomb", "friction.stiction"]),
+    ("gravity", &["gravity.mgl"]),
+    ("thermal", &["thermal.force_coefficient"]),
+    ("crosstalk", &["crosstalk.coupling"]),
+];
+
+/// Default free parameters of one effect.
+pub fn default_free_of(cfg: &PlantConfig, effect: &str) -> Vec<FreeParam> {
+    DEFAULT_FREE
+        .iter()
+        .filter(|(e, _)| *e == effect)
+        .flat_map(|(_, names)| names.iter())
+        .flat_map(|n| parse_free(cfg, n).expect("the default list is valid"))
+        .collect()
+}
+
+/// Default free parameters of every enabled (non-sensor) effect.
+pub fn default_free(cfg: &PlantConfig) -> Vec<FreeParam> {
+    DEFAULT_FREE
+        .iter()
+        .filter(|(e, _)| cfg.enabled(e))
+        .flat_map(|(e, _)| default_free_of(cfg, e))
+        .collect()
+}
+
+/// How to calibrate.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CalibrateOptions {
+    /// Rows between re-anchoring in the objective (1: one-step prediction error).
+    pub horizon: usize,
+    pub max_iter: usize,
+    /// Huber weights on the residuals (robust to outliers).
+    pub robust: bool,
+}
+
+impl Default for CalibrateOptions {
+    fn default() -> Self {
+        CalibrateOptions {
+            horizon: 25,
+            max_iter: 40,
+            robust: true,
+        }
+    }
+}
+
+/// What a calibration reached.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FitReport {
+    pub iterations: usize,
+    pub simulations: usize,
+    /// Cost (sum of squared range-normalised angle errors, Huber-weighted) before and after.
+    pub cost_start: f64,
+    pub cost: f64,
+    /// Per joint on the calibration data: one-step and `horizon`-step NRMSE.
+    pub nrmse_one_step: [f64; N_JOINTS],
+    pub nrmse_horizon: [f64; N_JOINTS],
+    pub horizon: usize,
+    pub rows: usize,
+    pub converged: bool,
+}
+
+/// A calibrated physics model: the plant configuration it simulates, which parameters were
+/// free (with their values and uncertainty) and the fit reached. Serialised as versioned JSON.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PhysicsModel {
+    pub format: String,
+    pub version: u32,
+    /// The plant configuration as a plant file (TOML text, readable by `--plant`).
+    pub plant: String,
+    pub free: Vec<FreeParam>,
+    pub fit: Option<FitReport>,
+    /// Low-pass cut-off for anchoring velocities (Hz).
+    pub cutoff_hz: f64,
+    pub horizon: usize,
+    /// The recording it was calibrated on (for the commands the diagnosis suggests).
+    pub data: Option<String>,
+    #[serde(default)]
+    pub provenance: BTreeMap<String, String>,
+}
+
+impl PhysicsModel {
+    pub fn new(cfg: &PlantConfig, free: Vec<FreeParam>, cutoff_hz: f64, horizon: usize) -> Self {
+        PhysicsModel {
+            format: PHYSICS_FORMAT.into(),
+            version: PHYSICS_VERSION,
+            plant: model_config(cfg).to_toml(),
+            free,
+            fit: None,
+            cutoff_hz,
+            horizon,
+            data: None,
+            provenance: BTreeMap::new(),
+        }
+    }
+
+    pub fn config(&self) -> Result<PlantConfig, String> {
+        PlantConfig::from_toml(&self.plant).map_err(|e| format!("its plant configuration: {e}"))
+    }
+
+    /// Effects the model simulates.
+    pub fn effects(&self) -> Vec<String> {
+        self.config()
+            .map(|c| {
+                c.effects
+                    .iter()
+                    .filter(|(_, e)| e.enabled)
+                    .map(|(k, _)| k.clone())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("serialisable") + "\n"
+    }
+
+    pub fn from_json(text: &str) -> Result<PhysicsModel, String> {
+        let v: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| format!("not a model file (JSON: {e})"))?;
+        match v.get("format").and_then(|f| f.as_str()) {
+            Some(PHYSICS_FORMAT) => {}
+            Some(other) => return Err(format!("format `{other}` is not `{PHYSICS_FORMAT}`")),
+            None => return Err("not a pam model file (no `format` field)".into()),
+        }
+        let version = v.get("version").and_then(|x| x.as_u64());
+        if version != Some(PHYSICS_VERSION as u64) {
+            return Err(format!(
+                "model version {} is not supported (this pam reads version {PHYSICS_VERSION})",
+                version.map_or("missing".into(), |x| x.to_string())
+            ));
+        }
+        let m: PhysicsModel =
+            serde_json::from_value(v).map_err(|e| format!("corrupt model file: {e}"))?;
+        m.config()?;
+        if m.cutoff_hz.is_nan() || m.cutoff_hz <= 0.0 || m.horizon == 0 {
+            return Err("corrupt model file: cutoff_hz and horizon must be positive".into());
+        }
+        Ok(m)
+    }
+}
+
+/// Range-normalised angle residuals of a rollout (measured minus predicted, not anchored
+/// rows), stacked joint-major over the valid rows.
+fn residuals(data: &Prepared, r: &Rollout, ranges: &[f64; N_JOINTS]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(data.n * N_JOINTS);
+    for j in 0..N_JOINTS {
+        for i in 0..data.n {
+            if r.valid[i] && !r.anchored[i] {
+                let e = (data.q[i][j] - r.q[i][j]) / ranges[j];
+                out.push(if e.is_finite() { e } else { 10.0 });
+            }
+        }
+    }
+    out
+}
+
+fn config_at(base: &PlantConfig, free: &[FreeParam], u: &[f64]) -> PlantConfig {
+    let mut c = base.clone();
+    for (fp, &x) in free.iter().zip(u) {
+        set_param(&mut c, fp, x);
+    }
+    c
+}
+
+/// Huber weights with the scale from the median absolute deviation.
+fn huber_weights(r: &[f64]) -> Vec<f64> {
+    let mut a: Vec<f64> = r.iter().map(|x| x.abs()).collect();
+    a.sort_by(|x, y| x.total_cmp(y));
+    let mad = a[a.len() / 2].max(1e-12);
+    let c = 1.345 * 1.4826 * mad;
+    r.iter()
+        .map(|x| if x.abs() <= c { 1.0 } else { c / x.abs() })
+        .collect()
+}
+
+/// Solves `a x = b` for a symmetric positive definite `a` (n x n, row-major) by Cholesky;
+/// `None` if it is not positive definite.
+fn spd_solve(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut l = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            if i == j {
+                if s.is_nan() || s <= 0.0 {
+                    return None;
+                }
+                l[i * n + i] = s.sqrt();
+            } else {
+                l[i * n + j] = s / l[j * n + j];
+            }
+        }
+    }
+    let mut y = b.to_vec();
+    for i in 0..n {
+        for k in 0..i {
+            y[i] -= l[i * n + k] * y[k];
+        }
+        y[i] /= l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        for k in i + 1..n {
+            y[i] -= l[k * n + i] * y[k];
+        }
+        y[i] /= l[i * n + i];
+    }
+    Some(y)
+}
+
+/// Calibrates `free` parameters of `base` to `data` by Levenberg-Marquardt (forward-difference
+/// Jacobian, columns simulated in parallel, box bounds by projection, Huber weights when
+/// `robust`). Returns the calibrated configuration; the parameters get their values and
+/// standard deviations (Gauss-Newton covariance `s^2 (J^T W J)^-1`, inflated for the
+/// autocorrelation of the residuals).
+pub fn calibrate(
+    base: &PlantConfig,
+    data: &Prepared,
+    free: &mut [FreeParam],
+    opts: &CalibrateOptions,
+    mut progress: impl FnMut(usize, f64),
+) -> Result<(PlantConfig, FitReport), String> {
+    let base = model_config(base);
+    let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
+    let h = Some(opts.horizon.max(1));
+    let np = free.len();
+    let typ: Vec<f64> = free.iter().map(|f| f.typical()).collect();
+    let mut u: Vec<f64> = free.iter().map(|f| f.value.clamp(f.min, f.max)).collect();
+    let eval = |u: &[f64]| -> Option<Vec<f64>> {
+        let c = config_at(&base, free, u);
+        c.validate().ok()?;
+        Some(residuals(data, &rollout(&c, data, h), &ranges))
+    };
+    let mut sims = 1;
+    let mut r = eval(&u).ok_or("the starting parameters are not a valid plant")?;
+    let mut w = if opts.robust {
+        huber_weights(&r)
+    } else {
+        vec![1.0; r.len()]
+    };
+    let cost_of = |r: &[f64], w: &[f64]| r.iter().zip(w).map(|(e, w)| w * e * e).sum::<f64>();
+    let mut cost = cost_of(&r, &w);
+    let cost_start = cost;
+    let mut lambda = 1e-3;
+    let mut converged = np == 0;
+    let mut iterations = 0;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut jac: Vec<Vec<f64>> = Vec::new();
+    while iterations < opts.max_iter && np > 0 {
+        iterations += 1;
+        progress(iterations, cost);
+        // Forward differences, 1% of each parameter's typical size (the plant's friction
+        // and stop laws are only piecewise smooth), stepping inwards at an upper bound.
+        let steps: Vec<f64> = (0..np)
+            .map(|k| {
+                let s = 1e-2 * typ[k];
+                if u[k] + s > free[k].max {
+                    -s
+                } else {
+                    s
+                }
+            })
+            .collect();
+        let cols: Vec<Option<Vec<f64>>> = std::thread::scope(|scope| {
+            let chunk = np.div_ceil(threads);
+            let handles: Vec<_> = (0..np)
+                .collect::<Vec<_>>()
+                .chunks(chunk)
+                .map(|ks| {
+                    let ks = ks.to_vec();
+                    let (u, steps, eval) = (&u, &steps, &eval);
+                    scope.spawn(move || {
+                        ks.into_iter()
+                            .map(|k| {
+                                let mut v = u.clone();
+                                v[k] += steps[k];
+                                eval(&v)
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().expect("calibration thread panicked"))
+                .collect()
+        });
+        sims += np;
+        jac = cols
+            .into_iter()
+            .enumerate()
+            .map(|(k, c)| match c {
+                // Scaled columns: d r / d (u_k / typ_k).
+                Some(c) => c
+                    .iter()
+                    .zip(&r)
+                    .map(|(a, b)| (a - b) / steps[k] * typ[k])
+                    .collect(),
+                None => vec![0.0; r.len()],
+            })
+            .collect();
+        let mut jtj = vec![0.0; np * np];
+        let mut jtr = vec![0.0; np];
+        for a in 0..np {
+            for b in 0..=a {
+                let s: f64 = (0..r.len()).map(|i| w[i] * jac[a][i] * jac[b][i]).sum();
+                jtj[a * np + b] = s;
+                jtj[b * np + a] = s;
+            }
+            jtr[a] = (0..r.len()).map(|i| w[i] * jac[a][i] * r[i]).sum();
+        }
+        let mut improved = false;
+        for _ in 0..12 {
+            let mut m = jtj.clone();
+            for k in 0..np {
+                m[k * np + k] += lambda * jtj[k * np + k].max(1e-12) + 1e-12;
+            }
+            // r = measured - predicted, so J = -d pred: the step solves (J^T W J) d = J^T W r
+            // with J = d r / d u, minimising |r + J d|^2: d = -(..)^-1 J^T W r.
+            let Some(d) = spd_solve(&m, &jtr, np) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let cand: Vec<f64> = (0..np)
+                .map(|k| (u[k] - d[k] * typ[k]).clamp(free[k].min, free[k].max))
+                .collect();
+            sims += 1;
+            if let Some(rc) = eval(&cand) {
+                let c = cost_of(&rc, &w);
+                if c < cost {
+                    let rel = (cost - c) / cost.max(1e-300);
+                    u = cand;
+                    r = rc;
+                    cost = c;
+                    lambda = (lambda / 3.0).max(1e-9);
+                    improved = true;
+                    if rel < 1e-6 {
+                        converged = true;
+                    }
+                    break;
+                }
+            }
+            lambda *= 4.0;
+        }
+        if !improved {
+            converged = true;
+        }
+        if opts.robust {
+            w = huber_weights(&r);
+            cost = cost_of(&r, &w);
+        }
+        if converged {
+            break;
+        }
+    }
+    // Uncertainty at the optimum (Jacobian of the last iteration).
+    if np > 0 && !jac.is_empty() {
+        let nres = r.len();
+        let mut jtj = vec![0.0; np * np];
+        for a in 0..np {
+            for b in 0..=a {
+                let s: f64 = (0..nres).map(|i| w[i] * jac[a][i] * jac[b][i]).sum();
+                jtj[a * np + b] = s;
+                jtj[b * np + a] = s;
+            }
+        }
+        let s2 = cost / (nres.saturating_sub(np)).max(1) as f64;
+        let rho = {
+            let (mut num, mut den) = (0.0, 0.0);
+            for i in 1..nres {
+                num += r[i] * r[i - 1];
+                den += r[i] * r[i];
+            }
+            (num / den.max(1e-300)).clamp(0.0, 0.999)
+        };
+        let inflate = (1.0 + rho) / (1.0 - rho);
+        for k in 0..np {
+            let mut e = vec![0.0; np];
+            e[k] = 1.0;
+            free[k].std = spd_solve(&jtj, &e, np)
+                .map(|x| (x[k] * s2 * inflate).max(0.0).sqrt() * typ[k])
+                .filter(|v| v.is_finite());
+        }
+    }
+    for (fp, &x) in free.iter_mut().zip(&u) {
+        fp.value = x;
+    }
+    let cfg = config_at(&base, free, &u);
+    let one = nrmse(data, &rollout(&cfg, data, Some(1)));
+    let hor = nrmse(data, &rollout(&cfg, data, h));
+    let rows = r.len() / N_JOINTS;
+    Ok((
+        cfg,
+        FitReport {
+            iterations,
+            simulations: sims,
+            cost_start,
+            cost,
+            nrmse_one_step: one,
+            nrmse_horizon: hor,
+            horizon: opts.horizon,
+            rows,
+            converged,
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{run, Driver, Excitation};
+
+    fn record(cfg: &PlantConfig, secs: f64, seed: u64) -> Table {
+        let ex = Excitation::new("random", secs, seed).unwrap();
+        let mut plant = SimArm::new(cfg, seed);
+        let mut t = run(
+            &mut plant,
+            &mut Driver::OpenLoop(ex),
+            (secs * 100.0) as usize,
+            |_| {},
+        );
+        t.push_provenance("test");
+        t
+    }
+
+    #[test]
+    fn spd_solve_matches_known_solution() {
+        let a = [4.0, 2.0, 0.6, 2.0, 5.0, 1.0, 0.6, 1.0, 3.0];
+        let x = [1.0, -2.0, 0.5];
+        let b: Vec<f64> = (0..3)
+            .map(|i| (0..3).map(|k| a[i * 3 + k] * x[k]).sum())
+            .collect();
+        let got = spd_solve(&a, &b, 3).unwrap();
+        for k in 0..3 {
+            assert!((got[k] - x[k]).abs() < 1e-12);
+        }
+        assert!(spd_solve(&[1.0, 2.0, 2.0, 1.0], &[1.0, 1.0], 2).is_none());
+    }
+
+    #[test]
+    fn the_true_plant_predicts_its_own_data_and_calibration_recovers_a_parameter() {
+        let cfg = PlantConfig::preset("ideal").unwrap();
+        let data = Prepared::from_table(&record(&cfg, 12.0, 3), 10.0).unwrap();
+        let truth = nrmse(&data, &rollout(&cfg, &data, Some(25)));
+        // Wrong damping on joint 2: the error grows, and calibration brings it back.
+        let mut wrong = cfg.clone();
+        wrong
+            .effects
+            .get_mut("viscous")
+            .unwrap()
+            .params
+            .get_mut("damping")
+            .unwrap()[2] = 0.09;
+        let bad = nrmse(&data, &rollout(&wrong, &data, Some(25)));
+        assert!(bad[2] > 2.0 * truth[2], "{bad:?} vs {truth:?}");
+        let mut free = parse_free(&wrong, "viscous.damping[2]").unwrap();
+        let (fitted, rep) = calibrate(
+            &wrong,
+            &data,
+            &mut free,
+            &CalibrateOptions::default(),
+            |_, _| {},
+        )
+        .unwrap();
+        let b = fitted.effects["viscous"].params["damping"][2];
+        assert!((b - 0.03).abs() < 0.006, "damping {b}, {:?}", free[0]);
+        assert!(free[0].std.unwrap() > 0.0);
+        assert!(rep.cost < rep.cost_start);
+    }
+
+    #[test]
+    fn parse_free_expands_and_rejects() {
+        let cfg = PlantConfig::preset("realistic").unwrap();
+        assert_eq!(parse_free(&cfg, "friction.coulomb").unwrap().len(), 4);
+        assert_eq!(
+            parse_free(&cfg, "friction.coulomb[3]").unwrap()[0].value,
+            0.18
+        );
+        assert_eq!(parse_free(&cfg, "delay.delay_ms").unwrap()[0].value, 12.0);
+        assert!(parse_free(&cfg, "delay.delay_ms[0]").is_err());
+        assert!(parse_free(&cfg, "friction.coulomb[4]").is_err());
+        assert!(parse_free(&cfg, "nothing.x").is_err());
+        assert!(parse_free(&cfg, "friction.nothing").is_err());
+    }
+}
