@@ -668,8 +668,6 @@ fn regimes(table: &Table, data: &Prepared, err: &[[f64; N_JOINTS]]) -> Vec<Regim
         4,
     ));
     let two = |name: &str, a: &str, b: &str, f: &dyn Fn(usize, usize) -> Option<bool>| {
-        let j = 0;
-        let _ = j;
         let labels = [a.to_string(), b.to_string()];
         // Per joint direction differs: pool each joint's own classification.
         let mut bins = Vec::new();
@@ -1129,7 +1127,6 @@ pub fn diagnose(
         if !families.is_empty() {
             for j in 0..N_JOINTS {
                 let x: Vec<Vec<f64>> = families.iter().flat_map(|(_, f)| f[j].clone()).collect();
-                let all = vec![true; nr];
                 // In-sample removal (the partial residual).
                 let k = x.len() + 1;
                 let mut a = vec![0.0; k * k];
@@ -1144,7 +1141,6 @@ pub fn diagnose(
                         }
                     }
                 }
-                let _ = all;
                 if let Some(beta) = solve(&a, &b, k) {
                     for i in 0..nr {
                         let pred = beta[0]

@@ -132,7 +132,7 @@ impl Prepared {
         })
     }
 
-    /// The rows `[a, b)` only (segments clipped), e.g. for windows.
+    /// Range (max - min) of joint `j`'s measured angle, the NRMSE denominator (1 if constant).
     pub fn range_of_joint(&self, j: usize) -> f64 {
         let (lo, hi) = self
             .q

@@ -13,7 +13,7 @@ use anyhow::{anyhow, bail, Context};
 
 use crate::cmd::calibrate::fmt4;
 use crate::cmd::input_name;
-use pam::data::{read_table, write_atomic, Format, N_JOINTS};
+use pam::data::{read_table, write_atomic, Format};
 use pam::diagnose::{diagnose, ladder, LadderStep, Model, Options, Report};
 
 /// Diagnose a model on held-out data: where it fails and which physical effect is missing.
@@ -289,7 +289,6 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         write_atomic(p, m.to_json().as_bytes())
             .with_context(|| format!("{}: cannot write", p.display()))?;
     }
-    let _ = N_JOINTS;
     match &args.output {
         Some(p) if p.as_os_str() != "-" => write_atomic(p, out.as_bytes())
             .with_context(|| format!("{}: cannot write", p.display())),
