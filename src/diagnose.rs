@@ -29,8 +29,8 @@ use serde::Serialize;
 use crate::data::{Table, N_JOINTS};
 use crate::dynamics::{one_step_rows, DynamicsModel};
 use crate::physics::{
-    calibrate, default_free_of, nrmse, rollout, rollout_mechanics, rollout_pressures,
-    CalibrateOptions, FitReport, PhysicsModel, Prepared, Rollout,
+    calibrate, default_free_of, nrmse, rollout, rollout_mechanics, CalibrateOptions, FitReport,
+    PhysicsModel, Prepared, Rollout,
 };
 use crate::plant::PlantConfig;
 use crate::rng::Rng;
@@ -205,20 +205,26 @@ struct Scoring {
     /// the model's own free parameters move the prediction (so that an effect only scores
     /// what recalibrating the model could not absorb).
     nuisance: Vec<Vec<Vec<f64>>>,
+    /// The two folds: alternating blocks, and their complement.
+    folds: [Vec<bool>; 2],
+    /// Cross-fitted SSE of the nuisance alone (the baseline every family is judged against).
+    sse0: f64,
 }
 
-/// Least squares of `y` on `[1, x...]` fitted on rows with `train[i]`, the SSE on the others.
-fn heldout_sse(y: &[f64], x: &[Vec<f64>], train: &[bool]) -> f64 {
-    let k = x.len() + 1;
+/// Least-squares coefficients of `y` on `[1, cols...]` over the rows with `mask[i]`
+/// (a 1e-9 relative ridge keeps near-collinear columns solvable); intercept only if the
+/// normal equations are singular.
+fn lstsq(y: &[f64], cols: &[&[f64]], mask: &[bool]) -> Vec<f64> {
+    let k = cols.len() + 1;
     let mut a = vec![0.0; k * k];
     let mut b = vec![0.0; k];
     let mut row = vec![0.0; k];
     for i in 0..y.len() {
-        if !train[i] {
+        if !mask[i] {
             continue;
         }
         row[0] = 1.0;
-        for (c, f) in x.iter().enumerate() {
+        for (c, f) in cols.iter().enumerate() {
             row[c + 1] = f[i];
         }
         for p in 0..k {
@@ -232,87 +238,83 @@ fn heldout_sse(y: &[f64], x: &[Vec<f64>], train: &[bool]) -> f64 {
     for p in 0..k {
         a[p * k + p] += 1e-9 * tr + 1e-300;
     }
-    let beta = solve(&a, &b, k).unwrap_or_else(|| {
+    crate::linalg::solve(&a, &b, k).unwrap_or_else(|| {
         let mut z = vec![0.0; k];
         z[0] = b[0] / a[0].max(1e-300);
         z
-    });
-    let mut sse = 0.0;
-    for i in 0..y.len() {
-        if train[i] {
-            continue;
-        }
-        let mut pred = beta[0];
-        for (c, f) in x.iter().enumerate() {
-            pred += beta[c + 1] * f[i];
-        }
-        sse += (y[i] - pred).powi(2);
-    }
-    sse
+    })
 }
 
-/// Gaussian elimination with partial pivoting (small systems).
-fn solve(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
-    let mut m: Vec<f64> = a.to_vec();
-    let mut x = b.to_vec();
-    for c in 0..n {
-        let p = (c..n).max_by(|&i, &j| m[i * n + c].abs().total_cmp(&m[j * n + c].abs()))?;
-        if m[p * n + c].abs() < 1e-300 {
-            return None;
-        }
-        for k in 0..n {
-            m.swap(c * n + k, p * n + k);
-        }
-        x.swap(c, p);
-        for r in c + 1..n {
-            let f = m[r * n + c] / m[c * n + c];
-            for k in c..n {
-                m[r * n + k] -= f * m[c * n + k];
-            }
-            x[r] -= f * x[c];
-        }
-    }
-    for c in (0..n).rev() {
-        for k in c + 1..n {
-            x[c] -= m[c * n + k] * x[k];
-        }
-        x[c] /= m[c * n + c];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
+/// The fitted value at row `i`.
+fn fitted(beta: &[f64], cols: &[&[f64]], i: usize) -> f64 {
+    beta[0]
+        + cols
+            .iter()
+            .zip(&beta[1..])
+            .map(|(f, b)| b * f[i])
+            .sum::<f64>()
+}
+
+/// Least squares fitted on rows with `train[i]`, its SSE on the others.
+fn heldout_sse(y: &[f64], cols: &[&[f64]], train: &[bool]) -> f64 {
+    let beta = lstsq(y, cols, train);
+    (0..y.len())
+        .filter(|&i| !train[i])
+        .map(|i| (y[i] - fitted(&beta, cols, i)).powi(2))
+        .sum()
 }
 
 impl Scoring {
-    fn folds(&self) -> (Vec<bool>, Vec<bool>) {
-        let a: Vec<bool> = (0..self.rows.len())
-            .map(|i| (i / self.block) % 2 == 0)
-            .collect();
+    fn new(rows: Vec<usize>, y: Vec<Vec<f64>>, block: usize, nuisance: Vec<Vec<Vec<f64>>>) -> Self {
+        let a: Vec<bool> = (0..rows.len()).map(|i| (i / block) % 2 == 0).collect();
         let b = a.iter().map(|v| !v).collect();
-        (a, b)
+        let mut sc = Scoring {
+            rows,
+            y,
+            block,
+            nuisance,
+            folds: [a, b],
+            sse0: 0.0,
+        };
+        sc.sse0 = (0..sc.y.len())
+            .map(|j| {
+                let nu = sc.nuisance_of(j);
+                sc.folds
+                    .iter()
+                    .map(|f| heldout_sse(&sc.y[j], &nu, f))
+                    .sum::<f64>()
+            })
+            .sum();
+        sc
     }
 
-    /// Held-out fraction of variance explained by `family` (per joint: features on `rows`),
-    /// pooled over joints; `shift` rotates the features in time (the null).
+    fn nuisance_of(&self, j: usize) -> Vec<&[f64]> {
+        self.nuisance
+            .get(j)
+            .map_or(Vec::new(), |v| v.iter().map(|c| c.as_slice()).collect())
+    }
+
+    /// Held-out fraction of variance explained by `family` (per channel: features on `rows`)
+    /// beyond the nuisance, pooled over channels; `shift` rotates the family in time (the
+    /// null).
     fn score(&self, family: &[Vec<Vec<f64>>], shift: usize) -> f64 {
-        let (fa, fb) = self.folds();
         let n = self.rows.len();
-        let (mut sse, mut sse0) = (0.0, 0.0);
+        let mut sse = 0.0;
         for j in 0..self.y.len() {
-            let y = &self.y[j];
-            let nu: &[Vec<f64>] = self.nuisance.get(j).map_or(&[], |v| v.as_slice());
-            let x: Vec<Vec<f64>> = nu
+            let shifted: Vec<Vec<f64>> = family[j]
                 .iter()
-                .cloned()
-                .chain(
-                    family[j]
-                        .iter()
-                        .map(|f| (0..n).map(|i| f[(i + shift) % n]).collect()),
-                )
+                .map(|f| (0..n).map(|i| f[(i + shift) % n]).collect())
                 .collect();
-            sse += heldout_sse(y, &x, &fa) + heldout_sse(y, &x, &fb);
-            sse0 += heldout_sse(y, nu, &fa) + heldout_sse(y, nu, &fb);
+            let mut cols = self.nuisance_of(j);
+            cols.extend(shifted.iter().map(|c| c.as_slice()));
+            sse += self
+                .folds
+                .iter()
+                .map(|f| heldout_sse(&self.y[j], &cols, f))
+                .sum::<f64>();
         }
-        if sse0 > 0.0 {
-            1.0 - sse / sse0
+        if self.sse0 > 0.0 {
+            1.0 - sse / self.sse0
         } else {
             0.0
         }
@@ -364,21 +366,49 @@ fn scored_rows(valid: &[bool]) -> Vec<usize> {
     (0..valid.len()).filter(|&i| valid[i]).collect()
 }
 
-/// The change an effect causes in a one-step prediction, per channel on `rows`: the joint
-/// velocities of the mechanics (pressures forced to the measured ones), or for a pneumatic
-/// effect the pressures.
-fn signature(
-    base: &PlantConfig,
+/// What a one-step prediction is compared on.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Channels {
+    /// Joint velocities of the mechanics alone (pressures forced to the measured ones).
+    Mechanics,
+    /// Muscle pressures of the pneumatics.
+    Pressures,
+    /// Joint velocities of the whole model (a GP's residual mixes pneumatics and mechanics).
+    Full,
+}
+
+/// One-step predictions per channel on `rows`.
+fn predict_channels(
+    c: &PlantConfig,
+    data: &Prepared,
+    rows: &[usize],
+    ch: Channels,
+) -> Vec<Vec<f64>> {
+    let r = match ch {
+        Channels::Mechanics => rollout_mechanics(c, data),
+        Channels::Pressures | Channels::Full => rollout(c, data, Some(1)),
+    };
+    match ch {
+        Channels::Pressures => (0..crate::data::N_MUSCLES)
+            .map(|m| rows.iter().map(|&i| r.p[i][m]).collect())
+            .collect(),
+        _ => (0..N_JOINTS)
+            .map(|j| rows.iter().map(|&i| r.dq[i][j]).collect())
+            .collect(),
+    }
+}
+
+/// Per channel, `c`'s one-step prediction minus the base's `r0`, non-finite as 0; the
+/// mechanics' differences winsorised (stick-slip spikes).
+fn difference(
+    c: &PlantConfig,
     r0: &[Vec<f64>],
     data: &Prepared,
     rows: &[usize],
-    pneumatic: bool,
-    edit: impl Fn(&mut PlantConfig),
+    ch: Channels,
 ) -> Vec<Vec<f64>> {
-    let mut c = base.clone();
-    edit(&mut c);
-    let r = predict_channels(&c, data, rows, pneumatic);
-    r.iter()
+    predict_channels(c, data, rows, ch)
+        .iter()
         .zip(r0)
         .map(|(a, b)| {
             let mut d: Vec<f64> = a
@@ -386,12 +416,26 @@ fn signature(
                 .zip(b)
                 .map(|(x, y)| if (x - y).is_finite() { x - y } else { 0.0 })
                 .collect();
-            if !pneumatic {
+            if ch == Channels::Mechanics {
                 winsorize(&mut d);
             }
             d
         })
         .collect()
+}
+
+/// The change an effect causes in the one-step prediction, per channel on `rows`.
+fn signature(
+    base: &PlantConfig,
+    r0: &[Vec<f64>],
+    data: &Prepared,
+    rows: &[usize],
+    ch: Channels,
+    edit: impl Fn(&mut PlantConfig),
+) -> Vec<Vec<f64>> {
+    let mut c = base.clone();
+    edit(&mut c);
+    difference(&c, r0, data, rows, ch)
 }
 
 /// Per channel, the change of the one-step prediction when each free parameter moves by 5%
@@ -401,7 +445,7 @@ fn nuisance(
     free: &[crate::physics::FreeParam],
     data: &Prepared,
     rows: &[usize],
-    pneumatic: bool,
+    ch: Channels,
     r0: &[Vec<f64>],
 ) -> Vec<Vec<Vec<f64>>> {
     let mut out: Vec<Vec<Vec<f64>>> = vec![Vec::new(); r0.len()];
@@ -418,18 +462,9 @@ fn nuisance(
         if c.validate().is_err() {
             continue;
         }
-        let r = predict_channels(&c, data, rows, pneumatic);
-        for (ch, (a, b)) in r.iter().zip(r0).enumerate() {
-            let mut d: Vec<f64> = a
-                .iter()
-                .zip(b)
-                .map(|(x, y)| if (x - y).is_finite() { x - y } else { 0.0 })
-                .collect();
-            if !pneumatic {
-                winsorize(&mut d);
-            }
+        for (ch_out, d) in out.iter_mut().zip(difference(&c, r0, data, rows, ch)) {
             if d.iter().any(|x| x.abs() > 1e-12) {
-                out[ch].push(d);
+                ch_out.push(d);
             }
         }
     }
@@ -447,27 +482,6 @@ fn winsorize(v: &mut [f64]) {
     let (lo, hi) = (s[s.len() / 200], s[s.len() - 1 - s.len() / 200]);
     for x in v.iter_mut() {
         *x = x.clamp(lo, hi);
-    }
-}
-
-/// One-step predictions per channel on `rows`: joint velocities of the mechanics, or
-/// pressures of the pneumatics.
-fn predict_channels(
-    c: &PlantConfig,
-    data: &Prepared,
-    rows: &[usize],
-    pneumatic: bool,
-) -> Vec<Vec<f64>> {
-    if pneumatic {
-        let (p, _) = rollout_pressures(c, data);
-        (0..crate::data::N_MUSCLES)
-            .map(|m| rows.iter().map(|&i| p[i][m]).collect())
-            .collect()
-    } else {
-        let r = rollout_mechanics(c, data);
-        (0..N_JOINTS)
-            .map(|j| rows.iter().map(|&i| r.dq[i][j]).collect())
-            .collect()
     }
 }
 
@@ -535,44 +549,42 @@ fn quantile_edges(v: &[f64], k: usize) -> Vec<f64> {
     (1..k).map(|i| s[i * s.len() / k]).collect()
 }
 
+/// Error statistics per bin of a regime; `bin_of(i, j)` is the bin of row `i` for joint `j`
+/// (`None`: the row is in no bin for that joint). The contrast is the largest over joints of
+/// (largest / smallest bin RMS), over bins with at least 20 rows.
 fn regime(
     name: &str,
     labels: &[String],
-    bin_of: &[Option<usize>],
+    bin_of: &dyn Fn(usize, usize) -> Option<usize>,
     err: &[[f64; N_JOINTS]],
 ) -> Regime {
     let nb = labels.len();
     let mut sum2 = vec![[0.0; N_JOINTS]; nb];
     let mut sum = vec![[0.0; N_JOINTS]; nb];
-    let mut cnt = vec![0usize; nb];
-    for (i, b) in bin_of.iter().enumerate() {
-        let Some(b) = *b else { continue };
-        if err[i].iter().any(|e| !e.is_finite()) {
-            continue;
-        }
-        cnt[b] += 1;
+    let mut cnt = vec![[0usize; N_JOINTS]; nb];
+    for (i, e) in err.iter().enumerate() {
         for j in 0..N_JOINTS {
-            sum2[b][j] += err[i][j] * err[i][j];
-            sum[b][j] += err[i][j];
+            let Some(b) = bin_of(i, j) else { continue };
+            if e[j].is_finite() {
+                cnt[b][j] += 1;
+                sum2[b][j] += e[j] * e[j];
+                sum[b][j] += e[j];
+            }
         }
     }
     let bins: Vec<RegimeBin> = (0..nb)
-        .map(|b| {
-            let c = cnt[b].max(1) as f64;
-            RegimeBin {
-                label: labels[b].clone(),
-                rows: cnt[b],
-                rms: std::array::from_fn(|j| (sum2[b][j] / c).sqrt()),
-                mean: std::array::from_fn(|j| sum[b][j] / c),
-            }
+        .map(|b| RegimeBin {
+            label: labels[b].clone(),
+            rows: cnt[b].iter().sum::<usize>() / N_JOINTS,
+            rms: std::array::from_fn(|j| (sum2[b][j] / cnt[b][j].max(1) as f64).sqrt()),
+            mean: std::array::from_fn(|j| sum[b][j] / cnt[b][j].max(1) as f64),
         })
         .collect();
     let contrast = (0..N_JOINTS)
         .map(|j| {
-            let vals: Vec<f64> = bins
-                .iter()
-                .filter(|b| b.rows >= 20)
-                .map(|b| b.rms[j])
+            let vals: Vec<f64> = (0..nb)
+                .filter(|&b| cnt[b][j] >= 20)
+                .map(|b| bins[b].rms[j])
                 .collect();
             let hi = vals.iter().copied().fold(0.0, f64::max);
             let lo = vals.iter().copied().fold(f64::MAX, f64::min);
@@ -593,61 +605,58 @@ fn regime(
 fn regimes(table: &Table, data: &Prepared, err: &[[f64; N_JOINTS]]) -> Vec<Regime> {
     let n = data.n;
     let mut out = Vec::new();
-    let per_joint_bins = |name: &str, value: &dyn Fn(usize, usize) -> f64, k: usize| {
-        // Binned on joint 0..3 values pooled: one regime per joint quantity would be 4x the
-        // text; bin by the quantity of the joint with the largest error instead.
-        let j = (0..N_JOINTS)
-            .max_by(|&a, &b| {
-                let ea: f64 = err
-                    .iter()
-                    .map(|e| e[a] * e[a])
+    // Quantile bins of one quantity. One regime per joint would be 4x the text: bin every
+    // row by the quantity of the joint with the largest error.
+    let worst = (0..N_JOINTS)
+        .max_by(|&a, &b| {
+            let sq = |j: usize| -> f64 {
+                err.iter()
+                    .map(|e| e[j] * e[j])
                     .filter(|x| x.is_finite())
-                    .sum();
-                let eb: f64 = err
-                    .iter()
-                    .map(|e| e[b] * e[b])
-                    .filter(|x| x.is_finite())
-                    .sum();
-                ea.total_cmp(&eb)
-            })
-            .unwrap_or(0);
-        let v: Vec<f64> = (0..n).map(|i| value(i, j)).collect();
+                    .sum()
+            };
+            sq(a).total_cmp(&sq(b))
+        })
+        .unwrap_or(0);
+    let quantile_bins = |name: &str, value: &dyn Fn(usize, usize) -> f64, k: usize| {
+        let v: Vec<f64> = (0..n).map(|i| value(i, worst)).collect();
         let edges = quantile_edges(&v, k);
-        let bin_of: Vec<Option<usize>> = v
+        let bin: Vec<Option<usize>> = v
             .iter()
             .map(|x| {
                 x.is_finite()
                     .then(|| edges.iter().filter(|&&e| *x >= e).count())
             })
             .collect();
-        let mut labels = Vec::new();
-        for b in 0..k {
-            let lo = if b == 0 {
-                f64::NEG_INFINITY
-            } else {
-                edges[b - 1]
-            };
-            let hi = if b + 1 == k { f64::INFINITY } else { edges[b] };
-            labels.push(format!("joint {j}: [{lo:.3}, {hi:.3})"));
-        }
-        regime(name, &labels, &bin_of, err)
+        let labels: Vec<String> = (0..k)
+            .map(|b| {
+                let lo = if b == 0 {
+                    f64::NEG_INFINITY
+                } else {
+                    edges[b - 1]
+                };
+                let hi = if b + 1 == k { f64::INFINITY } else { edges[b] };
+                format!("joint {worst}: [{lo:.3}, {hi:.3})")
+            })
+            .collect();
+        regime(name, &labels, &|i, _| bin[i], err)
     };
-    out.push(per_joint_bins(
+    out.push(quantile_bins(
         "speed |dq| (rad/s)",
         &|i, j| data.dqf[i][j].abs(),
         4,
     ));
-    out.push(per_joint_bins(
+    out.push(quantile_bins(
         "joint angle q (rad)",
         &|i, j| data.qf[i][j],
         4,
     ));
-    out.push(per_joint_bins(
+    out.push(quantile_bins(
         "co-contraction (p_a + p_b) / 2 (bar)",
         &|i, j| 0.5 * (data.p[i][2 * j] + data.p[i][2 * j + 1]),
         3,
     ));
-    out.push(per_joint_bins(
+    out.push(quantile_bins(
         "elapsed time t (s)",
         &|i, _| data.t[i] - data.t[0],
         4,
@@ -662,50 +671,15 @@ fn regimes(table: &Table, data: &Prepared, err: &[[f64; N_JOINTS]]) -> Vec<Regim
             .sum();
         work[i] = work[i - 1] + w;
     }
-    out.push(per_joint_bins(
+    out.push(quantile_bins(
         "cumulative pneumatic work (bar rad)",
         &|i, _| work[i],
         4,
     ));
+    // Two-sided regimes: each joint classified by its own state.
     let two = |name: &str, a: &str, b: &str, f: &dyn Fn(usize, usize) -> Option<bool>| {
         let labels = [a.to_string(), b.to_string()];
-        // Per joint direction differs: pool each joint's own classification.
-        let mut bins = Vec::new();
-        for side in [true, false] {
-            let mut s2 = [0.0; N_JOINTS];
-            let mut s1 = [0.0; N_JOINTS];
-            let mut c = [0usize; N_JOINTS];
-            for i in 0..n {
-                for jj in 0..N_JOINTS {
-                    if f(i, jj) == Some(side) && err[i][jj].is_finite() {
-                        s2[jj] += err[i][jj] * err[i][jj];
-                        s1[jj] += err[i][jj];
-                        c[jj] += 1;
-                    }
-                }
-            }
-            bins.push(RegimeBin {
-                label: labels[if side { 0 } else { 1 }].clone(),
-                rows: c.iter().sum::<usize>() / N_JOINTS,
-                rms: std::array::from_fn(|jj| (s2[jj] / c[jj].max(1) as f64).sqrt()),
-                mean: std::array::from_fn(|jj| s1[jj] / c[jj].max(1) as f64),
-            });
-        }
-        let contrast = (0..N_JOINTS)
-            .map(|jj| {
-                let (a, b) = (bins[0].rms[jj], bins[1].rms[jj]);
-                if a.min(b) > 0.0 {
-                    a.max(b) / a.min(b)
-                } else {
-                    1.0
-                }
-            })
-            .fold(1.0, f64::max);
-        Regime {
-            name: name.into(),
-            bins,
-            contrast,
-        }
+        regime(name, &labels, &|i, j| f(i, j).map(|s| usize::from(!s)), err)
     };
     out.push(two("direction of motion", "dq > 0", "dq < 0", &|i, j| {
         (data.dqf[i][j].abs() > 0.05).then_some(data.dqf[i][j] > 0.0)
@@ -729,24 +703,24 @@ fn regimes(table: &Table, data: &Prepared, err: &[[f64; N_JOINTS]]) -> Vec<Regim
     ));
     // Excitation segment: `episode` or `segment` columns when present.
     for col in ["segment", "episode"] {
-        if let Some(c) = table.column(col) {
-            let vals: Vec<f64> = match &c.data {
-                crate::data::ColumnData::F64(v) => v.clone(),
-                crate::data::ColumnData::I64(v) => v.iter().map(|&x| x as f64).collect(),
-                crate::data::ColumnData::U32(v) => v.iter().map(|&x| x as f64).collect(),
-                _ => continue,
-            };
-            let mut uniq: Vec<f64> = vals.clone();
-            uniq.sort_by(|a, b| a.total_cmp(b));
-            uniq.dedup();
-            if uniq.len() > 1 && uniq.len() <= 50 {
-                let labels: Vec<String> = uniq.iter().map(|u| format!("{col} {u}")).collect();
-                let bin_of: Vec<Option<usize>> = vals
-                    .iter()
-                    .map(|v| uniq.iter().position(|u| u == v))
-                    .collect();
-                out.push(regime(&format!("excitation {col}"), &labels, &bin_of, err));
-            }
+        let Some(vals) = table.numeric(col) else {
+            continue;
+        };
+        let mut uniq: Vec<f64> = vals.clone();
+        uniq.sort_by(|a, b| a.total_cmp(b));
+        uniq.dedup();
+        if uniq.len() > 1 && uniq.len() <= 50 {
+            let labels: Vec<String> = uniq.iter().map(|u| format!("{col} {u}")).collect();
+            let bin: Vec<Option<usize>> = vals
+                .iter()
+                .map(|v| uniq.iter().position(|u| u == v))
+                .collect();
+            out.push(regime(
+                &format!("excitation {col}"),
+                &labels,
+                &|i, _| bin[i],
+                err,
+            ));
         }
     }
     out.sort_by(|a, b| b.contrast.total_cmp(&a.contrast));
@@ -827,7 +801,6 @@ pub fn diagnose(
     // (measured pressures) and the pneumatics alone; signatures are differences from them.
     let r1 = rollout(&base, &data, Some(1));
     let rm = rollout_mechanics(&base, &data);
-    let (p1, _) = rollout_pressures(&base, &data);
     let (sig_y, err_h, nrmse_one, nrmse_h, nrmse_free, series) = match model {
         Model::Physics(_) => {
             let rh = rollout(&base, &data, Some(h));
@@ -915,34 +888,57 @@ pub fn diagnose(
             4 * opts.block
         ));
     }
-    let sc = Scoring {
-        y: (0..N_JOINTS)
+    let base_mech = predict_channels(&base, &data, &rows, Channels::Mechanics);
+    let base_pneu: Vec<Vec<f64>> = (0..crate::data::N_MUSCLES)
+        .map(|m| rows.iter().map(|&i| r1.p[i][m]).collect())
+        .collect();
+    let (nu_mech, nu_pneu) = match model {
+        Model::Physics(m) => (
+            nuisance(
+                &base,
+                &m.free,
+                &data,
+                &rows,
+                Channels::Mechanics,
+                &base_mech,
+            ),
+            nuisance(
+                &base,
+                &m.free,
+                &data,
+                &rows,
+                Channels::Pressures,
+                &base_pneu,
+            ),
+        ),
+        Model::Gp(_) => (Vec::new(), Vec::new()),
+    };
+    let sc = Scoring::new(
+        rows.clone(),
+        (0..N_JOINTS)
             .map(|j| {
                 let mut v: Vec<f64> = rows.iter().map(|&i| sig_y[i][j]).collect();
                 winsorize(&mut v);
                 v
             })
             .collect(),
-        rows: rows.clone(),
-        block: opts.block,
-        nuisance: Vec::new(),
-    };
+        opts.block,
+        nu_mech,
+    );
     // Pneumatic residual: measured minus predicted pressure one step after anchoring.
-    let sc_p = Scoring {
-        y: (0..crate::data::N_MUSCLES)
-            .map(|m| rows.iter().map(|&i| data.p[i][m] - p1[i][m]).collect())
+    let sc_p = Scoring::new(
+        rows.clone(),
+        (0..crate::data::N_MUSCLES)
+            .map(|m| {
+                rows.iter()
+                    .enumerate()
+                    .map(|(k, &i)| data.p[i][m] - base_pneu[m][k])
+                    .collect()
+            })
             .collect(),
-        rows: rows.clone(),
-        block: opts.block,
-        nuisance: Vec::new(),
-    };
-    let base_mech = predict_channels(&base, &data, &rows, false);
-    let base_pneu = predict_channels(&base, &data, &rows, true);
-    let (mut sc, mut sc_p) = (sc, sc_p);
-    if let Model::Physics(m) = model {
-        sc.nuisance = nuisance(&base, &m.free, &data, &rows, false, &base_mech);
-        sc_p.nuisance = nuisance(&base, &m.free, &data, &rows, true, &base_pneu);
-    }
+        opts.block,
+        nu_pneu,
+    );
     // The excitation: what the data can reveal.
     let dt = data.dt;
     let duration = n as f64 * dt;
@@ -1003,7 +999,8 @@ pub fn diagnose(
         }
     };
     let mut effects = Vec::new();
-    let mut families: Vec<(usize, Vec<Vec<Vec<f64>>>)> = Vec::new();
+    // The significant mechanical families, removed before the missing-state test.
+    let mut families: Vec<Vec<Vec<Vec<f64>>>> = Vec::new();
     for e in CANDIDATES {
         if effects_in.iter().any(|x| x == e) {
             continue;
@@ -1020,38 +1017,21 @@ pub fn diagnose(
             });
             continue;
         }
-        // Delay acts on the pneumatics (physics models are scored on the pressure residual);
-        // a GP's residual mixes both, so its signatures are all of the velocity.
-        let pneumatic = e == "delay" && matches!(model, Model::Physics(_));
-        let (scr, r0) = if pneumatic {
-            (&sc_p, &base_pneu)
-        } else {
-            (&sc, &base_mech)
-        };
-        let sig = |edit: &dyn Fn(&mut PlantConfig)| {
-            if e == "delay" && !pneumatic {
-                // The full one-step model: the delay reaches the velocity through the pressure.
-                let mut c = base.clone();
-                edit(&mut c);
-                let r = rollout(&c, &data, Some(1));
-                (0..N_JOINTS)
-                    .map(|j| {
-                        rows.iter()
-                            .map(|&i| {
-                                let d = r.dq[i][j] - r1.dq[i][j];
-                                if d.is_finite() {
-                                    d
-                                } else {
-                                    0.0
-                                }
-                            })
-                            .collect()
-                    })
-                    .collect::<Vec<Vec<f64>>>()
-            } else {
-                signature(&base, r0, &data, &rows, pneumatic, edit)
+        // Delay acts on the pneumatics: physics models are scored on the pressure residual.
+        // A GP's residual mixes both, so its delay signature is the whole model's velocity.
+        let base_full;
+        let (ch, scr, r0) = match (e, model) {
+            ("delay", Model::Physics(_)) => (Channels::Pressures, &sc_p, &base_pneu),
+            ("delay", Model::Gp(_)) => {
+                // The base's one-step velocities: `r1`, already simulated.
+                base_full = (0..N_JOINTS)
+                    .map(|j| rows.iter().map(|&i| r1.dq[i][j]).collect())
+                    .collect::<Vec<Vec<f64>>>();
+                (Channels::Full, &sc, &base_full)
             }
+            _ => (Channels::Mechanics, &sc, &base_mech),
         };
+        let sig = |edit: &dyn Fn(&mut PlantConfig)| signature(&base, r0, &data, &rows, ch, edit);
         let mut estimate = std::collections::BTreeMap::new();
         let family: Vec<Vec<Vec<f64>>> = match e {
             "delay" => {
@@ -1115,8 +1095,8 @@ pub fn diagnose(
             note: None,
             command: Some(command(e)),
         });
-        if significant && !pneumatic {
-            families.push((effects.len() - 1, family));
+        if significant && ch == Channels::Mechanics {
+            families.push(family);
         }
     }
     // Missing state: the residual's predictability from its own past (10, 20, 40 rows back,
@@ -1126,30 +1106,15 @@ pub fn diagnose(
         let mut resid = sc.y.clone();
         if !families.is_empty() {
             for j in 0..N_JOINTS {
-                let x: Vec<Vec<f64>> = families.iter().flat_map(|(_, f)| f[j].clone()).collect();
                 // In-sample removal (the partial residual).
-                let k = x.len() + 1;
-                let mut a = vec![0.0; k * k];
-                let mut b = vec![0.0; k];
-                for i in 0..nr {
-                    let row: Vec<f64> =
-                        std::iter::once(1.0).chain(x.iter().map(|f| f[i])).collect();
-                    for p in 0..k {
-                        b[p] += row[p] * resid[j][i];
-                        for q in 0..k {
-                            a[p * k + q] += row[p] * row[q];
-                        }
-                    }
-                }
-                if let Some(beta) = solve(&a, &b, k) {
-                    for i in 0..nr {
-                        let pred = beta[0]
-                            + x.iter()
-                                .enumerate()
-                                .map(|(c, f)| beta[c + 1] * f[i])
-                                .sum::<f64>();
-                        resid[j][i] -= pred;
-                    }
+                let cols: Vec<&[f64]> = families
+                    .iter()
+                    .flat_map(|f| f[j].iter().map(|c| c.as_slice()))
+                    .collect();
+                let beta = lstsq(&resid[j], &cols, &vec![true; nr]);
+                let fit: Vec<f64> = (0..nr).map(|i| fitted(&beta, &cols, i)).collect();
+                for (r, f) in resid[j].iter_mut().zip(fit) {
+                    *r -= f;
                 }
             }
         }
@@ -1165,12 +1130,7 @@ pub fn diagnose(
                     .collect()
             })
             .collect();
-        let sc2 = Scoring {
-            rows: rows.clone(),
-            y: resid,
-            block: opts.block,
-            nuisance: sc.nuisance.clone(),
-        };
+        let sc2 = Scoring::new(rows.clone(), resid, opts.block, sc.nuisance.clone());
         let (score, p) = sc2.test(&lagged, opts.permutations, &mut rng);
         let significant = p <= opts.alpha && score >= opts.min_score;
         effects.push(Effect {

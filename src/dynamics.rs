@@ -292,15 +292,21 @@ pub fn one_step(
     table: &Table,
     truth_suffix: &str,
 ) -> Result<Vec<JointScore>, String> {
-    let spec = model.spec();
+    let truths: Vec<(String, &[f64])> = model
+        .joints
+        .iter()
+        .map(|jm| {
+            let name = format!("q_{}{truth_suffix}", jm.joint);
+            let col = table
+                .f64(&name)
+                .ok_or_else(|| format!("the evaluation needs column `{name}`"))?;
+            Ok((name, col))
+        })
+        .collect::<Result<_, String>>()?;
     let mut out = Vec::new();
-    for jm in &model.joints {
-        let truth_name = format!("q_{}{truth_suffix}", jm.joint);
-        let truth = table
-            .f64(&truth_name)
-            .ok_or_else(|| format!("the evaluation needs column `{truth_name}`"))?;
-        let (x, rows) = inputs_for(jm, table, &spec)?;
-        let (mean, var) = jm.gp.predict(&x, rows.len());
+    for ((joint, rows, mean, var), (truth_name, truth)) in
+        one_step_rows(model, table)?.into_iter().zip(truths)
+    {
         let err: Vec<f64> = rows
             .iter()
             .zip(&mean)
@@ -311,7 +317,7 @@ pub fn one_step(
             - used.iter().cloned().fold(f64::MAX, f64::min);
         let (n, r) = nrmse(&err, range);
         out.push(JointScore {
-            joint: jm.joint,
+            joint,
             truth: truth_name,
             rows: rows.len(),
             nrmse: n,

@@ -11,6 +11,7 @@ pub mod data;
 pub mod diagnose;
 pub mod dynamics;
 pub mod gp;
+pub mod linalg;
 pub mod physics;
 pub mod plant;
 pub mod report;

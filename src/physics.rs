@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::data::filter::{butter_lowpass_sos, central_difference, filtfilt};
 use crate::data::{Table, N_JOINTS, N_MUSCLES};
+use crate::linalg::{solve_spd, spd_inverse};
 use crate::plant::config::{effect_spec, Per, ARM};
 use crate::plant::{Plant, PlantConfig, SimArm};
 
@@ -73,12 +74,7 @@ impl Prepared {
         let q: Vec<[f64; N_JOINTS]> = rows_of(table, "q_")?;
         let p = rows_of(table, "p_")?;
         let p_des = rows_of(table, "p_des_")?;
-        let episode: Option<Vec<f64>> = table.column("episode").map(|c| match &c.data {
-            crate::data::ColumnData::F64(v) => v.clone(),
-            crate::data::ColumnData::I64(v) => v.iter().map(|&x| x as f64).collect(),
-            crate::data::ColumnData::U32(v) => v.iter().map(|&x| x as f64).collect(),
-            _ => vec![0.0; n],
-        });
+        let episode = table.numeric("episode");
         let mut segments = Vec::new();
         let mut start = 0;
         for i in 1..=n {
@@ -152,6 +148,8 @@ impl Prepared {
 pub struct Rollout {
     pub q: Vec<[f64; N_JOINTS]>,
     pub dq: Vec<[f64; N_JOINTS]>,
+    /// Predicted pressures (bar).
+    pub p: Vec<[f64; N_MUSCLES]>,
     pub valid: Vec<bool>,
     /// Rows where the model was anchored to the measurement.
     pub anchored: Vec<bool>,
@@ -169,43 +167,27 @@ pub fn model_config(cfg: &PlantConfig) -> PlantConfig {
 }
 
 /// Anchored rollout of `cfg` over `data`, re-anchoring every `horizon` rows (`None`: only at
-/// the start of each segment, a free run).
+/// the start of each segment, a free run). `horizon = Some(1)` is the one-step prediction of
+/// the whole model; its `p` is the one-step prediction of the pneumatics.
 pub fn rollout(cfg: &PlantConfig, data: &Prepared, horizon: Option<usize>) -> Rollout {
-    let cfg = model_config(cfg);
-    let n = data.n;
-    let mut out = Rollout {
-        q: vec![[f64::NAN; N_JOINTS]; n],
-        dq: vec![[f64::NAN; N_JOINTS]; n],
-        valid: vec![false; n],
-        anchored: vec![false; n],
-    };
-    let h = horizon.unwrap_or(usize::MAX).max(1);
-    for &(s, e) in &data.segments {
-        let mut sim = SimArm::new(&cfg, 0);
-        sim.reset_commands(&data.p_des[s]);
-        for i in s..e - 1 {
-            if (i - s) % h == 0 {
-                sim.anchor(&data.qf[i], &data.dqf[i], &data.p[i]);
-                out.anchored[i] = true;
-            }
-            sim.step(&data.p_des[i]);
-            let st = sim.true_state();
-            out.q[i + 1] = st.q;
-            out.dq[i + 1] = st.dq;
-            out.valid[i + 1] = true;
-        }
-    }
-    out
+    run_anchored(cfg, data, horizon.unwrap_or(usize::MAX).max(1), false)
 }
 
 /// One-step predictions of the mechanics alone: anchored at every row, with the pressures
 /// forced along the measured ones over the step (the pneumatics play no part).
 pub fn rollout_mechanics(cfg: &PlantConfig, data: &Prepared) -> Rollout {
+    run_anchored(cfg, data, 1, true)
+}
+
+/// The loop behind both: per segment a fresh model, anchored every `every` rows, stepped
+/// with the recorded commands (and, if `forced`, the measured pressures).
+fn run_anchored(cfg: &PlantConfig, data: &Prepared, every: usize, forced: bool) -> Rollout {
     let cfg = model_config(cfg);
     let n = data.n;
     let mut out = Rollout {
         q: vec![[f64::NAN; N_JOINTS]; n],
         dq: vec![[f64::NAN; N_JOINTS]; n],
+        p: vec![[f64::NAN; N_MUSCLES]; n],
         valid: vec![false; n],
         anchored: vec![false; n],
     };
@@ -213,36 +195,23 @@ pub fn rollout_mechanics(cfg: &PlantConfig, data: &Prepared) -> Rollout {
         let mut sim = SimArm::new(&cfg, 0);
         sim.reset_commands(&data.p_des[s]);
         for i in s..e - 1 {
-            sim.anchor(&data.qf[i], &data.dqf[i], &data.p[i]);
-            out.anchored[i] = true;
-            sim.step_with_pressures(&data.p_des[i], &data.p[i], &data.p[i + 1]);
+            if (i - s) % every == 0 {
+                sim.anchor(&data.qf[i], &data.dqf[i], &data.p[i]);
+                out.anchored[i] = true;
+            }
+            if forced {
+                sim.step_with_pressures(&data.p_des[i], &data.p[i], &data.p[i + 1]);
+            } else {
+                sim.step(&data.p_des[i]);
+            }
             let st = sim.true_state();
             out.q[i + 1] = st.q;
             out.dq[i + 1] = st.dq;
+            out.p[i + 1] = st.p;
             out.valid[i + 1] = true;
         }
     }
     out
-}
-
-/// One-step predictions of the pneumatics: the pressures one step after anchoring at the
-/// measured ones (`valid` as in [`Rollout`]).
-pub fn rollout_pressures(cfg: &PlantConfig, data: &Prepared) -> (Vec<[f64; N_MUSCLES]>, Vec<bool>) {
-    let cfg = model_config(cfg);
-    let n = data.n;
-    let mut p = vec![[f64::NAN; N_MUSCLES]; n];
-    let mut valid = vec![false; n];
-    for &(s, e) in &data.segments {
-        let mut sim = SimArm::new(&cfg, 0);
-        sim.reset_commands(&data.p_des[s]);
-        for i in s..e - 1 {
-            sim.anchor(&data.qf[i], &data.dqf[i], &data.p[i]);
-            sim.step(&data.p_des[i]);
-            p[i + 1] = sim.true_state().p;
-            valid[i + 1] = true;
-        }
-    }
-    (p, valid)
 }
 
 /// NRMSE per joint of a rollout's angles against the measured (raw) angles.
@@ -264,10 +233,6 @@ pub fn nrmse(data: &Prepared, r: &Rollout) -> [f64; N_JOINTS] {
             (s / k as f64).sqrt() / data.range_of_joint(j)
         }
     })
-}
-
-pub fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
 /// One free parameter: `effect.param[index]`, or `effect.scale`, or `arm.param[index]`.
@@ -583,40 +548,18 @@ fn huber_weights(r: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Solves `a x = b` for a symmetric positive definite `a` (n x n, row-major) by Cholesky;
-/// `None` if it is not positive definite.
-fn spd_solve(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
-    let mut l = vec![0.0; n * n];
-    for i in 0..n {
-        for j in 0..=i {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= l[i * n + k] * l[j * n + k];
-            }
-            if i == j {
-                if s.is_nan() || s <= 0.0 {
-                    return None;
-                }
-                l[i * n + i] = s.sqrt();
-            } else {
-                l[i * n + j] = s / l[j * n + j];
-            }
+/// `J^T W J` (np x np, row-major) of a Jacobian stored as one column per parameter.
+fn normal_matrix(jac: &[Vec<f64>], w: &[f64]) -> Vec<f64> {
+    let np = jac.len();
+    let mut m = vec![0.0; np * np];
+    for a in 0..np {
+        for b in 0..=a {
+            let s: f64 = (0..w.len()).map(|i| w[i] * jac[a][i] * jac[b][i]).sum();
+            m[a * np + b] = s;
+            m[b * np + a] = s;
         }
     }
-    let mut y = b.to_vec();
-    for i in 0..n {
-        for k in 0..i {
-            y[i] -= l[i * n + k] * y[k];
-        }
-        y[i] /= l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        for k in i + 1..n {
-            y[i] -= l[k * n + i] * y[k];
-        }
-        y[i] /= l[i * n + i];
-    }
-    Some(y)
+    m
 }
 
 /// Calibrates `free` parameters of `base` to `data` by Levenberg-Marquardt (forward-difference
@@ -710,16 +653,11 @@ pub fn calibrate(
                 None => vec![0.0; r.len()],
             })
             .collect();
-        let mut jtj = vec![0.0; np * np];
-        let mut jtr = vec![0.0; np];
-        for a in 0..np {
-            for b in 0..=a {
-                let s: f64 = (0..r.len()).map(|i| w[i] * jac[a][i] * jac[b][i]).sum();
-                jtj[a * np + b] = s;
-                jtj[b * np + a] = s;
-            }
-            jtr[a] = (0..r.len()).map(|i| w[i] * jac[a][i] * r[i]).sum();
-        }
+        let jtj = normal_matrix(&jac, &w);
+        let jtr: Vec<f64> = jac
+            .iter()
+            .map(|col| (0..r.len()).map(|i| w[i] * col[i] * r[i]).sum())
+            .collect();
         let mut improved = false;
         for _ in 0..12 {
             let mut m = jtj.clone();
@@ -728,7 +666,7 @@ pub fn calibrate(
             }
             // r = measured - predicted, so J = -d pred: the step solves (J^T W J) d = J^T W r
             // with J = d r / d u, minimising |r + J d|^2: d = -(..)^-1 J^T W r.
-            let Some(d) = spd_solve(&m, &jtr, np) else {
+            let Some(d) = solve_spd(&m, &jtr, np) else {
                 lambda *= 10.0;
                 continue;
             };
@@ -767,14 +705,7 @@ pub fn calibrate(
     // Uncertainty at the optimum (Jacobian of the last iteration).
     if np > 0 && !jac.is_empty() {
         let nres = r.len();
-        let mut jtj = vec![0.0; np * np];
-        for a in 0..np {
-            for b in 0..=a {
-                let s: f64 = (0..nres).map(|i| w[i] * jac[a][i] * jac[b][i]).sum();
-                jtj[a * np + b] = s;
-                jtj[b * np + a] = s;
-            }
-        }
+        let jtj = normal_matrix(&jac, &w);
         let s2 = cost / (nres.saturating_sub(np)).max(1) as f64;
         let rho = {
             let (mut num, mut den) = (0.0, 0.0);
@@ -785,11 +716,11 @@ pub fn calibrate(
             (num / den.max(1e-300)).clamp(0.0, 0.999)
         };
         let inflate = (1.0 + rho) / (1.0 - rho);
+        let inv = spd_inverse(&jtj, np);
         for k in 0..np {
-            let mut e = vec![0.0; np];
-            e[k] = 1.0;
-            free[k].std = spd_solve(&jtj, &e, np)
-                .map(|x| (x[k] * s2 * inflate).max(0.0).sqrt() * typ[k])
+            free[k].std = inv
+                .as_ref()
+                .map(|m| (m[k * np + k] * s2 * inflate).max(0.0).sqrt() * typ[k])
                 .filter(|v| v.is_finite());
         }
     }
@@ -832,20 +763,6 @@ mod tests {
         );
         t.push_provenance("test");
         t
-    }
-
-    #[test]
-    fn spd_solve_matches_known_solution() {
-        let a = [4.0, 2.0, 0.6, 2.0, 5.0, 1.0, 0.6, 1.0, 3.0];
-        let x = [1.0, -2.0, 0.5];
-        let b: Vec<f64> = (0..3)
-            .map(|i| (0..3).map(|k| a[i * 3 + k] * x[k]).sum())
-            .collect();
-        let got = spd_solve(&a, &b, 3).unwrap();
-        for k in 0..3 {
-            assert!((got[k] - x[k]).abs() < 1e-12);
-        }
-        assert!(spd_solve(&[1.0, 2.0, 2.0, 1.0], &[1.0, 1.0], 2).is_none());
     }
 
     #[test]

@@ -13,7 +13,7 @@ use anyhow::{anyhow, bail, Context};
 
 use crate::cli::{command_line, PlantArgs};
 use crate::cmd::input_name;
-use pam::data::{read_table, write_atomic, Format};
+use pam::data::{read_table, Format};
 use pam::physics::{
     calibrate, default_free, default_free_of, parse_free, CalibrateOptions, FreeParam,
     PhysicsModel, Prepared,
@@ -172,16 +172,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .provenance
         .insert("pam_version".into(), env!("CARGO_PKG_VERSION").into());
     let json = model.to_json();
-    match &args.output {
-        Some(p) if p.as_os_str() != "-" => write_atomic(p, json.as_bytes())
-            .with_context(|| format!("{}: cannot write", p.display()))?,
-        _ => {
-            use std::io::Write;
-            let mut o = std::io::stdout().lock();
-            o.write_all(json.as_bytes())
-                .context("<stdout>: cannot write")?;
-        }
-    }
+    crate::cmd::write_text(&args.output, &json)?;
     if args.format == "json" && args.output.as_ref().is_some_and(|p| p.as_os_str() != "-") {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else if !quiet {

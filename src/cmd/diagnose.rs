@@ -236,7 +236,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let train_path = match (&args.train, &model) {
         (Some(p), _) => Some(p.display().to_string()),
         (None, Model::Physics(m)) => m.data.clone(),
-        (None, Model::Gp(m)) => m.provenance.get("input").cloned(),
+        (None, Model::Gp(m)) => m.provenance.get("training_data").cloned(),
     };
     let (rep, steps, final_model) = if args.ladder {
         let train_p = args.train.as_ref().expect("clap requires --train");
@@ -289,15 +289,5 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         write_atomic(p, m.to_json().as_bytes())
             .with_context(|| format!("{}: cannot write", p.display()))?;
     }
-    match &args.output {
-        Some(p) if p.as_os_str() != "-" => write_atomic(p, out.as_bytes())
-            .with_context(|| format!("{}: cannot write", p.display())),
-        _ => {
-            use std::io::Write;
-            let mut o = std::io::stdout().lock();
-            o.write_all(out.as_bytes())
-                .and_then(|()| o.flush())
-                .context("<stdout>: cannot write")
-        }
-    }
+    crate::cmd::write_text(&args.output, &out)
 }

@@ -41,11 +41,8 @@ pub fn figure(rep: &Report, ladder: &[LadderStep], name: &str) -> Figure {
         free.dashed = true;
         p.series.push(free);
         for (k, w) in rep.worst_windows.iter().enumerate() {
-            p.bands.push(Band {
-                x0: w.t_start,
-                x1: w.t_end,
-                label: format!("#{}", k + 1),
-            });
+            p.bands
+                .push(Band::new(w.t_start, w.t_end, &format!("#{}", k + 1)));
         }
         fig.panels.push(p);
     }
@@ -59,12 +56,10 @@ pub fn figure(rep: &Report, ladder: &[LadderStep], name: &str) -> Figure {
             "NRMSE",
         );
         for st in ladder {
-            p.bars.push(Bar {
-                label: st.added.as_deref().map_or("start".to_string(), |a| {
-                    format!("+{a}{}", if st.accepted { "" } else { " (rejected)" })
-                }),
-                value: st.mean_nrmse,
+            let label = st.added.as_deref().map_or("start".to_string(), |a| {
+                format!("+{a}{}", if st.accepted { "" } else { " (rejected)" })
             });
+            p.bars.push(Bar::new(&label, st.mean_nrmse));
         }
         fig.panels.push(p);
     }

@@ -10,7 +10,7 @@ use std::fmt::Write as _;
 use anyhow::{anyhow, bail, Context};
 
 use crate::cmd::input_name;
-use pam::data::{read_table, write_atomic, Format};
+use pam::data::{read_table, Format};
 use pam::dynamics::{free_run, one_step, DynamicsModel, JointScore};
 
 /// Evaluate a model file on a (held-out) recording: NRMSE per joint.
@@ -143,15 +143,5 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         rows.extend(free.iter().map(|r| ("free-run", r)));
     }
     let out = render(&rows, &args.format)?;
-    match &args.output {
-        Some(p) if p.as_os_str() != "-" => write_atomic(p, out.as_bytes())
-            .with_context(|| format!("{}: cannot write", p.display())),
-        _ => {
-            use std::io::Write;
-            let mut o = std::io::stdout().lock();
-            o.write_all(out.as_bytes())
-                .and_then(|()| o.flush())
-                .context("<stdout>: cannot write")
-        }
-    }
+    crate::cmd::write_text(&args.output, &out)
 }

@@ -6,12 +6,12 @@
 //!            [--restarts 2] [--seed 0] [--target-suffix _f] [--joints 0,1,2,3] -o model.json
 //! ```
 
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, bail};
 
 use crate::cli::command_line;
 use crate::cmd::{input_name, output_name};
 use pam::data::features::FeatureSpec;
-use pam::data::{read_table, write_atomic, Format, N_JOINTS};
+use pam::data::{read_table, Format, N_JOINTS};
 use pam::dynamics::{DynamicsModel, FitSpec, Selection};
 use pam::gp::{FitOptions, Kernel};
 
@@ -104,17 +104,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .provenance
         .insert("pam_version".into(), env!("CARGO_PKG_VERSION").into());
     let json = model.to_json();
-    match &args.output {
-        Some(p) if p.as_os_str() != "-" => write_atomic(p, json.as_bytes())
-            .with_context(|| format!("{}: cannot write", p.display()))?,
-        _ => {
-            use std::io::Write;
-            let mut out = std::io::stdout().lock();
-            out.write_all(json.as_bytes())
-                .and_then(|()| out.flush())
-                .context("<stdout>: cannot write")?;
-        }
-    }
+    crate::cmd::write_text(&args.output, &json)?;
     if !quiet {
         for jm in &model.joints {
             for w in &jm.gp.warnings {

@@ -107,6 +107,22 @@ pub fn output_name(p: &Option<std::path::PathBuf>) -> String {
     }
 }
 
+/// Writes a text output (a model file, a report) whole to `path` (atomically), or to stdout
+/// when it is `None` or `-`.
+pub fn write_text(path: &Option<std::path::PathBuf>, text: &str) -> anyhow::Result<()> {
+    match path {
+        Some(p) if p.as_os_str() != "-" => pam::data::write_atomic(p, text.as_bytes())
+            .with_context(|| format!("{}: cannot write", p.display())),
+        _ => {
+            use std::io::Write;
+            let mut o = std::io::stdout().lock();
+            o.write_all(text.as_bytes())
+                .and_then(|()| o.flush())
+                .context("<stdout>: cannot write")
+        }
+    }
+}
+
 /// Output format: the flag, else the extension, else CSV on stdout.
 pub fn out_format(
     path: &Option<std::path::PathBuf>,

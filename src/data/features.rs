@@ -214,12 +214,8 @@ pub fn contiguous_rows(table: &Table, lag: usize) -> Vec<usize> {
     }
     let t = table.f64("t").unwrap_or(&[]);
     let dt = table.dt().unwrap_or(f64::INFINITY);
-    let episode: Option<Vec<f64>> = table.column("episode").map(|c| match &c.data {
-        super::ColumnData::U32(v) => v.iter().map(|&x| x as f64).collect(),
-        super::ColumnData::I64(v) => v.iter().map(|&x| x as f64).collect(),
-        super::ColumnData::F64(v) => v.clone(),
-        _ => vec![0.0; n],
-    });
+    // A non-numeric `episode` column cannot mark changes: treated as one episode.
+    let episode = table.numeric("episode");
     // broken[i]: rows i-1 and i are not neighbours.
     let broken: Vec<bool> = (0..n)
         .map(|i| {

@@ -137,6 +137,17 @@ impl Table {
         }
     }
 
+    /// The values of a numeric column (f64, i64 or u32) as f64, if it exists and is numeric
+    /// (e.g. `episode` or `segment` labels).
+    pub fn numeric(&self, name: &str) -> Option<Vec<f64>> {
+        match &self.column(name)?.data {
+            ColumnData::F64(v) => Some(v.clone()),
+            ColumnData::I64(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            ColumnData::U32(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            _ => None,
+        }
+    }
+
     /// Adds a column, or replaces the one of the same name in place (keeping column order).
     pub fn set(&mut self, name: &str, data: ColumnData) {
         if let Some(c) = self.columns.iter_mut().find(|c| c.name == name) {

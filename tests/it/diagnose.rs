@@ -212,31 +212,25 @@ fn bad_models_and_data_give_one_line_errors() {
         assert_eq!(r.stderr.trim().lines().count(), 1, "{}", r.stderr);
         assert!(!d.path("rep.txt").exists());
     }
-    let r = d.run(&[
-        "calibrate",
-        "t.parquet",
-        "--preset",
-        "ideal",
-        "--free",
-        "viscous.nothing",
-        "-o",
-        "m.json",
-    ]);
-    assert_eq!(r.code, 1);
-    assert!(r.stderr.contains("no parameter `nothing`"), "{}", r.stderr);
-    let r = d.run(&[
-        "calibrate",
-        "t.parquet",
-        "--preset",
-        "ideal",
-        "--free",
-        "friction.coulomb",
-        "-o",
-        "m.json",
-    ]);
-    assert_eq!(r.code, 1);
-    assert!(r.stderr.contains("--with friction"), "{}", r.stderr);
-    assert!(!d.path("m.json").exists());
+    for (free, msg) in [
+        ("viscous.nothing", "no parameter `nothing`"),
+        ("friction.coulomb", "--with friction"),
+    ] {
+        let r = d.run(&[
+            "calibrate",
+            "t.parquet",
+            "--preset",
+            "ideal",
+            "--free",
+            free,
+            "-o",
+            "m.json",
+        ]);
+        assert_eq!(r.code, 1);
+        assert!(r.stderr.contains(msg), "{}", r.stderr);
+        assert_eq!(r.stderr.trim().lines().count(), 1, "{}", r.stderr);
+        assert!(!d.path("m.json").exists());
+    }
     // Too short for the diagnosis: named, no report written.
     d.ok(&[
         "-q",
