@@ -203,7 +203,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__diagnose)
-            opts="-m -o -q -h -V --model --horizon --format --output --plot --ladder --train --max-steps --save-model --permutations --alpha --min-score --seed --input-format --quiet --help --version"
+            opts="-m -o -q -h -V --model --horizon --format --output --plot --ladder --train --max-steps --save-model --permutations --alpha --min-score --min-scale --seed --input-format --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -258,6 +258,10 @@ _pam() {
                     return 0
                     ;;
                 --min-score)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --min-scale)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -40,7 +40,7 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "generate"
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
-complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l excite -d 'What drives the arm (see above)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l duration -d 'Length of the recording in seconds (default 60, or the reference\'s own length)' -r
@@ -78,7 +78,7 @@ complete -c pam -n "__fish_pam_using_subcommand subsample" -s h -l help -d 'Prin
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand plant" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
-complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset)' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'text (for people), toml (a plant file), json' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
@@ -116,7 +116,7 @@ complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s h -l help -d 'Pri
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l model -d 'Start from this physics model file (its effects and calibrated values); --with adds effects to it' -r -F
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l free -d 'Free parameters instead of the defaults: EFFECT.PARAM, EFFECT.PARAM[i], EFFECT.scale or arm.PARAM[i] (a per-joint parameter without index frees all of its elements)' -r
@@ -142,6 +142,7 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Writ
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l permutations -d 'Shifts of the null distribution per effect' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l alpha -d 'Significance level' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-score -d 'Smallest held-out fraction of residual variance an effect must explain' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-scale -d 'Smallest estimated size an effect must have to be flagged, in times its reference strength (the plant\'s default; for delay, 12 ms): weaker ones are listed, not flagged' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l seed -d 'Seed of the null distributions' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l ladder -d 'Add significant effects one at a time, recalibrating on --train'

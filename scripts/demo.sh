@@ -1,28 +1,57 @@
 #!/usr/bin/env bash
-# The main job on the built-in simulated arm: record a data set, filter it, subsample it,
-# and say what was made. Output goes to ./pam-demo (or the directory given).
+# The main job on the built-in simulated arm: the diagnosis loop. Record data from an arm
+# with a hidden physical effect (hysteresis of the muscles' braid), calibrate a physics
+# model that lacks it, diagnose the model on held-out data, run the command the diagnosis
+# prints for the effect it ranks first, and watch the held-out error fall. Then the ladder
+# on an arm with two hidden effects (Coulomb friction and thermal drift), which finds and
+# adds both by itself. Output goes to ./pam-demo (or the directory given). About 40 s.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${1:-pam-demo}"
 mkdir -p "$out"
+cd "$out"
 cargo build --release --quiet --manifest-path "$root/Cargo.toml"
 pam="${CARGO_TARGET_DIR:-$root/target}/release/pam"
-set -x
-"$pam" plant --preset realistic > "$out/plant.txt"
-"$pam" record --excite mixed --duration 60 --seed 1 -o "$out/mixed.parquet"
-"$pam" filter "$out/mixed.parquet" --order 4 --cutoff 5 --suffix _f --derivatives -o "$out/mixed-filtered.parquet"
-"$pam" subsample "$out/mixed-filtered.parquet" --method kmeans -n 100 --columns 'q_*,dq_*_f,p_*' --seed 1 -o "$out/train.parquet"
-"$pam" convert "$out/train.parquet" -o "$out/train.csv"
-"$pam" fit-gp "$out/mixed-filtered.parquet" --features s4 --select kmeans -n 100 --target-suffix _f --seed 1 -o "$out/model-s4.json"
-"$pam" record --excite mixed --duration 60 --seed 2 -o "$out/test.parquet"
-"$pam" filter "$out/test.parquet" --columns 'q_*' --order 4 --cutoff 5 --suffix _f -o "$out/test-filtered.parquet"
-"$pam" eval-nrmse "$out/test-filtered.parquet" --model "$out/model-s4.json" --against filtered --free-run | tee "$out/nrmse.md"
-set +x
-echo
-echo "made in $out/:"
-echo "  plant.txt               the simulated arm's effects and parameters"
-echo "  mixed.parquet           60 s of slow-then-fast excitation, 6000 rows at 100 Hz"
-echo "  mixed-filtered.parquet  plus zero-phase filtered q_*_f, p_*_f and derivatives dq_*_f, dp_*_f"
-echo "  train.parquet/.csv      100 rows picked by k-means over q, dq, p: a GP training set"
-echo "  model-s4.json           a GP dynamics model per joint (state s4 of Table 3.1, k-means points)"
-echo "  test*.parquet, nrmse.md held-out data and the model's one-step and free-run NRMSE on it"
+if [ -t 1 ]; then b=$'\033[1m' n=$'\033[0m'; else b='' n=''; fi
+step() { printf '\n%s== %s%s\n' "$b" "$*" "$n"; }
+run() { printf '$ %s\n' "$*"; "$@"; }
+
+step "1. Record: 40 s to train on, 30 s to test on (another seed); the arm has braid hysteresis"
+hidden="quantization,pressure_noise,hysteresis"
+run "$pam" -q record --preset ideal --with "$hidden" --excite random --duration 40 --seed 1 -o train.parquet
+run "$pam" -q record --preset ideal --with "$hidden" --excite random --duration 30 --seed 101 -o test.parquet
+
+step "2. Calibrate a physics model without hysteresis (the ideal arm's effects)"
+run "$pam" calibrate train.parquet --preset ideal -o model.json
+
+step "3. Diagnose it on the held-out data"
+run "$pam" diagnose test.parquet --model model.json --plot diagnosis.svg | tee diagnosis.txt
+
+step "4. Run the command the diagnosis printed for the effect it ranks first"
+cmd="$(grep -m1 '^ *add it: ' diagnosis.txt | sed 's/^ *add it: pam //')"
+if [ -z "$cmd" ]; then
+  echo "the diagnosis flagged nothing" >&2
+  exit 1
+fi
+# shellcheck disable=SC2086 # the printed command is plain words
+run "$pam" $cmd
+added="$(sed 's/.* -o //' <<< "$cmd")"
+
+step "5. Diagnose the new model on the same held-out data"
+run "$pam" diagnose test.parquet --model "$added" --plot diagnosis-after.svg | tee diagnosis-after.txt
+
+step "6. Two hidden effects at once (friction and thermal drift): the ladder adds them one by one"
+two="quantization,pressure_noise,friction,thermal"
+run "$pam" -q record --preset ideal --with "$two" --excite random --duration 40 --seed 5 -o train2.parquet
+run "$pam" -q record --preset ideal --with "$two" --excite random --duration 30 --seed 105 -o test2.parquet
+run "$pam" -q calibrate train2.parquet --preset ideal -o model2.json
+run "$pam" diagnose test2.parquet --model model2.json --ladder --train train2.parquet \
+  --save-model final2.json --plot ladder.svg | tee ladder.txt
+
+before="$(awk '/^ *25-step/ {print $NF}' diagnosis.txt | tr -d ')')"
+after="$(awk '/^ *25-step/ {print $NF}' diagnosis-after.txt | tr -d ')')"
+step "Summary"
+echo "hidden effect: hysteresis; ranked first: $(grep -m1 -oE '^ *1\. [a-z-]+' diagnosis.txt | awk '{print $2}')"
+echo "held-out 25-step NRMSE (mean over joints): $before before, $after after adding it"
+echo "made in $out/: diagnosis.txt/.svg (before), diagnosis-after.txt/.svg, ladder.txt/.svg,"
+echo "  model.json, $added, final2.json (physics models), *.parquet (the recordings)"

@@ -76,8 +76,9 @@ pub struct PlantArgs {
     /// Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect).
     #[arg(long, value_name = "ideal|realistic")]
     pub preset: Option<String>,
-    /// Switch effects on (comma-separated names, after the file or preset).
-    #[arg(long, value_name = "EFFECT,..", value_delimiter = ',')]
+    /// Switch effects on (comma-separated names, after the file or preset); `EFFECT=S`
+    /// also sets its strength `scale` to S (`hysteresis=2`: twice the default).
+    #[arg(long, value_name = "EFFECT[=S],..", value_delimiter = ',')]
     pub with: Vec<String>,
     /// Switch effects off (comma-separated names).
     #[arg(long, value_name = "EFFECT,..", value_delimiter = ',')]

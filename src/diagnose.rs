@@ -46,6 +46,7 @@ pub const CANDIDATES: [&str; 6] = [
 ];
 
 /// A model to diagnose.
+#[derive(Debug, Clone)]
 pub enum Model {
     Physics(PhysicsModel),
     Gp(DynamicsModel),
@@ -63,6 +64,14 @@ impl Model {
             Some(crate::dynamics::MODEL_FORMAT) => DynamicsModel::from_json(text).map(Model::Gp),
             Some(other) => Err(format!("unknown model format `{other}`")),
             None => Err("not a pam model file (no `format` field)".into()),
+        }
+    }
+
+    /// The model file's text.
+    pub fn to_json(&self) -> String {
+        match self {
+            Model::Physics(m) => m.to_json(),
+            Model::Gp(m) => m.to_json(),
         }
     }
 
@@ -85,6 +94,9 @@ pub struct Options {
     pub alpha: f64,
     /// Smallest held-out fraction of variance an effect must explain to be reported.
     pub min_score: f64,
+    /// Smallest estimated size (times the reference strength) an effect must have to be
+    /// flagged: weaker ones are reported, not flagged.
+    pub min_scale: f64,
     pub seed: u64,
     /// The reference physics for the signatures of a GP model (physics models use their own).
     pub reference: PlantConfig,
@@ -98,6 +110,7 @@ impl Default for Options {
             permutations: 199,
             alpha: 0.01,
             min_score: 0.05,
+            min_scale: 0.25,
             seed: 0,
             reference: PlantConfig::preset("ideal").expect("preset"),
         }
@@ -338,19 +351,29 @@ impl Scoring {
         (obs, (1 + ge) as f64 / (1 + b) as f64)
     }
 
-    /// Least-squares coefficient of the first feature per joint, weighted by its energy.
+    /// The effect's size in units of its reference signature: per channel, least squares of
+    /// the residual on the nuisance and the whole family together; the family's fitted part
+    /// `sum_k beta_k f_k` is projected on the reference signature `f_1`, pooled over
+    /// channels by energy. 1 means "as strong as the reference", 0 "absent"; a negative
+    /// size is the effect running backwards (not physical).
     fn coefficient(&self, family: &[Vec<Vec<f64>>]) -> f64 {
         let (mut num, mut den) = (0.0, 0.0);
+        let all = vec![true; self.rows.len()];
         for j in 0..self.y.len() {
-            let f = &family[j][0];
-            let y = &self.y[j];
-            let (mf, my) = (
-                f.iter().sum::<f64>() / f.len() as f64,
-                y.iter().sum::<f64>() / y.len() as f64,
-            );
-            for i in 0..f.len() {
-                num += (f[i] - mf) * (y[i] - my);
-                den += (f[i] - mf).powi(2);
+            let mut cols = self.nuisance_of(j);
+            let k0 = cols.len() + 1;
+            cols.extend(family[j].iter().map(|c| c.as_slice()));
+            let beta = lstsq(&self.y[j], &cols, &all);
+            let f1 = &family[j][0];
+            let m1 = f1.iter().sum::<f64>() / f1.len() as f64;
+            for i in 0..f1.len() {
+                let part: f64 = family[j]
+                    .iter()
+                    .zip(&beta[k0..])
+                    .map(|(f, b)| b * f[i])
+                    .sum();
+                num += part * (f1[i] - m1);
+                den += (f1[i] - m1).powi(2);
             }
         }
         if den > 0.0 {
@@ -366,12 +389,18 @@ fn scored_rows(valid: &[bool]) -> Vec<usize> {
     (0..valid.len()).filter(|&i| valid[i]).collect()
 }
 
+/// Rows a pressure prediction runs before it is anchored again (at the simulator's 100 Hz,
+/// 100 ms: about twice the valves' time constant, and twice the longest dead time scanned).
+const PNEUMATIC_HORIZON: usize = 10;
+
 /// What a one-step prediction is compared on.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Channels {
     /// Joint velocities of the mechanics alone (pressures forced to the measured ones).
     Mechanics,
-    /// Muscle pressures of the pneumatics.
+    /// Muscle pressures of the pneumatics, up to [`PNEUMATIC_HORIZON`] steps after anchoring
+    /// to the measured state: a dead time's effect builds up over the steps, while the
+    /// pressure sensor's noise does not, so the signature stands out of the noise.
     Pressures,
     /// Joint velocities of the whole model (a GP's residual mixes pneumatics and mechanics).
     Full,
@@ -386,7 +415,8 @@ fn predict_channels(
 ) -> Vec<Vec<f64>> {
     let r = match ch {
         Channels::Mechanics => rollout_mechanics(c, data),
-        Channels::Pressures | Channels::Full => rollout(c, data, Some(1)),
+        Channels::Pressures => rollout(c, data, Some(PNEUMATIC_HORIZON)),
+        Channels::Full => rollout(c, data, Some(1)),
     };
     match ch {
         Channels::Pressures => (0..crate::data::N_MUSCLES)
@@ -416,7 +446,7 @@ fn difference(
                 .zip(b)
                 .map(|(x, y)| if (x - y).is_finite() { x - y } else { 0.0 })
                 .collect();
-            if ch == Channels::Mechanics {
+            if ch != Channels::Full {
                 winsorize(&mut d);
             }
             d
@@ -889,9 +919,7 @@ pub fn diagnose(
         ));
     }
     let base_mech = predict_channels(&base, &data, &rows, Channels::Mechanics);
-    let base_pneu: Vec<Vec<f64>> = (0..crate::data::N_MUSCLES)
-        .map(|m| rows.iter().map(|&i| r1.p[i][m]).collect())
-        .collect();
+    let base_pneu = predict_channels(&base, &data, &rows, Channels::Pressures);
     let (nu_mech, nu_pneu) = match model {
         Model::Physics(m) => (
             nuisance(
@@ -925,7 +953,8 @@ pub fn diagnose(
         opts.block,
         nu_mech,
     );
-    // Pneumatic residual: measured minus predicted pressure one step after anchoring.
+    // Pneumatic residual: measured minus predicted pressure, up to PNEUMATIC_HORIZON steps
+    // after anchoring.
     let sc_p = Scoring::new(
         rows.clone(),
         (0..crate::data::N_MUSCLES)
@@ -989,15 +1018,21 @@ pub fn diagnose(
                     .map_or(format!("{model_path}+{e}"), |s| format!("{s}+{e}.json"))
             ),
             Model::Gp(g) => format!(
-                "pam fit-gp {train} --features '{},{}' -o {}",
+                "pam fit-gp {train} --features '{},{}' {} -o {}",
                 g.features,
                 gp_terms(e),
+                g.fit_flags(),
                 model_path
                     .strip_suffix(".json")
                     .map_or(format!("{model_path}+{e}"), |s| format!("{s}+{e}.json"))
             ),
         }
     };
+    let physics = matches!(model, Model::Physics(_));
+    // The reference dead time (the plant's default), the unit of the delay's `scale`.
+    let reference_delay_ms = PlantConfig::preset("ideal")
+        .map(|c| c.scalar("delay", "delay_ms"))
+        .unwrap_or(12.0);
     let mut effects = Vec::new();
     // The significant mechanical families, removed before the missing-state test.
     let mut families: Vec<Vec<Vec<Vec<f64>>>> = Vec::new();
@@ -1035,7 +1070,9 @@ pub fn diagnose(
         let mut estimate = std::collections::BTreeMap::new();
         let family: Vec<Vec<Vec<f64>>> = match e {
             "delay" => {
-                // Scan the dead time: the best single signature gives the estimate.
+                // Scan the dead time and keep the best-scoring signature. Short delays act
+                // linearly (the signature of `k x ms` is about `k` times that of `ms`), so
+                // the estimate is the scanned delay times the signature's fitted size.
                 let mut best = (f64::MIN, 0.0, Vec::new());
                 for ms in [4.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0] {
                     let f = sig(&|c| {
@@ -1048,7 +1085,13 @@ pub fn diagnose(
                         best = (s, ms, fam);
                     }
                 }
-                estimate.insert("delay_ms".into(), best.1);
+                if physics {
+                    let ms = best.1 * scr.coefficient(&best.2);
+                    estimate.insert("delay_ms".into(), ms);
+                    estimate.insert("scale".into(), ms / reference_delay_ms);
+                } else {
+                    estimate.insert("delay_ms".into(), best.1);
+                }
                 best.2
             }
             _ => {
@@ -1079,12 +1122,17 @@ pub fn diagnose(
                         }
                     })
                     .collect();
-                estimate.insert("scale".into(), scr.coefficient(&fam));
+                if physics {
+                    estimate.insert("scale".into(), scr.coefficient(&fam));
+                }
                 fam
             }
         };
         let (score, p) = scr.test(&family, opts.permutations, &mut rng);
-        let significant = p <= opts.alpha && score >= opts.min_score;
+        // A size is measured against a physics model's own prediction; a GP's residual is in
+        // other units and has partly learned the effect, so there only the score counts.
+        let size_ok = !physics || estimate.get("scale").is_some_and(|&v| v >= opts.min_scale);
+        let significant = p <= opts.alpha && score >= opts.min_score && size_ok;
         estimate.insert("explained_fraction".into(), score);
         effects.push(Effect {
             name: e.into(),
@@ -1280,11 +1328,15 @@ fn paired_test(before: &[f64], after: &[f64], b: usize, rng: &mut Rng) -> f64 {
     (1 + ge) as f64 / (1 + b) as f64
 }
 
-/// Ladder: add effects one at a time in order of evidence. Returns the steps and the final
-/// model.
+/// The ladder: add the most evident significant effect, refit on `train` (a physics model
+/// is recalibrated with the effect switched on; a GP is refitted with the features that
+/// carry it, [`gp_terms`]), keep the step if a paired sign-flip test over blocks says the
+/// held-out error fell (p <= alpha and at least 2 %), else try the next candidate; stop when
+/// no candidate is left. The error is the horizon NRMSE for a physics model and the
+/// one-step NRMSE for a GP.
 #[allow(clippy::too_many_arguments)]
 pub fn ladder(
-    model: &PhysicsModel,
+    model: &Model,
     train: &Table,
     test: &Table,
     opts: &Options,
@@ -1292,42 +1344,56 @@ pub fn ladder(
     model_path: &str,
     max_steps: usize,
     mut log: impl FnMut(&str),
-) -> Result<(Vec<LadderStep>, PhysicsModel, Vec<Report>), String> {
-    let test_data = Prepared::from_table(test, model.cutoff_hz)?;
-    let train_data = Prepared::from_table(train, model.cutoff_hz)?;
-    let h = Some(opts.horizon.max(1));
+) -> Result<(Vec<LadderStep>, Model, Vec<Report>), String> {
+    let cutoff = match model {
+        Model::Physics(m) => m.cutoff_hz,
+        Model::Gp(_) => 10.0,
+    };
+    let test_data = Prepared::from_table(test, cutoff)?;
+    let train_data = Prepared::from_table(train, cutoff)?;
+    let evaluate = |m: &Model| -> Result<([f64; N_JOINTS], Vec<f64>), String> {
+        match m {
+            Model::Physics(pm) => {
+                let r = rollout(&pm.config()?, &test_data, Some(opts.horizon.max(1)));
+                Ok((nrmse(&test_data, &r), block_mse(&test_data, &r, opts.block)))
+            }
+            Model::Gp(g) => gp_errors(g, test, &test_data, opts.block),
+        }
+    };
     let mut current = model.clone();
-    let cfg = current.config()?;
-    let r = rollout(&cfg, &test_data, h);
-    let first = nrmse(&test_data, &r);
-    let mut prev_blocks = block_mse(&test_data, &r, opts.block);
+    let (first, mut prev_blocks) = evaluate(&current)?;
+    let effects_of = |m: &Model, added: &[String]| match m {
+        Model::Physics(pm) => pm.effects(),
+        Model::Gp(_) => added.to_vec(),
+    };
+    let mut added: Vec<String> = Vec::new();
     let mut steps = vec![LadderStep {
         step: 0,
         added: None,
-        effects: current.effects(),
+        effects: effects_of(&current, &added),
         nrmse: first,
         mean_nrmse: mean_of(&first),
         p_value: None,
         accepted: true,
-        fit: current.fit.clone(),
+        fit: match &current {
+            Model::Physics(pm) => pm.fit.clone(),
+            Model::Gp(_) => None,
+        },
     }];
     let mut reports = Vec::new();
     let mut rng = Rng::stream(opts.seed, 0x1add);
     let mut tried: Vec<String> = Vec::new();
     for _ in 1..=max_steps {
-        let rep = diagnose(
-            &Model::Physics(current.clone()),
-            test,
-            opts,
-            Some(train_path),
-            model_path,
-        )?;
+        let rep = diagnose(&current, test, opts, Some(train_path), model_path)?;
+        // A GP can also take lagged states for a missing state.
+        let addable = |name: &str| {
+            CANDIDATES.contains(&name)
+                || (name == "missing-state" && matches!(current, Model::Gp(_)))
+        };
         let queue: Vec<String> = rep
             .effects
             .iter()
-            .filter(|e| {
-                e.significant && CANDIDATES.contains(&e.name.as_str()) && !tried.contains(&e.name)
-            })
+            .filter(|e| e.significant && addable(&e.name) && !tried.contains(&e.name))
             .map(|e| e.name.clone())
             .collect();
         reports.push(rep);
@@ -1340,27 +1406,64 @@ pub fn ladder(
         for e in queue {
             tried.push(e.clone());
             log(&format!(
-                "ladder step {}: adding {e}, recalibrating",
-                steps.len()
+                "ladder step {}: adding {e}, {}",
+                steps.len(),
+                if matches!(current, Model::Gp(_)) {
+                    "refitting"
+                } else {
+                    "recalibrating"
+                }
             ));
-            let mut cfg = current.config()?;
-            enable(&mut cfg, &e);
-            let mut free = current.free.clone();
-            free.extend(default_free_of(&cfg, &e));
-            let copts = CalibrateOptions {
-                horizon: current.horizon,
-                ..CalibrateOptions::default()
+            let (next, fit) = match &current {
+                Model::Physics(pm) => {
+                    let mut cfg = pm.config()?;
+                    enable(&mut cfg, &e);
+                    let mut free = pm.free.clone();
+                    free.extend(default_free_of(&cfg, &e));
+                    let copts = CalibrateOptions {
+                        horizon: pm.horizon,
+                        ..CalibrateOptions::default()
+                    };
+                    let (fitted, fit) = calibrate(&cfg, &train_data, &mut free, &copts, |_, _| {})?;
+                    let mut m = PhysicsModel::new(&fitted, free, pm.cutoff_hz, pm.horizon);
+                    m.fit = Some(fit.clone());
+                    m.data = pm.data.clone();
+                    m.provenance = pm.provenance.clone();
+                    (Model::Physics(m), Some(fit))
+                }
+                Model::Gp(g) => {
+                    let text = format!("{},{}", g.features, gp_terms(&e));
+                    let refit = crate::data::features::FeatureSpec::parse(&text)
+                        .and_then(|spec| DynamicsModel::fit(train, &g.fit_spec(spec)));
+                    match refit {
+                        Ok(mut m) => {
+                            m.provenance = g.provenance.clone();
+                            m.provenance
+                                .insert("training_data".into(), train_path.to_string());
+                            (Model::Gp(m), None)
+                        }
+                        Err(why) => {
+                            log(&format!("ladder: cannot add {e} to the GP: {why}"));
+                            continue;
+                        }
+                    }
+                }
             };
-            let (fitted, fit) = calibrate(&cfg, &train_data, &mut free, &copts, |_, _| {})?;
-            let r = rollout(&fitted, &test_data, h);
-            let after = nrmse(&test_data, &r);
-            let blocks = block_mse(&test_data, &r, opts.block);
+            let (after, blocks) = match (evaluate(&next), &next) {
+                (Ok(v), _) => v,
+                (Err(why), Model::Gp(_)) => {
+                    log(&format!("ladder: cannot evaluate the GP with {e}: {why}"));
+                    continue;
+                }
+                (Err(why), _) => return Err(why),
+            };
             let p = paired_test(&prev_blocks, &blocks, 999, &mut rng);
             let last = steps.iter().rev().find(|s| s.accepted).expect("step 0");
             let gain = 1.0 - mean_of(&after) / mean_of(&last.nrmse);
             let accepted = p <= opts.alpha && gain >= 0.02;
-            let mut effects = current.effects();
-            effects.push(e.clone());
+            let mut with = added.clone();
+            with.push(e.clone());
+            let mut effects = effects_of(&next, &with);
             effects.sort();
             steps.push(LadderStep {
                 step: steps.len(),
@@ -1370,7 +1473,7 @@ pub fn ladder(
                 mean_nrmse: mean_of(&after),
                 p_value: Some(p),
                 accepted,
-                fit: Some(fit.clone()),
+                fit,
             });
             if !accepted {
                 log(&format!(
@@ -1380,11 +1483,8 @@ pub fn ladder(
                 ));
                 continue;
             }
-            let mut m = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
-            m.fit = Some(fit);
-            m.data = current.data.clone();
-            m.provenance = current.provenance.clone();
-            current = m;
+            current = next;
+            added = with;
             prev_blocks = blocks;
             taken = true;
             break;
@@ -1395,4 +1495,96 @@ pub fn ladder(
         }
     }
     Ok((steps, current, reports))
+}
+
+/// A GP's held-out one-step NRMSE per joint and its mean squared range-normalised error per
+/// block of rows (the ladder's measure for a GP).
+fn gp_errors(
+    g: &DynamicsModel,
+    test: &Table,
+    data: &Prepared,
+    block: usize,
+) -> Result<([f64; N_JOINTS], Vec<f64>), String> {
+    let n = data.n;
+    let mut err = vec![[f64::NAN; N_JOINTS]; n];
+    for (j, rows, mean, _) in crate::dynamics::one_step_rows(g, test)? {
+        let range = data.range_of_joint(j);
+        for (k, &t) in rows.iter().enumerate() {
+            if t + 1 < n {
+                err[t + 1][j] = (data.q[t + 1][j] - data.q[t][j] - mean[k]) / range;
+            }
+        }
+    }
+    let nrmse: [f64; N_JOINTS] = std::array::from_fn(|j| {
+        let v: Vec<f64> = err.iter().map(|e| e[j]).filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+        }
+    });
+    let mut blocks = Vec::new();
+    for chunk in err.chunks(block) {
+        if chunk.len() < block {
+            break;
+        }
+        let v: Vec<f64> = chunk
+            .iter()
+            .flat_map(|e| e.iter().copied())
+            .filter(|x| x.is_finite())
+            .collect();
+        if !v.is_empty() {
+            blocks.push(v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64);
+        }
+    }
+    Ok((nrmse, blocks))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A residual made of a known multiple of a signature, a nuisance direction and noise.
+    fn case(k: f64) -> (Scoring, Vec<Vec<Vec<f64>>>) {
+        let n = 2000;
+        let mut rng = Rng::new(7);
+        let f1: Vec<f64> = (0..n)
+            .map(|i| (i as f64 * 0.013).sin() + rng.normal())
+            .collect();
+        let f2: Vec<f64> = (0..n).map(|i| (i as f64 * 0.031).cos()).collect();
+        let nu: Vec<f64> = (0..n)
+            .map(|i| (i as f64 * 0.007).cos() + rng.normal())
+            .collect();
+        let y: Vec<f64> = (0..n)
+            .map(|i| k * f1[i] + 0.5 * nu[i] + 0.1 * rng.normal())
+            .collect();
+        let sc = Scoring::new((0..n).collect(), vec![y], 100, vec![vec![nu]]);
+        (sc, vec![vec![f1, f2]])
+    }
+
+    #[test]
+    fn size_is_the_multiple_of_the_reference_signature() {
+        for k in [0.3, 1.0, 2.5] {
+            let (sc, fam) = case(k);
+            let c = sc.coefficient(&fam);
+            assert!((c - k).abs() < 0.02 * k, "k {k}: estimated {c}");
+        }
+    }
+
+    #[test]
+    fn score_is_the_held_out_fraction_explained_beyond_the_nuisance() {
+        // y - 0.5 nu is k f1 + noise: with k = 1 the family explains about 1 / (1 + 0.01)
+        // of the variance the nuisance leaves.
+        let (sc, fam) = case(1.0);
+        let s = sc.score(&fam, 0);
+        assert!((s - 0.99).abs() < 0.01, "score {s}");
+        // Shifted far in time the family explains (almost) nothing, and the test says so.
+        let (sc0, fam0) = case(0.0);
+        let mut rng = Rng::new(1);
+        let (s0, p0) = sc0.test(&fam0, 99, &mut rng);
+        assert!(s0 < 0.01, "score without the effect {s0}");
+        assert!(p0 > 0.01, "p without the effect {p0}");
+        let (_, p1) = sc.test(&fam, 99, &mut rng);
+        assert!(p1 <= 0.01, "p with the effect {p1}");
+    }
 }

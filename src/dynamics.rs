@@ -225,7 +225,64 @@ impl DynamicsModel {
     pub fn spec(&self) -> FeatureSpec {
         FeatureSpec::parse(&self.features).expect("checked on load")
     }
+
+    /// The fit settings of this model (`pam fit-gp` records its seed and restarts in the
+    /// provenance; older files get fit-gp's defaults), with another state composition.
+    pub fn fit_spec(&self, features: FeatureSpec) -> FitSpec {
+        let prov = |k: &str, default: u64| {
+            self.provenance
+                .get(k)
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(default)
+        };
+        let seed = prov(PROV_FIT_SEED, 0);
+        FitSpec {
+            features,
+            target_suffix: self.target_suffix.clone(),
+            joints: self.joints.iter().map(|j| j.joint).collect(),
+            selection: self.selection,
+            points: self.joints.first().map_or(100, |j| j.train_rows.len()),
+            seed,
+            gp: FitOptions {
+                kernel: self.joints.first().map(|j| j.gp.kernel).unwrap_or_default(),
+                restarts: prov(PROV_FIT_RESTARTS, 2) as usize,
+                seed,
+                ..FitOptions::default()
+            },
+        }
+    }
+
+    /// The `pam fit-gp` flags that reproduce this model's fit settings (all but the
+    /// features).
+    pub fn fit_flags(&self) -> String {
+        let spec = self.fit_spec(self.spec());
+        let select = match spec.selection {
+            Selection::Random => "random",
+            Selection::Equidistant => "equidistant",
+            Selection::Kmeans => "kmeans",
+            Selection::All => "all",
+        };
+        let mut f = format!(
+            "--select {select} -n {} --kernel {} --restarts {} --seed {}",
+            spec.points,
+            spec.gp.kernel.name(),
+            spec.gp.restarts,
+            spec.seed
+        );
+        if !spec.target_suffix.is_empty() {
+            f += &format!(" --target-suffix {}", spec.target_suffix);
+        }
+        if spec.joints != [0, 1, 2, 3] {
+            let j: Vec<String> = spec.joints.iter().map(|j| j.to_string()).collect();
+            f += &format!(" --joints {}", j.join(","));
+        }
+        f
+    }
 }
+
+/// Provenance keys of a GP model's fit settings.
+pub const PROV_FIT_SEED: &str = "fit_seed";
+pub const PROV_FIT_RESTARTS: &str = "fit_restarts";
 
 /// Per-joint evaluation.
 #[derive(Debug, Clone, Serialize)]

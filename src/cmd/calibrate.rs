@@ -117,9 +117,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         }
     };
     if args.model.is_some() {
-        for e in &args.plant.with {
-            cfg.set_enabled(e, true).context("--with")?;
-            free.retain(|f| &f.effect != e);
+        for item in &args.plant.with {
+            let e = super::switch_on(&mut cfg, item)?;
+            free.retain(|f| f.effect != e);
             free.extend(default_free_of(&cfg, e));
         }
         for e in &args.plant.without {

@@ -4,7 +4,7 @@
 //! ```text
 //! pam diagnose DATA --model M [--horizon 25] [--format text|json] [-o REPORT] [--plot F.svg]
 //!              [--ladder --train TRAIN [--max-steps 4] [--save-model OUT.json]]
-//!              [--permutations 199] [--alpha 0.01] [--min-score 0.05] [--seed 0]
+//!              [--permutations 199] [--alpha 0.01] [--min-score 0.05] [--min-scale 0.25] [--seed 0]
 //! ```
 
 use std::fmt::Write as _;
@@ -25,8 +25,10 @@ use pam::diagnose::{diagnose, ladder, LadderStep, Model, Options, Report};
 /// check of what the excitation can reveal, and the candidate effects (delay, hysteresis,
 /// friction, viscous, slack, thermal, missing-state, quantization) ranked by evidence: the
 /// held-out fraction of the one-step residual's variance that the effect's signature
-/// explains, with a p-value against a circular-shift null, an estimate of its size and the
-/// command that adds it. --ladder then adds the significant effects one at a time
+/// explains, with a p-value against a circular-shift null, an estimate of its size (in times
+/// the plant's default strength; a delay also in ms) and the command that adds it. An effect
+/// is flagged SIGNIFICANT when p <= --alpha, it explains at least --min-score and its size is
+/// at least --min-scale. --ladder then adds the significant effects one at a time
 /// (recalibrating on --train), printing the held-out error after each step, and stops when
 /// the fall is no longer significant.
 #[derive(Debug, clap::Args)]
@@ -74,6 +76,10 @@ pub struct Args {
     /// Smallest held-out fraction of residual variance an effect must explain.
     #[arg(long, default_value_t = 0.05)]
     pub min_score: f64,
+    /// Smallest estimated size an effect must have to be flagged, in times its reference
+    /// strength (the plant's default; for delay, 12 ms): weaker ones are listed, not flagged.
+    #[arg(long, default_value_t = 0.25)]
+    pub min_scale: f64,
     /// Seed of the null distributions.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -214,9 +220,6 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let text =
         std::fs::read_to_string(&args.model).with_context(|| format!("{mpath}: cannot read"))?;
     let model = Model::from_json(&text).map_err(|e| anyhow!("{mpath}: {e}"))?;
-    if args.ladder && !matches!(model, Model::Physics(_)) {
-        bail!("{mpath}: --ladder recalibrates physics models (pam calibrate); for a GP, refit with the suggested pam fit-gp command");
-    }
     let horizon = args.horizon.unwrap_or(match &model {
         Model::Physics(m) => m.horizon,
         Model::Gp(_) => 1,
@@ -229,6 +232,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         permutations: args.permutations,
         alpha: args.alpha,
         min_score: args.min_score,
+        min_scale: args.min_scale,
         seed: args.seed,
         ..Options::default()
     };
@@ -242,11 +246,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         let train_p = args.train.as_ref().expect("clap requires --train");
         let tname = train_p.display().to_string();
         let train = read_table(Some(train_p), None)?;
-        let Model::Physics(pm) = &model else {
-            unreachable!()
-        };
         let (steps, fin, reports) = ladder(
-            pm,
+            &model,
             &train,
             &table,
             &opts,

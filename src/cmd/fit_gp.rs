@@ -12,7 +12,7 @@ use crate::cli::command_line;
 use crate::cmd::{input_name, output_name};
 use pam::data::features::FeatureSpec;
 use pam::data::{read_table, Format, N_JOINTS};
-use pam::dynamics::{DynamicsModel, FitSpec, Selection};
+use pam::dynamics::{DynamicsModel, FitSpec, Selection, PROV_FIT_RESTARTS, PROV_FIT_SEED};
 use pam::gp::{FitOptions, Kernel};
 
 /// Fit GP forward-dynamics models (thesis ch. 3) on a recording.
@@ -100,6 +100,12 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .provenance
         .insert("training_data".into(), name.clone());
     model.provenance.insert("command".into(), command_line());
+    model
+        .provenance
+        .insert(PROV_FIT_SEED.into(), args.seed.to_string());
+    model
+        .provenance
+        .insert(PROV_FIT_RESTARTS.into(), args.restarts.to_string());
     model
         .provenance
         .insert("pam_version".into(), env!("CARGO_PKG_VERSION").into());

@@ -13,7 +13,7 @@ pub mod plant;
 pub mod record;
 pub mod subsample;
 
-use anyhow::{anyhow, Context};
+use anyhow::{anyhow, bail, Context};
 
 use crate::cli::{Cli, Command, PlantArgs};
 use pam::plant::PlantConfig;
@@ -46,14 +46,31 @@ impl PlantArgs {
             (None, Some(name)) => PlantConfig::preset(name)?,
             (None, None) => PlantConfig::preset("realistic")?,
         };
-        for name in &self.with {
-            cfg.set_enabled(name, true).context("--with")?;
+        for item in &self.with {
+            switch_on(&mut cfg, item)?;
         }
         for name in &self.without {
             cfg.set_enabled(name, false).context("--without")?;
         }
         Ok(cfg)
     }
+}
+
+/// Switch on the effect an item of `--with` names: `NAME` or `NAME=SCALE` (which also sets
+/// its strength). Returns the effect's name.
+pub fn switch_on<'a>(cfg: &mut PlantConfig, item: &'a str) -> anyhow::Result<&'a str> {
+    let (name, scale) = match item.split_once('=') {
+        None => (item, None),
+        Some((name, s)) => match s.trim().parse::<f64>() {
+            Ok(v) => (name, Some(v)),
+            Err(_) => bail!("--with {item}: the scale after '=' must be a number"),
+        },
+    };
+    cfg.set_enabled(name, true).context("--with")?;
+    if let Some(s) = scale {
+        cfg.set_scale(name, s).context("--with")?;
+    }
+    Ok(name)
 }
 
 /// Column names from a comma-separated list: `*` matches a number (a run of digits) against

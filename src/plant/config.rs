@@ -473,6 +473,28 @@ impl PlantConfig {
         }
     }
 
+    /// Set an effect's `scale` (what it multiplies: see the effect's `scale_doc`).
+    pub fn set_scale(&mut self, name: &str, scale: f64) -> Result<(), ConfigError> {
+        if !(0.0..=100.0).contains(&scale) {
+            return Err(ConfigError::OutOfRange {
+                what: format!("{name}.scale"),
+                value: scale,
+                min: 0.0,
+                max: 100.0,
+            });
+        }
+        match self.effects.get_mut(name) {
+            Some(e) => {
+                e.scale = scale;
+                Ok(())
+            }
+            None => {
+                // The same error as for an unknown name in `set_enabled`.
+                self.set_enabled(name, true)
+            }
+        }
+    }
+
     pub fn validate(&self) -> Result<(), ConfigError> {
         let check = |what: String, v: f64, s: &ParamSpec| {
             if !(v >= s.min && v <= s.max) {

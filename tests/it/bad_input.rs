@@ -179,6 +179,37 @@ fn unknown_effect_or_out_of_range_parameter_in_a_plant_file() {
         "--without",
         "unknown effect `warp`",
     );
+    fails(
+        &d,
+        &["record", "--with", "hysteresis=strong", "-o", "o.parquet"],
+        "--with hysteresis=strong",
+        "must be a number",
+    );
+    fails(
+        &d,
+        &["record", "--with", "hysteresis=500", "-o", "o.parquet"],
+        "--with",
+        "hysteresis.scale",
+    );
+}
+
+#[test]
+fn with_effect_equals_scale_sets_its_strength() {
+    let d = Dir::new();
+    let r = d.ok(&[
+        "plant",
+        "--preset",
+        "ideal",
+        "--with",
+        "hysteresis=2.5",
+        "--format",
+        "toml",
+    ]);
+    let toml = String::from_utf8(r.stdout).unwrap();
+    let block = toml.split("[effects.hysteresis]").nth(1).unwrap();
+    let block = block.split("[effects.").next().unwrap();
+    assert!(block.contains("enabled = true"), "{block}");
+    assert!(block.contains("scale = 2.5"), "{block}");
 }
 
 #[test]

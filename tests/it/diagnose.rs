@@ -66,17 +66,19 @@ fn significant(v: &serde_json::Value) -> Vec<String> {
         .collect()
 }
 
-/// The hidden effect is ranked first, and adding it lowers the held-out NRMSE by >= 30 %.
-fn hidden(effect: &str, seed: u64) {
+/// The hidden effect (`NAME` or `NAME=STRENGTH`) is ranked first and flagged, and adding it
+/// lowers the held-out NRMSE by >= 30 %.
+fn hidden(effect: &str, seed: u64, model_flags: &[&str]) -> serde_json::Value {
     let d = Dir::new();
-    setup(&d, effect, seed, &["--preset", "ideal"]);
+    setup(&d, effect, seed, model_flags);
+    let name = effect.split('=').next().unwrap();
     let before = diagnose_json(&d, "model.json");
     let top = &before["effects"][0];
-    assert_eq!(top["name"], effect, "ranking: {:?}", before["effects"]);
+    assert_eq!(top["name"], name, "ranking: {:?}", before["effects"]);
     assert!(top["significant"].as_bool().unwrap());
     assert!(top["p_value"].as_f64().unwrap() <= 0.01);
     let cmd = top["command"].as_str().unwrap();
-    assert!(cmd.contains(&format!("--with {effect}")), "{cmd}");
+    assert!(cmd.contains(&format!("--with {name}")), "{cmd}");
     d.ok(&[
         "-q",
         "calibrate",
@@ -84,28 +86,72 @@ fn hidden(effect: &str, seed: u64) {
         "--model",
         "model.json",
         "--with",
-        effect,
+        name,
         "-o",
         "added.json",
     ]);
     let after = diagnose_json(&d, "added.json");
     let (b, a) = (mean_nrmse(&before), mean_nrmse(&after));
     assert!(a < 0.7 * b, "{effect}: NRMSE {b:.3e} -> {a:.3e}");
+    // Once added, it is no longer a candidate, and nothing else is flagged.
+    assert!(significant(&after).is_empty(), "{:?}", after["effects"]);
+    before
 }
+
+const IDEAL: &[&str] = &["--preset", "ideal"];
 
 #[test]
 fn hidden_hysteresis_is_named_and_adding_it_lowers_the_error() {
-    hidden("hysteresis", 1);
+    hidden("hysteresis", 1, IDEAL);
 }
 
 #[test]
 fn hidden_friction_is_named_and_adding_it_lowers_the_error() {
-    hidden("friction", 1);
+    hidden("friction", 1, IDEAL);
 }
 
 #[test]
 fn hidden_slack_is_named_and_adding_it_lowers_the_error() {
-    hidden("slack", 1);
+    hidden("slack", 1, IDEAL);
+}
+
+#[test]
+fn hidden_delay_is_named_with_its_size_and_adding_it_lowers_the_error() {
+    let v = hidden("delay", 2, IDEAL);
+    // The plant's dead time is 12 ms.
+    let ms = v["effects"][0]["estimate"]["delay_ms"].as_f64().unwrap();
+    assert!((8.0..=16.0).contains(&ms), "delay estimate {ms} ms");
+}
+
+#[test]
+fn hidden_thermal_drift_is_named_and_adding_it_lowers_the_error() {
+    hidden("thermal", 2, IDEAL);
+}
+
+/// `ideal` has viscous damping: the model leaves it out. At the default strength the
+/// calibrated force-velocity relation absorbs most of it (see results/confusion.md); at twice
+/// the default it is found.
+#[test]
+fn hidden_viscous_damping_is_named_and_adding_it_lowers_the_error() {
+    hidden(
+        "viscous=2",
+        1,
+        &["--preset", "ideal", "--without", "viscous"],
+    );
+}
+
+#[test]
+fn control_over_more_seeds_raises_no_false_alarm() {
+    for seed in [2, 3] {
+        let d = Dir::new();
+        setup(&d, "", seed, IDEAL);
+        let v = diagnose_json(&d, "model.json");
+        assert!(
+            significant(&v).is_empty(),
+            "seed {seed}: {:?}",
+            v["effects"]
+        );
+    }
 }
 
 #[test]
@@ -122,6 +168,68 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
         .expect("the encoder floor is reported");
     let res = q["estimate"]["resolution_deg"].as_f64().unwrap();
     assert!((res - 0.036).abs() < 1e-6, "resolution {res}");
+}
+
+/// A GP model is diagnosed too, and its ladder refits it with the features that carry each
+/// candidate: every kept step lowers the held-out one-step error, and the final model is a
+/// GP model file that the other subcommands read.
+#[test]
+fn gp_ladder_refits_with_features_and_lowers_the_error() {
+    let d = Dir::new();
+    setup(&d, "hysteresis", 1, IDEAL);
+    d.ok(&[
+        "-q",
+        "fit-gp",
+        "train.parquet",
+        "--features",
+        "s4",
+        "-n",
+        "200",
+        "--seed",
+        "1",
+        "-o",
+        "gp.json",
+    ]);
+    let r = d.ok(&[
+        "-q",
+        "diagnose",
+        "test.parquet",
+        "--model",
+        "gp.json",
+        "--ladder",
+        "--train",
+        "train.parquet",
+        "--format",
+        "json",
+        "--save-model",
+        "gp-final.json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let steps = v["ladder"].as_array().unwrap();
+    let kept: Vec<&serde_json::Value> = steps
+        .iter()
+        .filter(|s| s["accepted"].as_bool().unwrap())
+        .collect();
+    assert!(kept.len() >= 2, "no step kept: {steps:?}");
+    for w in kept.windows(2) {
+        let (a, b) = (
+            w[0]["mean_nrmse"].as_f64().unwrap(),
+            w[1]["mean_nrmse"].as_f64().unwrap(),
+        );
+        assert!(b < 0.98 * a, "a kept step must lower the error: {a} -> {b}");
+    }
+    let m = std::fs::read_to_string(d.path("gp-final.json")).unwrap();
+    let mv: serde_json::Value = serde_json::from_str(&m).unwrap();
+    assert_eq!(mv["format"], "pam-model");
+    let orig: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path("gp.json")).unwrap()).unwrap();
+    let (f0, f1) = (
+        orig["features"].as_str().unwrap(),
+        mv["features"].as_str().unwrap(),
+    );
+    assert!(f1.starts_with(f0) && f1.len() > f0.len(), "{f0} -> {f1}");
+    // The refitted model is a model file like any other.
+    d.ok(&["eval-nrmse", "test.parquet", "--model", "gp-final.json"]);
 }
 
 #[test]

@@ -1,0 +1,115 @@
+#!/usr/bin/env bash
+# The diagnosis's confusion matrix on the simulated arm (issue 4): each candidate effect
+# hidden in the plant at several strengths, over several seeds, and a control with nothing
+# hidden. Every case records 40 s of training and 30 s of test data (`random` excitation,
+# plant `ideal` with encoder quantisation and pressure noise plus the hidden effect),
+# calibrates a model without the effect (`--preset ideal`), diagnoses it on the test data and
+# takes the first *flagged* effect as the answer ("none" if nothing is flagged).
+#
+#   scripts/confusion.sh [OUT.md] [STRENGTHS] [SEEDS]
+#
+# Defaults: results/confusion.md, strengths "0.5 1 2 4", seeds "1 2 3" (the control runs on
+# twice as many seeds). Takes about 8 minutes on 2 cores. Needs python3 (for the JSON).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+out="$(realpath -m "${1:-$root/results/confusion.md}")"
+strengths="${2:-0.5 1 2 4}"
+seeds="${3:-1 2 3}"
+effects="delay hysteresis friction viscous slack thermal"
+cargo build --release --quiet --manifest-path "$root/Cargo.toml"
+pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}" # PAM=path: another binary
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+
+# One case: EFFECT STRENGTH SEED -> a line "effect strength seed answer nrmse score..." in
+# $work/EFFECT-STRENGTH-SEED.txt.
+case_run() {
+  local e=$1 k=$2 s=$3 pam=$4 work=$5
+  local t="$work/$e-$k-$s" with="quantization,pressure_noise" model=(--preset ideal)
+  case $e in
+    none) ;;
+    viscous) with="$with,viscous=$k"; model+=(--without viscous) ;; # `ideal` has viscous
+    *) with="$with,$e=$k" ;;
+  esac
+  "$pam" -q record --preset ideal --with "$with" --excite random --duration 40 --seed "$s" -o "$t-train.parquet"
+  "$pam" -q record --preset ideal --with "$with" --excite random --duration 30 --seed $((s + 100)) -o "$t-test.parquet"
+  "$pam" -q calibrate "$t-train.parquet" "${model[@]}" -o "$t-model.json"
+  "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --format json > "$t-diag.json"
+  python3 - "$t-diag.json" "$e" "$k" "$s" > "$t.txt" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+flagged = [x for x in d["effects"] if x["significant"]]
+ans = flagged[0]["name"] if flagged else "none"
+# For a control, the strongest candidate's numbers (what a false alarm would have been).
+name = sys.argv[2] if sys.argv[2] != "none" else max(
+    (x for x in d["effects"] if x["name"] not in ("quantization", "missing-state")),
+    key=lambda x: x["score"])["name"]
+hidden = [x for x in d["effects"] if x["name"] == name]
+score = hidden[0]["score"] if hidden else float("nan")
+size = hidden[0]["estimate"].get("scale", float("nan")) if hidden else float("nan")
+print(sys.argv[2], sys.argv[3], sys.argv[4], ans, f"{score:.3f}", f"{size:.2f}", name)
+PY
+}
+export -f case_run
+
+{
+  for s in $seeds; do
+    echo "none 0 $s"
+    echo "none 0 $((s + 10))"
+  done
+  for e in $effects; do
+    for k in $strengths; do
+      for s in $seeds; do echo "$e $k $s"; done
+    done
+  done
+} | xargs -P 2 -L 1 bash -c 'case_run "$0" "$1" "$2" "'"$pam"'" "'"$work"'"'
+
+cat "$work"/*.txt > "$work/all.rows"
+python3 - "$out" "$strengths" "$seeds" "$work/all.rows" <<'PY'
+import sys, collections
+out, strengths, seeds = sys.argv[1], sys.argv[2], sys.argv[3]
+rows = [l.split() for l in open(sys.argv[4]) if l.strip()]
+labels = ["delay", "hysteresis", "friction", "viscous", "slack", "thermal", "missing-state", "none"]
+order = ["none"] + labels[:6]
+cases = collections.defaultdict(list)
+for e, k, s, ans, score, size, name in rows:
+    cases[(e, k)].append((int(s), ans, score, size))
+def strength_key(k):
+    return float(k)
+lines = [
+    "# Confusion matrix of `pam diagnose` on the simulated arm",
+    "",
+    f"Made by `scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`; the control on",
+    "twice as many seeds). Each row is one hidden effect at one strength (times the plant's",
+    "default); each column counts the cases whose first *flagged* effect was that one",
+    "(`none`: nothing flagged). Train 40 s (seed s), test 30 s (seed s + 100), `random`",
+    "excitation, plant `ideal` + quantization + pressure_noise + the hidden effect; the model",
+    "is calibrated with `--preset ideal` (for viscous: `--without viscous`).",
+    "",
+    "| hidden | strength | " + " | ".join(labels) + " | correct |",
+    "| --- | --- | " + " | ".join("---" for _ in labels) + " | --- |",
+]
+total = correct_total = 0
+for e in order:
+    for k in sorted({k for (ee, k) in cases if ee == e}, key=strength_key):
+        got = cases[(e, k)]
+        c = collections.Counter(a for _, a, _, _ in got)
+        ok = c[e]
+        total += len(got)
+        correct_total += ok
+        lines.append(
+            f"| {e} | {k if e != 'none' else '-'} | "
+            + " | ".join(str(c[l]) if c[l] else "." for l in labels)
+            + f" | {ok}/{len(got)} |"
+        )
+lines += ["", f"Correct in {correct_total} of {total} cases.", "",
+          "Per case: hidden effect, strength, seed, first flagged, the hidden effect's score",
+          "(held-out explained fraction) and estimated size (times the default strength); for a",
+          "control, those of the strongest candidate.", "", "```"]
+for e, k, s, ans, score, size, name in sorted(rows, key=lambda r: (order.index(r[0]), float(r[1]), int(r[2]))):
+    lines.append(f"{e:11} {k:4} {s:3} -> {ans:14} {name:11} score {score:>7} size {size:>6}")
+lines.append("```")
+open(out, "w").write("\n".join(lines) + "\n")
+print("\n".join(lines[9:9 + 2 + sum(1 for _ in cases)]))
+PY
+echo "wrote $out"
