@@ -135,7 +135,7 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -s m -l model -d 'Mode
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l horizon -d 'Rows between re-anchoring for the horizon error (default: the model\'s)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report format: text or json' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s o -l output -d 'Write the report here instead of stdout' -r -F
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write an SVG plot: measured against predicted per joint, worst windows shaded (and the ladder\'s error after each step)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write a plot: measured against predicted per joint, worst windows shaded (and the ladder\'s error after each step); SVG, or PNG for a name ending in .png (rendered by rsvg-convert, package librsvg2-bin)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the ladder\'s recalibrations' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Ladder steps at most' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Write the ladder\'s final model here' -r -F

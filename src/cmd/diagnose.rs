@@ -2,7 +2,7 @@
 //! physical effect, and (with --ladder) add effects one at a time and watch the error fall.
 //!
 //! ```text
-//! pam diagnose DATA --model M [--horizon 25] [--format text|json] [-o REPORT] [--plot F.svg]
+//! pam diagnose DATA --model M [--horizon 25] [--format text|json] [-o REPORT] [--plot F.svg|F.png]
 //!              [--ladder --train TRAIN [--max-steps 4] [--save-model OUT.json]]
 //!              [--permutations 199] [--alpha 0.01] [--min-score 0.05] [--min-scale 0.25] [--seed 0]
 //! ```
@@ -51,9 +51,10 @@ pub struct Args {
     /// Write the report here instead of stdout.
     #[arg(short, long)]
     pub output: Option<std::path::PathBuf>,
-    /// Also write an SVG plot: measured against predicted per joint, worst windows shaded
-    /// (and the ladder's error after each step).
-    #[arg(long, value_name = "FILE.svg")]
+    /// Also write a plot: measured against predicted per joint, worst windows shaded (and
+    /// the ladder's error after each step); SVG, or PNG for a name ending in .png (rendered
+    /// by rsvg-convert, package librsvg2-bin).
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<std::path::PathBuf>,
     /// Add significant effects one at a time, recalibrating on --train.
     #[arg(long, requires = "train")]
@@ -211,6 +212,14 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     if !["text", "json"].contains(&args.format.as_str()) {
         bail!("--format: `{}` is neither text nor json", args.format);
     }
+    let png = match &args.plot {
+        Some(p) => match p.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("svg") => false,
+            Some(e) if e.eq_ignore_ascii_case("png") => true,
+            _ => bail!("--plot {}: the name must end in .svg or .png", p.display()),
+        },
+        None => false,
+    };
     if !(args.alpha > 0.0 && args.alpha < 1.0) {
         bail!("--alpha must lie in (0, 1)");
     }
@@ -283,8 +292,12 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     };
     if let Some(p) = &args.plot {
         let svg = crate::cmd::diagnose_plot::figure(&rep, &steps, &name).to_svg();
-        write_atomic(p, svg.as_bytes())
-            .with_context(|| format!("{}: cannot write", p.display()))?;
+        let bytes = if png {
+            pam::report::svg_to_png(&svg).map_err(|e| anyhow!("{}: {e}", p.display()))?
+        } else {
+            svg.into_bytes()
+        };
+        write_atomic(p, &bytes).with_context(|| format!("{}: cannot write", p.display()))?;
     }
     if let (Some(p), Some(m)) = (&args.save_model, &final_model) {
         write_atomic(p, m.to_json().as_bytes())

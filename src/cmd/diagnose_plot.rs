@@ -1,6 +1,6 @@
 //! The figure of `pam diagnose --plot`: measured against predicted angle per joint (anchored
-//! every horizon rows and free run) with the worst windows shaded, and the ladder's held-out
-//! error after each step.
+//! every horizon rows and free run) with the worst windows shaded, the prediction error of
+//! every joint over time, and the ladder's held-out error after each step.
 
 use pam::data::N_JOINTS;
 use pam::diagnose::{LadderStep, Report};
@@ -46,6 +46,28 @@ pub fn figure(rep: &Report, ladder: &[LadderStep], name: &str) -> Figure {
         }
         fig.panels.push(p);
     }
+    // Where it fails: the (anchored) prediction error of every joint on one axis.
+    let mut e = Panel::new(
+        "prediction error: measured minus predicted",
+        "t (s)",
+        "error (rad)",
+    );
+    for j in 0..N_JOINTS {
+        e.series.push(Series::new(
+            &format!("q_{j}"),
+            s.t.clone(),
+            s.measured
+                .iter()
+                .zip(&s.horizon)
+                .map(|(m, h)| m[j] - h[j])
+                .collect(),
+        ));
+    }
+    for (k, w) in rep.worst_windows.iter().enumerate() {
+        e.bands
+            .push(Band::new(w.t_start, w.t_end, &format!("#{}", k + 1)));
+    }
+    fig.panels.push(e);
     if !ladder.is_empty() {
         let mut p = Panel::new(
             &format!(

@@ -168,6 +168,44 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
         .expect("the encoder floor is reported");
     let res = q["estimate"]["resolution_deg"].as_f64().unwrap();
     assert!((res - 0.036).abs() < 1e-6, "resolution {res}");
+    // The plot as PNG (rendered by rsvg-convert; PAM_SKIP_PNG=1 skips it where that is
+    // missing), and a plot name of another kind refused before any work.
+    let r = d.run(&[
+        "-q",
+        "diagnose",
+        "test.parquet",
+        "--model",
+        "model.json",
+        "--plot",
+        "d.jpg",
+    ]);
+    assert_eq!(r.code, 1);
+    assert!(
+        r.stderr
+            .contains("--plot d.jpg: the name must end in .svg or .png"),
+        "{}",
+        r.stderr
+    );
+    assert!(!d.path("d.jpg").exists());
+    if std::env::var_os("PAM_SKIP_PNG").is_none() {
+        d.ok(&[
+            "-q",
+            "diagnose",
+            "test.parquet",
+            "--model",
+            "model.json",
+            "--plot",
+            "d.png",
+            "-o",
+            "r.txt",
+        ]);
+        let png = std::fs::read(d.path("d.png")).unwrap();
+        assert!(
+            png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000,
+            "{} bytes",
+            png.len()
+        );
+    }
 }
 
 /// A GP model is diagnosed too, and its ladder refits it with the features that carry each
