@@ -389,6 +389,10 @@ fn scored_rows(valid: &[bool]) -> Vec<usize> {
     (0..valid.len()).filter(|&i| valid[i]).collect()
 }
 
+/// Low-pass cut-off (Hz) of the velocities the reference physics of a GP is anchored to (a
+/// physics model carries its own, `pam calibrate --cutoff`, default 10).
+const GP_CUTOFF_HZ: f64 = 10.0;
+
 /// Rows a pressure prediction runs before it is anchored again (at the simulator's 100 Hz,
 /// 100 ms: about twice the valves' time constant, and twice the longest dead time scanned).
 const PNEUMATIC_HORIZON: usize = 10;
@@ -818,7 +822,7 @@ pub fn diagnose(
 ) -> Result<Report, String> {
     let cutoff = match model {
         Model::Physics(m) => m.cutoff_hz,
-        Model::Gp(_) => 10.0,
+        Model::Gp(_) => GP_CUTOFF_HZ,
     };
     let data = Prepared::from_table(table, cutoff)?;
     let n = data.n;
@@ -1347,7 +1351,7 @@ pub fn ladder(
 ) -> Result<(Vec<LadderStep>, Model, Vec<Report>), String> {
     let cutoff = match model {
         Model::Physics(m) => m.cutoff_hz,
-        Model::Gp(_) => 10.0,
+        Model::Gp(_) => GP_CUTOFF_HZ,
     };
     let test_data = Prepared::from_table(test, cutoff)?;
     let train_data = Prepared::from_table(train, cutoff)?;
