@@ -245,6 +245,135 @@ fn bench_gp() {
     }
 }
 
+/// Branin (2-D, minimum 0.397887) and Hartmann-6 (minimum -3.32237), the standard BO test
+/// functions.
+fn branin(x: &[f64]) -> f64 {
+    use std::f64::consts::PI;
+    let (b, c, t) = (5.1 / (4.0 * PI * PI), 5.0 / PI, 1.0 / (8.0 * PI));
+    (x[1] - b * x[0] * x[0] + c * x[0] - 6.0).powi(2) + 10.0 * (1.0 - t) * x[0].cos() + 10.0
+}
+
+fn hartmann6(x: &[f64]) -> f64 {
+    const A: [[f64; 6]; 4] = [
+        [10.0, 3.0, 17.0, 3.5, 1.7, 8.0],
+        [0.05, 10.0, 17.0, 0.1, 8.0, 14.0],
+        [3.0, 3.5, 1.7, 10.0, 17.0, 8.0],
+        [17.0, 8.0, 0.05, 10.0, 0.1, 14.0],
+    ];
+    const P: [[f64; 6]; 4] = [
+        [1312.0, 1696.0, 5569.0, 124.0, 8283.0, 5886.0],
+        [2329.0, 4135.0, 8307.0, 3736.0, 1004.0, 9991.0],
+        [2348.0, 1451.0, 3522.0, 2883.0, 3047.0, 6650.0],
+        [4047.0, 8828.0, 8732.0, 5743.0, 1091.0, 381.0],
+    ];
+    const ALPHA: [f64; 4] = [1.0, 1.2, 3.0, 3.2];
+    -(0..4)
+        .map(|i| {
+            let s: f64 = (0..6)
+                .map(|k| A[i][k] * (x[k] - 1e-4 * P[i][k]).powi(2))
+                .sum();
+            ALPHA[i] * (-s).exp()
+        })
+        .sum::<f64>()
+}
+
+/// pam's BO against scikit-optimize's gp_minimize (EI), same budget and initial points,
+/// seeds 0..5: the mean best value after 10, 20, ... evaluations and the optimiser's own
+/// seconds per iteration.
+fn bench_bo() {
+    use pam::bo::{minimize, BoOptions, Space};
+    let seeds: Vec<u64> = (0..5).collect();
+    type Case = (&'static str, fn(&[f64]) -> f64, Vec<f64>, Vec<f64>, usize);
+    let cases: Vec<Case> = vec![
+        ("branin", branin, vec![-5.0, 0.0], vec![10.0, 15.0], 40),
+        ("hartmann6", hartmann6, vec![0.0; 6], vec![1.0; 6], 60),
+    ];
+    let initial = 10;
+    let checkpoints = |budget: usize| (1..=budget / 10).map(|k| 10 * k).collect::<Vec<_>>();
+    let mean_at = |traces: &[Vec<f64>], n: usize| {
+        traces.iter().map(|t| t[n - 1]).sum::<f64>() / traces.len() as f64
+    };
+    for (name, f, lo, hi, budget) in &cases {
+        let mut traces = Vec::new();
+        let t0 = Instant::now();
+        for &seed in &seeds {
+            let space = Space::new(lo.clone(), hi.clone()).expect("box");
+            let opts = BoOptions {
+                initial,
+                seed,
+                ..BoOptions::default()
+            };
+            let r = minimize(f, space, *budget, opts).expect("bo");
+            let mut best = f64::INFINITY;
+            traces.push(
+                r.history
+                    .iter()
+                    .map(|(_, y)| {
+                        best = best.min(*y);
+                        best
+                    })
+                    .collect::<Vec<f64>>(),
+            );
+        }
+        let per_iter = t0.elapsed().as_secs_f64() / (seeds.len() * budget) as f64;
+        let at: Vec<String> = checkpoints(*budget)
+            .iter()
+            .map(|&n| format!("{n}: {:.4}", mean_at(&traces, n)))
+            .collect();
+        println!(
+            "bo_pam: {name}, budget {budget}, {} seeds: mean best after [{}]; {:.4} s per iteration",
+            seeds.len(),
+            at.join(", "),
+            per_iter
+        );
+        if std::env::var_os("PAM_BENCH_NO_REFERENCE").is_some() {
+            println!("bo_skopt: skipped (PAM_BENCH_NO_REFERENCE is set)");
+            continue;
+        }
+        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/bo_skopt.py");
+        let out = std::process::Command::new("python3")
+            .arg(script)
+            .args([name.to_string(), budget.to_string(), initial.to_string()])
+            .args(seeds.iter().map(|s| s.to_string()))
+            .output();
+        let Some(out) = out.ok().filter(|o| o.status.success()) else {
+            println!("bo_skopt: skipped (pip install scikit-optimize)");
+            continue;
+        };
+        let (mut st, mut secs) = (Vec::new(), 0.0);
+        for line in String::from_utf8_lossy(&out.stdout).lines() {
+            let w: Vec<&str> = line.split_whitespace().collect();
+            if w.len() == 8 && w[0] == "skopt_bo" {
+                secs += w[5].parse::<f64>().unwrap_or(f64::NAN);
+                st.push(
+                    w[7].split(',')
+                        .map(|v| v.parse().unwrap_or(f64::NAN))
+                        .collect::<Vec<f64>>(),
+                );
+            }
+        }
+        if st.len() != seeds.len() {
+            println!(
+                "bo_skopt: unexpected output: {}",
+                String::from_utf8_lossy(&out.stdout)
+            );
+            continue;
+        }
+        let sper = secs / (seeds.len() * budget) as f64;
+        let at: Vec<String> = checkpoints(*budget)
+            .iter()
+            .map(|&n| format!("{n}: {:.4}", mean_at(&st, n)))
+            .collect();
+        println!(
+            "bo_skopt: {name}, budget {budget}, {} seeds: mean best after [{}]; {:.4} s per iteration; pam is {:.1}x faster per iteration",
+            seeds.len(),
+            at.join(", "),
+            sper,
+            sper / per_iter
+        );
+    }
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test` runs benches only with --benches.
     if std::env::args().any(|a| a == "--list") {
@@ -263,5 +392,8 @@ fn main() {
     }
     if want("gp") {
         bench_gp();
+    }
+    if want("bo") {
+        bench_bo();
     }
 }

@@ -36,6 +36,8 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "fit-gp" -d 'Fit GP forward-
 complete -c pam -n "__fish_pam_needs_command" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
 complete -c pam -n "__fish_pam_needs_command" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
 complete -c pam -n "__fish_pam_needs_command" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
+complete -c pam -n "__fish_pam_needs_command" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
+complete -c pam -n "__fish_pam_needs_command" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
 complete -c pam -n "__fish_pam_needs_command" -f -a "generate"
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
@@ -149,17 +151,47 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -l ladder -d 'Add sign
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s o -l output -d 'The trial log to write (Parquet)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l reference -d 'Reference to track: a name (hit, sine0.05, sine0.1, triangle, triangle-fast) or a file with t and q_ref_0..q_ref_3' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l duration -d 'Seconds tracked per trial (default: the reference\'s own duration, else 10)' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l joints -d 'Joints to tune, in order' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l trials -d 'Trials per joint' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l initial -d 'Random trials before BO takes over, per joint' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l bounds -d 'Parameter bounds (TOML: kp = [0.0, 4.0], ...; unnamed ones keep their defaults)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l weights -d 'Weights of the position, velocity and action losses (Eq. 2.18)' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l gains -d 'Gains of the joints not yet tuned (TOML as for pam record --gains; default: hand-tuned)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l seed -d 'Seed of the optimisers and of the plant\'s sensor noise' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l gains-out -d 'Write the tuned gains here (TOML for pam record --gains)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l plot -d 'Plot the best loss so far against the trial, per joint (Fig. 2.12); SVG, or PNG for a .png name' -r -F
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l resume -d 'Continue from the trials already in --output (made with the same settings)'
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand pareto" -l objectives -d 'Loss columns to minimise together (at least two)' -r
+complete -c pam -n "__fish_pam_using_subcommand pareto" -l format -d 'Output: text, csv (the front\'s rows) or json' -r
+complete -c pam -n "__fish_pam_using_subcommand pareto" -s o -l output -d 'Write the report here instead of stdout' -r -F
+complete -c pam -n "__fish_pam_using_subcommand pareto" -l plot -d 'Also write the scatter plot (SVG, or PNG for a .png name)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand pareto" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand pareto" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand pareto" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand pareto" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s h -l help -d 'Print help'
 complete -c pam -n "__fish_pam_using_subcommand generate" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "record" -d 'Record a time series from the simulated arm'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "generate"
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose generate help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "generate"
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

@@ -35,6 +35,8 @@ pub enum Command {
     EvalNrmse(cmd::eval_nrmse::Args),
     Calibrate(cmd::calibrate::Args),
     Diagnose(cmd::diagnose::Args),
+    TuneBo(cmd::tune_bo::Args),
+    Pareto(cmd::pareto::Args),
     #[command(hide = true)]
     Generate(cmd::generate::Args),
 }

@@ -6,13 +6,16 @@
 // Numerics over joints and muscles read best with explicit indices (j, 2j, 2j+1).
 #![allow(clippy::needless_range_loop)]
 
+pub mod bo;
 pub mod control;
 pub mod data;
 pub mod diagnose;
 pub mod dynamics;
 pub mod gp;
 pub mod linalg;
+pub mod pareto;
 pub mod physics;
 pub mod plant;
 pub mod report;
 pub mod rng;
+pub mod tune;

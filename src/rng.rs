@@ -28,6 +28,11 @@ impl Rng {
         self.gen.random::<f64>()
     }
 
+    /// A uniform 64-bit word (e.g. to seed something else).
+    pub fn next_u64(&mut self) -> u64 {
+        self.gen.random::<u64>()
+    }
+
     /// Uniform integer in [0, n).
     pub fn below(&mut self, n: usize) -> usize {
         self.gen.random_range(0..n)

@@ -21,3 +21,5 @@ mod physics;
 mod record;
 #[path = "it/subsample.rs"]
 mod subsample;
+#[path = "it/tune.rs"]
+mod tune;

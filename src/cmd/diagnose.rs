@@ -212,14 +212,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     if !["text", "json"].contains(&args.format.as_str()) {
         bail!("--format: `{}` is neither text nor json", args.format);
     }
-    let png = match &args.plot {
-        Some(p) => match p.extension().and_then(|e| e.to_str()) {
-            Some(e) if e.eq_ignore_ascii_case("svg") => false,
-            Some(e) if e.eq_ignore_ascii_case("png") => true,
-            _ => bail!("--plot {}: the name must end in .svg or .png", p.display()),
-        },
-        None => false,
-    };
+    let png = crate::cmd::plot_is_png(&args.plot)?;
     if !(args.alpha > 0.0 && args.alpha < 1.0) {
         bail!("--alpha must lie in (0, 1)");
     }
@@ -291,13 +284,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         _ => render_text(&rep, &name, &steps),
     };
     if let Some(p) = &args.plot {
-        let svg = crate::cmd::diagnose_plot::figure(&rep, &steps, &name).to_svg();
-        let bytes = if png {
-            pam::report::svg_to_png(&svg).map_err(|e| anyhow!("{}: {e}", p.display()))?
-        } else {
-            svg.into_bytes()
-        };
-        write_atomic(p, &bytes).with_context(|| format!("{}: cannot write", p.display()))?;
+        let fig = crate::cmd::diagnose_plot::figure(&rep, &steps, &name);
+        crate::cmd::write_plot(p, &fig, png)?;
     }
     if let (Some(p), Some(m)) = (&args.save_model, &final_model) {
         write_atomic(p, m.to_json().as_bytes())

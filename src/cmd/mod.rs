@@ -9,9 +9,11 @@ pub mod eval_nrmse;
 pub mod filter;
 pub mod fit_gp;
 pub mod generate;
+pub mod pareto;
 pub mod plant;
 pub mod record;
 pub mod subsample;
+pub mod tune_bo;
 
 use anyhow::{anyhow, bail, Context};
 
@@ -30,6 +32,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::EvalNrmse(a) => eval_nrmse::run(a),
         Command::Calibrate(a) => calibrate::run(a, quiet),
         Command::Diagnose(a) => diagnose::run(a, quiet),
+        Command::TuneBo(a) => tune_bo::run(a, quiet),
+        Command::Pareto(a) => pareto::run(a),
         Command::Generate(a) => generate::run(a),
     }
 }
@@ -54,6 +58,34 @@ impl PlantArgs {
         }
         Ok(cfg)
     }
+}
+
+/// Whether `--plot FILE` asks for PNG (else SVG); any other extension is refused up front.
+pub fn plot_is_png(plot: &Option<std::path::PathBuf>) -> anyhow::Result<bool> {
+    match plot {
+        None => Ok(false),
+        Some(p) => match p.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("svg") => Ok(false),
+            Some(e) if e.eq_ignore_ascii_case("png") => Ok(true),
+            _ => bail!("--plot {}: the name must end in .svg or .png", p.display()),
+        },
+    }
+}
+
+/// Writes a figure to `path` as SVG, or as PNG (rendered by rsvg-convert) when `png`.
+pub fn write_plot(
+    path: &std::path::Path,
+    fig: &pam::report::Figure,
+    png: bool,
+) -> anyhow::Result<()> {
+    let svg = fig.to_svg();
+    let bytes = if png {
+        pam::report::svg_to_png(&svg).map_err(|e| anyhow!("{}: {e}", path.display()))?
+    } else {
+        svg.into_bytes()
+    };
+    pam::data::write_atomic(path, &bytes)
+        .with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// Switch on the effect an item of `--with` names: `NAME` or `NAME=SCALE` (which also sets

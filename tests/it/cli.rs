@@ -18,10 +18,12 @@ fn help_lists_the_working_subcommands_only() {
         "eval-nrmse",
         "calibrate",
         "diagnose",
+        "tune-bo",
+        "pareto",
     ] {
         assert!(help.contains(&format!("  {c} ")), "{c} in help");
     }
-    for c in ["generate", "tune-bo", "train-ppo"] {
+    for c in ["generate", "train-ppo"] {
         assert!(!help.contains(c), "{c} is not working yet / hidden");
     }
 }

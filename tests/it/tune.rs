@@ -1,0 +1,197 @@
+//! `pam tune-bo` through the binary: the trial log, the losses it stores, resuming a killed
+//! run, same seed same bytes, the tuned gains, bad input.
+
+use crate::common::Dir;
+
+const SMALL: &[&str] = &["--preset", "ideal", "--joints", "1", "--initial", "4"];
+
+fn tune(d: &Dir, out: &str, trials: usize, extra: &[&str]) -> crate::common::Run {
+    let t = trials.to_string();
+    let mut args = vec!["-q", "tune-bo", "-o", out, "--trials", &t];
+    args.extend_from_slice(SMALL);
+    args.extend_from_slice(extra);
+    d.ok(&args)
+}
+
+/// The log as CSV (the trial columns, without the metadata).
+fn csv(d: &Dir, log: &str) -> String {
+    String::from_utf8(d.ok(&["convert", log, "--format", "csv"]).stdout).unwrap()
+}
+
+fn column(csv: &str, name: &str) -> Vec<String> {
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = head
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no {name}"));
+    lines
+        .map(|l| l.split(',').nth(k).unwrap().to_string())
+        .collect()
+}
+
+fn numbers(csv: &str, name: &str) -> Vec<f64> {
+    column(csv, name)
+        .iter()
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn the_log_holds_every_trial_with_its_losses_and_the_best_gains() {
+    let d = Dir::new();
+    tune(
+        &d,
+        "t.parquet",
+        16,
+        &["--weights", "2,0.5,3", "--gains-out", "g.toml"],
+    );
+    let c = csv(&d, "t.parquet");
+    assert_eq!(c.lines().count(), 17, "{c}");
+    assert!(column(&c, "joint").iter().all(|j| j == "1"));
+    let (lp, lv, la, loss) = (
+        numbers(&c, "l_pos"),
+        numbers(&c, "l_vel"),
+        numbers(&c, "l_act"),
+        numbers(&c, "loss"),
+    );
+    for i in 0..loss.len() {
+        // Eq. 2.18 with the given weights.
+        let w = 2.0 * lp[i] + 0.5 * lv[i] + 3.0 * la[i];
+        assert!(
+            (loss[i] - w).abs() <= 1e-12 * w.abs(),
+            "row {i}: {} vs {w}",
+            loss[i]
+        );
+    }
+    let best = numbers(&c, "best_loss");
+    for i in 1..best.len() {
+        assert!(best[i] <= best[i - 1]);
+        assert_eq!(
+            best[i],
+            loss[..=i].iter().cloned().fold(f64::INFINITY, f64::min)
+        );
+    }
+    // The tuned gains are the best trial's, and pam record takes them.
+    let g = std::fs::read_to_string(d.path("g.toml")).unwrap();
+    let kp = numbers(&c, "kp");
+    let ibest = (0..loss.len())
+        .min_by(|&a, &b| loss[a].total_cmp(&loss[b]))
+        .unwrap();
+    assert!(g.contains(&format!("joint_1 = [{:?},", kp[ibest])), "{g}");
+    d.ok(&[
+        "-q",
+        "record",
+        "--preset",
+        "ideal",
+        "--excite",
+        "pid:hit",
+        "--gains",
+        "g.toml",
+        "-o",
+        "r.parquet",
+    ]);
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_trials_and_seeds_decide_the_bytes() {
+    let d = Dir::new();
+    tune(&d, "full.parquet", 12, &[]);
+    tune(&d, "part.parquet", 7, &[]);
+    // --resume with more trials continues the log exactly as the uninterrupted run went.
+    tune(&d, "part.parquet", 12, &["--resume"]);
+    assert_eq!(csv(&d, "part.parquet"), csv(&d, "full.parquet"));
+    // Same seed, same bytes; another seed, other trials.
+    let first = std::fs::read(d.path("full.parquet")).unwrap();
+    tune(&d, "full.parquet", 12, &[]);
+    assert_eq!(std::fs::read(d.path("full.parquet")).unwrap(), first);
+    tune(&d, "other.parquet", 12, &["--seed", "9"]);
+    assert_ne!(csv(&d, "other.parquet"), csv(&d, "full.parquet"));
+}
+
+#[test]
+fn bad_bounds_references_and_logs_give_one_line_errors_and_leave_the_log_intact() {
+    let d = Dir::new();
+    let fails = |args: &[&str], needle: &str| {
+        let before = d.files();
+        let r = d.run(args);
+        assert_eq!(r.code, 1, "{args:?}: {}", r.stderr);
+        assert_eq!(r.stderr.lines().count(), 1, "{}", r.stderr);
+        assert!(r.stderr.contains(needle), "`{needle}` in {}", r.stderr);
+        assert_eq!(d.files(), before, "files changed by a failed run");
+    };
+    d.write("b.toml", b"kp = [3.0, 1.0]\n");
+    fails(
+        &["tune-bo", "-o", "t.parquet", "--bounds", "b.toml"],
+        "b.toml: `kp`: the lower bound 3 is not below the upper bound 1",
+    );
+    d.write("u.toml", b"kz = [0.0, 1.0]\n");
+    fails(
+        &["tune-bo", "-o", "t.parquet", "--bounds", "u.toml"],
+        "u.toml: unknown parameter `kz`",
+    );
+    d.write("ref.csv", b"t,x\n0,1\n0.01,2\n");
+    fails(
+        &["tune-bo", "-o", "t.parquet", "--reference", "ref.csv"],
+        "ref.csv",
+    );
+    // A log to resume: a foreign Parquet file, a corrupt one, one of other settings.
+    d.ok(&["-q", "record", "--duration", "1", "-o", "rec.parquet"]);
+    fails(
+        &["tune-bo", "-o", "rec.parquet", "--resume"],
+        "rec.parquet: not a pam tune-bo trial log",
+    );
+    d.write("bad.parquet", b"PAR1 this is not parquet");
+    fails(&["tune-bo", "-o", "bad.parquet", "--resume"], "bad.parquet");
+    tune(&d, "t.parquet", 3, &[]);
+    let log = std::fs::read(d.path("t.parquet")).unwrap();
+    let mut args = vec![
+        "tune-bo",
+        "-o",
+        "t.parquet",
+        "--trials",
+        "5",
+        "--resume",
+        "--seed",
+        "4",
+    ];
+    args.extend_from_slice(SMALL);
+    fails(&args, "t.parquet: made with another `seed` setting");
+    assert_eq!(std::fs::read(d.path("t.parquet")).unwrap(), log);
+}
+
+#[test]
+fn pareto_lists_the_non_dominated_trials_and_plots_them() {
+    let d = Dir::new();
+    tune(&d, "t.parquet", 12, &[]);
+    let c = csv(&d, "t.parquet");
+    let (lp, lv) = (numbers(&c, "l_pos"), numbers(&c, "l_vel"));
+    let r = d.ok(&["pareto", "t.parquet", "--format", "csv", "--plot", "f.svg"]);
+    let out = String::from_utf8(r.stdout).unwrap();
+    let front: Vec<usize> = column(&out, "iteration")
+        .iter()
+        .map(|v| v.parse().unwrap())
+        .collect();
+    // Eq. 2.19 checked by brute force over the log's own numbers.
+    for i in 0..lp.len() {
+        let dominated = (0..lp.len())
+            .any(|j| lp[j] <= lp[i] && lv[j] <= lv[i] && (lp[j] < lp[i] || lv[j] < lv[i]));
+        assert_eq!(front.contains(&i), !dominated, "trial {i}: {out}");
+    }
+    let svg = std::fs::read_to_string(d.path("f.svg")).unwrap();
+    assert!(svg.contains("</svg>") && svg.contains("p0"));
+    let j = d.ok(&["pareto", "t.parquet", "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_slice(&j.stdout).unwrap();
+    let range = v[0]["p0_range"].as_array().unwrap();
+    assert!(range[0].as_f64().unwrap() <= range[1].as_f64().unwrap());
+    // A file that is not a trial log is refused.
+    d.ok(&["-q", "record", "--duration", "1", "-o", "rec.parquet"]);
+    let r = d.run(&["pareto", "rec.parquet"]);
+    assert_eq!(r.code, 1);
+    assert!(
+        r.stderr
+            .contains("rec.parquet: not a pam tune-bo trial log"),
+        "{}",
+        r.stderr
+    );
+}
