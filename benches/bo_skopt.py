@@ -9,6 +9,11 @@ points, several seeds. One line per (function, seed):
 time spent in the objective (negligible for these functions).
 
 Usage: python3 benches/bo_skopt.py FUNCTION BUDGET INITIAL SEED [SEED ...]
+
+Ask/tell mode, for objectives that run in the Rust benchmark (the joint-tuning objective of
+`pam tune-bo`): `python3 benches/bo_skopt.py asktell BUDGET INITIAL SEED LO,HI LO,HI ...`
+prints each point to evaluate as one line of comma-separated numbers and reads its value as
+one line from stdin; at the end it prints `seconds <optimiser seconds>` (ask + tell only).
 """
 import math
 import sys
@@ -42,7 +47,28 @@ FUNCS = {
 }
 
 
+def asktell():
+    from skopt import Optimizer
+    budget, initial, seed = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+    space = [tuple(map(float, b.split(","))) for b in sys.argv[5:]]
+    opt = Optimizer(space, base_estimator="GP", acq_func="EI", n_initial_points=initial,
+                    random_state=seed)
+    secs = 0.0
+    for _ in range(budget):
+        t = time.perf_counter()
+        x = opt.ask()
+        secs += time.perf_counter() - t
+        print(",".join(repr(float(v)) for v in x), flush=True)
+        y = float(sys.stdin.readline())
+        t = time.perf_counter()
+        opt.tell(x, y)
+        secs += time.perf_counter() - t
+    print(f"seconds {secs:.4f}", flush=True)
+
+
 def main():
+    if sys.argv[1] == "asktell":
+        return asktell()
     name, budget, initial = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
     f, space = FUNCS[name]
     for seed in map(int, sys.argv[4:]):

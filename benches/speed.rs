@@ -374,6 +374,129 @@ fn bench_bo() {
     }
 }
 
+/// The joint-tuning objective of `pam tune-bo` (joint 1 on the realistic arm, the other
+/// joints hand-tuned, the hitting motion, log of the Eq. 2.18 loss), optimised by pam's BO
+/// and by skopt's ask/tell Optimizer (driven from here over a pipe), same budget, initial
+/// points and seeds.
+fn bench_bo_tuning() {
+    use pam::bo::{BoOptions, Optimizer, Space};
+    use pam::tune::{track, Weights, DEFAULT_BOUNDS};
+    use std::io::{BufRead, Write};
+    let cfg = PlantConfig::preset("realistic").expect("preset");
+    let reference = pam::control::Reference::named("hit").expect("hit");
+    let hand = pam::control::pid::hand_tuned();
+    let joint = 1;
+    let objective = |x: &[f64]| {
+        let mut g = hand;
+        g[joint] = pam::control::JointGains::from_array(std::array::from_fn(|k| x[k]));
+        track(&cfg, &g, &reference, 6.0, joint, 7)
+            .weighted(&Weights::default())
+            .max(1e-300)
+            .ln()
+    };
+    let (budget, initial, seeds) = (60usize, 10usize, [0u64, 1, 2]);
+    let (lo, hi): (Vec<f64>, Vec<f64>) = DEFAULT_BOUNDS.iter().copied().unzip();
+    let trace_mean = |traces: &[Vec<f64>]| -> String {
+        (1..=budget / 10)
+            .map(|k| {
+                let n = 10 * k;
+                let m = traces.iter().map(|t| t[n - 1]).sum::<f64>() / traces.len() as f64;
+                format!("{n}: {:.3}", m.exp())
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (mut pam_traces, mut pam_secs) = (Vec::new(), 0.0);
+    for &seed in &seeds {
+        let mut opt = Optimizer::new(
+            Space::new(lo.clone(), hi.clone()).expect("box"),
+            BoOptions {
+                initial,
+                seed,
+                ..BoOptions::default()
+            },
+        )
+        .expect("options");
+        let mut best = f64::INFINITY;
+        let mut trace = Vec::new();
+        for _ in 0..budget {
+            let t0 = Instant::now();
+            let x = opt.ask();
+            pam_secs += t0.elapsed().as_secs_f64();
+            let y = objective(&x);
+            let t0 = Instant::now();
+            opt.tell(x, y).expect("tell");
+            pam_secs += t0.elapsed().as_secs_f64();
+            best = best.min(y);
+            trace.push(best);
+        }
+        pam_traces.push(trace);
+    }
+    let pam_per = pam_secs / (seeds.len() * budget) as f64;
+    println!(
+        "bo_pam: joint-tuning (joint {joint}, 7 parameters), budget {budget}, {} seeds: mean best loss after [{}]; {pam_per:.4} s per iteration",
+        seeds.len(),
+        trace_mean(&pam_traces)
+    );
+    if std::env::var_os("PAM_BENCH_NO_REFERENCE").is_some() {
+        println!("bo_skopt: skipped (PAM_BENCH_NO_REFERENCE is set)");
+        return;
+    }
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/bo_skopt.py");
+    let (mut sk_traces, mut sk_secs) = (Vec::new(), 0.0);
+    for &seed in &seeds {
+        let mut cmd = std::process::Command::new("python3");
+        cmd.arg(script)
+            .args([
+                "asktell".to_string(),
+                budget.to_string(),
+                initial.to_string(),
+                seed.to_string(),
+            ])
+            .args(lo.iter().zip(&hi).map(|(a, b)| format!("{a},{b}")))
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null());
+        let Ok(mut child) = cmd.spawn() else {
+            println!("bo_skopt: skipped (python3 missing)");
+            return;
+        };
+        let mut stdin = child.stdin.take().expect("stdin");
+        let mut lines = std::io::BufReader::new(child.stdout.take().expect("stdout")).lines();
+        let mut best = f64::INFINITY;
+        let mut trace = Vec::new();
+        for _ in 0..budget {
+            let Some(Ok(line)) = lines.next() else {
+                println!("bo_skopt: skipped (pip install scikit-optimize)");
+                return;
+            };
+            let x: Vec<f64> = line
+                .split(',')
+                .map(|v| v.trim().parse().unwrap_or(f64::NAN))
+                .collect();
+            let y = objective(&x);
+            writeln!(stdin, "{y:?}").expect("pipe");
+            best = best.min(y);
+            trace.push(best);
+        }
+        if let Some(Ok(line)) = lines.next() {
+            sk_secs += line
+                .trim_start_matches("seconds ")
+                .parse::<f64>()
+                .unwrap_or(f64::NAN);
+        }
+        let _ = child.wait();
+        sk_traces.push(trace);
+    }
+    let sk_per = sk_secs / (seeds.len() * budget) as f64;
+    println!(
+        "bo_skopt: joint-tuning (joint {joint}, 7 parameters), budget {budget}, {} seeds: mean best loss after [{}]; {sk_per:.4} s per iteration; pam is {:.1}x faster per iteration",
+        seeds.len(),
+        trace_mean(&sk_traces),
+        sk_per / pam_per
+    );
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test` runs benches only with --benches.
     if std::env::args().any(|a| a == "--list") {
@@ -395,5 +518,6 @@ fn main() {
     }
     if want("bo") {
         bench_bo();
+        bench_bo_tuning();
     }
 }
