@@ -394,7 +394,7 @@ fn bench_bo_tuning() {
             .max(1e-300)
             .ln()
     };
-    let (budget, initial, seeds) = (60usize, 10usize, [0u64, 1, 2]);
+    let (budget, initial, seeds) = (60usize, 10usize, [0u64, 1, 2, 3, 4]);
     let (lo, hi): (Vec<f64>, Vec<f64>) = DEFAULT_BOUNDS.iter().copied().unzip();
     let trace_mean = |traces: &[Vec<f64>]| -> String {
         (1..=budget / 10)
