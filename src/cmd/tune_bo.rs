@@ -325,6 +325,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     if let Some(j) = args.joints.iter().find(|&&j| j >= N_JOINTS) {
         bail!("--joints: no joint {j} (0 to {})", N_JOINTS - 1);
     }
+    if (1..args.joints.len()).any(|i| args.joints[..i].contains(&args.joints[i])) {
+        bail!("--joints: each joint once");
+    }
     if args.joints.is_empty() || args.trials == 0 {
         bail!("--joints and --trials must name at least one joint and one trial");
     }
