@@ -195,3 +195,31 @@ fn pareto_lists_the_non_dominated_trials_and_plots_them() {
         r.stderr
     );
 }
+
+#[test]
+fn a_run_killed_mid_way_resumes_from_its_log() {
+    let d = Dir::new();
+    tune(&d, "full.parquet", 40, &[]);
+    // The same run, killed as soon as its log holds a few trials.
+    let mut args = vec!["-q", "tune-bo", "-o", "killed.parquet", "--trials", "40"];
+    args.extend_from_slice(SMALL);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_pam"))
+        .args(&args)
+        .current_dir(d.path("."))
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !d.path("killed.parquet").exists() && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let partial = csv(&d, "killed.parquet").lines().count() - 1;
+    assert!(partial < 40, "the run finished before it was killed");
+    tune(&d, "killed.parquet", 40, &["--resume"]);
+    assert_eq!(
+        csv(&d, "killed.parquet"),
+        csv(&d, "full.parquet"),
+        "resumed after {partial} trials"
+    );
+}
