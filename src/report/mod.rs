@@ -9,7 +9,8 @@
 //! categorical palette and a viridis-like colour map. Output is deterministic (same figure,
 //! same bytes). Nothing here reads or writes files; callers decide where the text goes.
 //! [`svg_to_png`] rasterises a figure with librsvg's `rsvg-convert` program, where the
-//! machine has it (no Rust crate renders SVG text without bundling fonts).
+//! machine has it (rather than the resvg crate stack, whose text rendering also needs the
+//! system's fonts and which would add several crates to a cold build).
 
 pub mod svg;
 
