@@ -869,38 +869,16 @@ pub fn diagnose(
             )
         }
         Model::Gp(g) => {
-            let pred = one_step_rows(g, table)?;
-            let mut y = vec![[f64::NAN; N_JOINTS]; n];
-            let mut q1 = vec![[f64::NAN; N_JOINTS]; n];
-            for (j, rows, mean, _) in &pred {
-                for (k, &t) in rows.iter().enumerate() {
-                    if t + 1 < n {
-                        y[t + 1][*j] = (data.q[t + 1][*j] - data.q[t][*j]) - mean[k];
-                        q1[t + 1][*j] = data.q[t][*j] + mean[k];
-                    }
-                }
-            }
-            let one: [f64; N_JOINTS] = std::array::from_fn(|j| {
-                let v: Vec<f64> = y.iter().map(|e| e[j]).filter(|x| x.is_finite()).collect();
-                (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
-                    / data.range_of_joint(j)
-            });
+            let (y, q1) = gp_one_step(g, table, &data)?;
+            let one = nrmse_of(&y, &data);
             let (_, free) = crate::dynamics::free_run(g, table, "", 0.05)?;
-            let nf: [f64; N_JOINTS] = std::array::from_fn(|j| {
-                let v: Vec<f64> = (0..n)
-                    .filter(|&i| free.get(j).is_some_and(|f| f[i].is_finite()))
-                    .map(|i| data.q[i][j] - free[j][i])
-                    .collect();
-                if v.is_empty() {
-                    f64::NAN
-                } else {
-                    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
-                        / data.range_of_joint(j)
-                }
-            });
             let fr: Vec<[f64; N_JOINTS]> = (0..n)
                 .map(|i| std::array::from_fn(|j| free.get(j).map_or(f64::NAN, |f| f[i])))
                 .collect();
+            let free_err: Vec<[f64; N_JOINTS]> = (0..n)
+                .map(|i| std::array::from_fn(|j| data.q[i][j] - fr[i][j]))
+                .collect();
+            let nf = nrmse_of(&free_err, &data);
             let series = Series {
                 t: data.t.clone(),
                 measured: data.q.clone(),
@@ -1034,9 +1012,9 @@ pub fn diagnose(
     };
     let physics = matches!(model, Model::Physics(_));
     // The reference dead time (the plant's default), the unit of the delay's `scale`.
-    let reference_delay_ms = PlantConfig::preset("ideal")
-        .map(|c| c.scalar("delay", "delay_ms"))
-        .unwrap_or(12.0);
+    let reference_delay_ms = crate::plant::config::effect_spec("delay")
+        .and_then(|e| e.params.iter().find(|p| p.name == "delay_ms"))
+        .map_or(12.0, |p| p.default[0]);
     let mut effects = Vec::new();
     // The significant mechanical families, removed before the missing-state test.
     let mut families: Vec<Vec<Vec<Vec<f64>>>> = Vec::new();
@@ -1501,6 +1479,45 @@ pub fn ladder(
     Ok((steps, current, reports))
 }
 
+/// A GP's one-step residual `q[t+1] - q[t] - dq^_t` and prediction `q[t] + dq^_t`, stored at
+/// row `t + 1` (NaN where the GP predicts nothing, e.g. a joint it does not model).
+#[allow(clippy::type_complexity)]
+fn gp_one_step(
+    g: &DynamicsModel,
+    table: &Table,
+    data: &Prepared,
+) -> Result<(Vec<[f64; N_JOINTS]>, Vec<[f64; N_JOINTS]>), String> {
+    let n = data.n;
+    let mut res = vec![[f64::NAN; N_JOINTS]; n];
+    let mut pred = vec![[f64::NAN; N_JOINTS]; n];
+    for (j, rows, mean, _) in one_step_rows(g, table)? {
+        for (k, &t) in rows.iter().enumerate() {
+            if t + 1 < n {
+                res[t + 1][j] = (data.q[t + 1][j] - data.q[t][j]) - mean[k];
+                pred[t + 1][j] = data.q[t][j] + mean[k];
+            }
+        }
+    }
+    Ok((res, pred))
+}
+
+/// Per joint, the RMS of the finite errors divided by the joint's range (Eq. 3.15); NaN for
+/// a joint without any.
+fn nrmse_of(err: &[[f64; N_JOINTS]], data: &Prepared) -> [f64; N_JOINTS] {
+    std::array::from_fn(|j| {
+        let (s, k) = err
+            .iter()
+            .map(|e| e[j])
+            .filter(|x| x.is_finite())
+            .fold((0.0, 0usize), |(s, k), x| (s + x * x, k + 1));
+        if k == 0 {
+            f64::NAN
+        } else {
+            (s / k as f64).sqrt() / data.range_of_joint(j)
+        }
+    })
+}
+
 /// A GP's held-out one-step NRMSE per joint and its mean squared range-normalised error per
 /// block of rows (the ladder's measure for a GP).
 fn gp_errors(
@@ -1509,39 +1526,20 @@ fn gp_errors(
     data: &Prepared,
     block: usize,
 ) -> Result<([f64; N_JOINTS], Vec<f64>), String> {
-    let n = data.n;
-    let mut err = vec![[f64::NAN; N_JOINTS]; n];
-    for (j, rows, mean, _) in crate::dynamics::one_step_rows(g, test)? {
-        let range = data.range_of_joint(j);
-        for (k, &t) in rows.iter().enumerate() {
-            if t + 1 < n {
-                err[t + 1][j] = (data.q[t + 1][j] - data.q[t][j] - mean[k]) / range;
-            }
-        }
-    }
-    let nrmse: [f64; N_JOINTS] = std::array::from_fn(|j| {
-        let v: Vec<f64> = err.iter().map(|e| e[j]).filter(|x| x.is_finite()).collect();
-        if v.is_empty() {
-            f64::NAN
-        } else {
-            (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
-        }
-    });
+    let (res, _) = gp_one_step(g, test, data)?;
+    let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
     let mut blocks = Vec::new();
-    for chunk in err.chunks(block) {
-        if chunk.len() < block {
-            break;
-        }
-        let v: Vec<f64> = chunk
+    for chunk in res.chunks_exact(block) {
+        let (s, k) = chunk
             .iter()
-            .flat_map(|e| e.iter().copied())
+            .flat_map(|e| e.iter().zip(&ranges).map(|(x, r)| x / r))
             .filter(|x| x.is_finite())
-            .collect();
-        if !v.is_empty() {
-            blocks.push(v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64);
+            .fold((0.0, 0usize), |(s, k), x| (s + x * x, k + 1));
+        if k > 0 {
+            blocks.push(s / k as f64);
         }
     }
-    Ok((nrmse, blocks))
+    Ok((nrmse_of(&res, data), blocks))
 }
 
 #[cfg(test)]

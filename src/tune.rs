@@ -184,6 +184,17 @@ pub struct Trial {
     pub seed: u64,
 }
 
+/// Per trial, the smallest weighted loss of its joint up to and including it (Fig. 2.12).
+/// Trials of one joint are consecutive, as [`run`] makes them.
+pub fn best_so_far(trials: &[Trial]) -> Vec<f64> {
+    let mut best: Vec<f64> = Vec::with_capacity(trials.len());
+    for (i, t) in trials.iter().enumerate() {
+        let prev = (i > 0 && trials[i - 1].joint == t.joint).then(|| best[i - 1]);
+        best.push(prev.map_or(t.loss, |b| b.min(t.loss)));
+    }
+    best
+}
+
 /// The plant seed of trial `iteration` of joint `joint`.
 pub fn trial_seed(seed: u64, joint: usize, iteration: usize) -> u64 {
     Rng::stream(seed, 1 + (joint as u64) * 100_000 + iteration as u64).next_u64()

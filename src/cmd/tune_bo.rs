@@ -99,14 +99,16 @@ fn trace_figure(trials: &[Trial], joints: &[usize]) -> Figure {
         "loss (Eq. 2.18)",
     );
     p.log_y = true;
+    let best = tune::best_so_far(trials);
     for &j in joints {
-        let mut best = f64::INFINITY;
-        let (mut x, mut y) = (Vec::new(), Vec::new());
-        for t in trials.iter().filter(|t| t.joint == j) {
-            best = best.min(t.loss);
-            x.push(t.iteration as f64 + 1.0);
-            y.push(best);
-        }
+        let rows: Vec<usize> = (0..trials.len())
+            .filter(|&i| trials[i].joint == j)
+            .collect();
+        let x = rows
+            .iter()
+            .map(|&i| trials[i].iteration as f64 + 1.0)
+            .collect();
+        let y = rows.iter().map(|&i| best[i]).collect();
         p.series.push(Series::new(&format!("joint {j}"), x, y));
     }
     fig.panels.push(p);
@@ -184,13 +186,7 @@ fn log_table(trials: &[Trial], meta: &BTreeMap<String, String>) -> Table {
     t.set_f64("l_vel", col(&|x| x.losses.vel));
     t.set_f64("l_act", col(&|x| x.losses.act));
     t.set_f64("loss", col(&|x| x.loss));
-    // The best weighted loss of this joint so far (Fig. 2.12).
-    let mut best = Vec::with_capacity(trials.len());
-    for (i, x) in trials.iter().enumerate() {
-        let prev = (i > 0 && trials[i - 1].joint == x.joint).then(|| best[i - 1]);
-        best.push(prev.map_or(x.loss, |b: f64| b.min(x.loss)));
-    }
-    t.set_f64("best_loss", best);
+    t.set_f64("best_loss", tune::best_so_far(trials));
     t.set_f64("rmse", col(&|x| x.losses.rmse()));
     t.set(
         "steps",
@@ -395,15 +391,15 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let bar = crate::progress::bar(total as u64, quiet, "tune-bo");
     bar.set_position(logged.len().min(total) as u64);
     let (trials, gains) = tune::run(&spec, &logged, |done| {
-        let last = done.last().expect("a trial");
-        let best = done
-            .iter()
-            .filter(|t| t.joint == last.joint)
-            .map(|t| t.loss)
-            .fold(f64::INFINITY, f64::min);
+        let log = log_table(done, &meta);
+        let best = log.f64("best_loss").and_then(|b| b.last()).copied();
         bar.set_position(done.len() as u64);
-        bar.set_message(format!("tune-bo joint {} best {best:.4}", last.joint));
-        let bytes = encode(&log_table(done, &meta), Format::Parquet).map_err(|e| e.to_string())?;
+        bar.set_message(format!(
+            "tune-bo joint {} best {:.4}",
+            done.last().map_or(0, |t| t.joint),
+            best.unwrap_or(f64::NAN)
+        ));
+        let bytes = encode(&log, Format::Parquet).map_err(|e| e.to_string())?;
         write_atomic(&args.output, &bytes).map_err(|e| format!("cannot write: {e}"))
     })
     .map_err(|e| anyhow!("{out}: {e}"))?;
