@@ -167,7 +167,22 @@ fn bench_gp() {
         restarts,
         ..FitOptions::default()
     };
-    let mut ours = Vec::new();
+    let reference = if std::env::var_os("PAM_BENCH_NO_REFERENCE").is_some() {
+        println!("gp_sklearn: skipped (PAM_BENCH_NO_REFERENCE is set)");
+        false
+    } else if !std::process::Command::new("python3")
+        .args(["-c", "import sklearn"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        println!("gp_sklearn: skipped (pip install scikit-learn to compare)");
+        false
+    } else {
+        true
+    };
+    let mut rows = Vec::new();
+    // Each size: pam's fit, then scikit-learn's on the same files right after, so that the
+    // two of a row meet the same load on this shared machine.
     for &n in &sizes {
         f64_file(&dir.path().join(format!("gp_x_{n}.f64")), &x[..n * d]);
         f64_file(&dir.path().join(format!("gp_y_{n}.f64")), &y[..n]);
@@ -190,57 +205,52 @@ fn bench_gp() {
             per_start.join(", "),
             gp.lml
         );
-        ours.push((n, fit_s, gp.lml, pred_s));
-    }
-    if std::env::var_os("PAM_BENCH_NO_REFERENCE").is_some() {
-        println!("gp_sklearn: skipped (PAM_BENCH_NO_REFERENCE is set)");
-        return;
-    }
-    let have_sklearn = std::process::Command::new("python3")
-        .args(["-c", "import sklearn"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have_sklearn {
-        println!("gp_sklearn: skipped (pip install scikit-learn to compare)");
-        return;
-    }
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/gp_sklearn.py");
-    // Without this machine's OpenBLAS overrides, which slow a current numpy.
-    let out = std::process::Command::new("python3")
-        .env_remove("OPENBLAS_CORETYPE")
-        .env_remove("OPENBLAS_L2_SIZE")
-        .arg(script)
-        .arg(dir.path())
-        .arg(d.to_string())
-        .arg(restarts.to_string())
-        .args(sizes.iter().map(|n| n.to_string()))
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    print!("{text}");
-    println!(
-        "gp_table: N | pam fit s | sklearn fit s | ratio | pam LML | sklearn LML | \
-         pam predict s | sklearn predict s"
-    );
-    for (n, fit_s, lml, pred_s) in ours {
-        let line = text.lines().find(|l| {
-            l.starts_with("sklearn_gp") && l.split_whitespace().nth(2) == Some(&n.to_string())
-        });
+        if !reference {
+            continue;
+        }
+        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/gp_sklearn.py");
+        // Without this machine's OpenBLAS overrides, which slow a current numpy.
+        let out = std::process::Command::new("python3")
+            .env_remove("OPENBLAS_CORETYPE")
+            .env_remove("OPENBLAS_L2_SIZE")
+            .arg(script)
+            .arg(dir.path())
+            .arg(d.to_string())
+            .arg(restarts.to_string())
+            .arg(n.to_string())
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        print!("{text}");
         let field = |name: &str| -> Option<f64> {
-            let mut it = line?.split_whitespace();
+            let mut it = text
+                .lines()
+                .find(|l| l.starts_with("sklearn_gp"))?
+                .split_whitespace();
             it.position(|w| w == name)?;
             it.next()?.parse().ok()
         };
         match (field("fit_seconds"), field("lml"), field("predict_seconds")) {
-            (Some(sk_fit), Some(sk_lml), Some(sk_pred)) => println!(
-                "gp_table: {n} | {fit_s:.3} | {sk_fit:.3} | {:.1}x | {lml:.4} | {sk_lml:.4} | \
-                 {pred_s:.3} | {sk_pred:.3}",
-                sk_fit / fit_s
-            ),
+            (Some(sk_fit), Some(sk_lml), Some(sk_pred)) => rows.push(format!(
+                "gp_table: {n} | {fit_s:.3} | {sk_fit:.3} | {:.1}x | {:.4} | {sk_lml:.4} | \
+                 {pred_s:.3} | {sk_pred:.3} | {:.1}x",
+                sk_fit / fit_s,
+                gp.lml,
+                sk_pred / pred_s
+            )),
             _ => println!(
                 "gp_sklearn: N = {n} failed: {}",
                 String::from_utf8_lossy(&out.stderr)
             ),
+        }
+    }
+    if !rows.is_empty() {
+        println!(
+            "gp_table: N | pam fit s | sklearn fit s | ratio | pam LML | sklearn LML | \
+             pam predict s | sklearn predict s | ratio"
+        );
+        for r in rows {
+            println!("{r}");
         }
     }
 }

@@ -16,6 +16,11 @@
 //! `g = k` (SE) and `g = 5/3 sf2 (1 + sqrt(5) r) exp(-sqrt(5) r)` (Matérn 5/2), which lets the
 //! gradient pass contract `W = alpha alpha^T - K^-1` with each `dK/dlog l_d` on the fly,
 //! without the n x n x D tensor scikit-learn builds.
+//!
+//! The pairwise passes are written to vectorise: a branch-free `exp` ([`exp_nonpositive`],
+//! within 2 ulp of libm's), selects instead of branches, and sums in a fixed number of
+//! explicit lanes; they are compiled for AVX2 as well as the baseline and chosen at run time
+//! (the same bits either way).
 
 use serde::{Deserialize, Serialize};
 
@@ -43,38 +48,45 @@ const MATERN_MAX_A: f64 = 80.0;
 
 impl Kernel {
     /// The covariance at scaled squared distance `r2`, signal variance `sf2` (no noise term).
-    #[inline]
+    #[inline(always)]
     pub fn eval(self, r2: f64, sf2: f64) -> f64 {
+        // Branch-free (selects), so that the pairwise loops vectorise.
         match self {
-            Kernel::SquaredExp if r2 <= SE_MAX_R2 => sf2 * (-0.5 * r2).exp(),
+            Kernel::SquaredExp => {
+                let k = sf2 * exp_nonpositive(-0.5 * r2);
+                if r2 <= SE_MAX_R2 {
+                    k
+                } else {
+                    0.0
+                }
+            }
             Kernel::Matern52 => {
                 let a = (5.0 * r2).sqrt();
-                if a > MATERN_MAX_A {
-                    return 0.0;
+                let k = sf2 * (1.0 + a + a * a / 3.0) * exp_nonpositive(-a);
+                if a <= MATERN_MAX_A {
+                    k
+                } else {
+                    0.0
                 }
-                sf2 * (1.0 + a + a * a / 3.0) * (-a).exp()
             }
-            _ => 0.0,
         }
     }
 
     /// The covariance and `g` with `dk/dlog l_d = g (z_ad - z_bd)^2` (module docs).
-    #[inline]
+    #[inline(always)]
     fn eval_with_slope(self, r2: f64, sf2: f64) -> (f64, f64) {
         match self {
-            Kernel::SquaredExp if r2 <= SE_MAX_R2 => {
-                let k = sf2 * (-0.5 * r2).exp();
+            Kernel::SquaredExp => {
+                let k = sf2 * exp_nonpositive(-0.5 * r2);
+                let k = if r2 <= SE_MAX_R2 { k } else { 0.0 };
                 (k, k)
             }
             Kernel::Matern52 => {
                 let a = (5.0 * r2).sqrt();
-                if a > MATERN_MAX_A {
-                    return (0.0, 0.0);
-                }
-                let e = sf2 * (-a).exp();
+                let e = sf2 * exp_nonpositive(-a);
+                let e = if a <= MATERN_MAX_A { e } else { 0.0 };
                 (e * (1.0 + a + a * a / 3.0), e * (1.0 + a) * (5.0 / 3.0))
             }
-            _ => (0.0, 0.0),
         }
     }
 
@@ -85,6 +97,51 @@ impl Kernel {
             Kernel::Matern52 => "matern52",
         }
     }
+}
+
+/// `e^x` for `x <= 0`, to about 2 ulp, without branches or calls, so that a loop over it
+/// vectorises (the libm `exp` is a scalar call, which was half the time of the pairwise
+/// passes). Below -700 it returns `e^-700` (the kernels cut off long before that).
+///
+/// Cody-Waite reduction `x = n ln 2 + r`, `|r| <= ln 2 / 2` (`n` rounded to nearest by the
+/// 1.5 * 2^52 shift, `ln 2` split in a 32-bit head, exact times `n`, and a tail), the
+/// degree-13 Taylor polynomial of `e^r` (truncation below 5e-18 relative), and `2^n` built
+/// in the exponent bits.
+#[inline(always)]
+pub(crate) fn exp_nonpositive(x: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+                                                // fdlibm's split of ln 2: 32 significant bits, then the rest.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    // 1/k!, k = 13 down to 2.
+    const C: [f64; 12] = [
+        1.0 / 6_227_020_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+    ];
+    let x = if x >= -700.0 { x } else { -700.0 };
+    let x = if x <= 0.0 { x } else { 0.0 };
+    let t = x * std::f64::consts::LOG2_E + SHIFT;
+    let nf = t - SHIFT;
+    let r = (x - nf * LN2_HI) - nf * LN2_LO;
+    let mut p = C[0];
+    for c in &C[1..] {
+        p = p * r + c;
+    }
+    let p = (p * r + 1.0) * r + 1.0;
+    // The low bits of `t` hold n (two's complement); n + 1023 in [1, 2046] is the biased
+    // exponent of 2^n.
+    let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
+    p * scale
 }
 
 impl std::str::FromStr for Kernel {
@@ -110,8 +167,83 @@ pub(crate) fn scaled_dim_major(x: &[f64], n: usize, d: usize, lengthscale: &[f64
     z
 }
 
-/// Squared scaled distances from point `j` of `zb` to points `lo..hi` of `za` into `r2`.
-#[inline]
+/// Define `$name`, which runs `$body` compiled for AVX2 when the CPU has it and for the
+/// baseline otherwise, and (in tests) `$baseline`, the baseline build alone. Both compile
+/// the same source with the same operations per element in the same order (no fused
+/// multiply-adds, sums in explicit lanes), so they give the same bits.
+macro_rules! dispatched {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident, $baseline:ident ($($arg:ident: $ty:ty),* $(,)?)
+        -> $ret:ty = $body:ident) => {
+        $(#[$doc])*
+        $vis fn $name($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked on the line above).
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+
+        #[cfg(test)]
+        fn $baseline($($arg: $ty),*) -> $ret {
+            $body($($arg),*)
+        }
+    };
+}
+
+/// Lanes of the explicit partial sums: a fixed number, whatever the vector width, so that a
+/// sum's value does not depend on the instruction set it was compiled for.
+const LANES: usize = 8;
+
+/// `sum_t a[t]`, in `LANES` partial sums added in a fixed order.
+#[inline(always)]
+fn lane_total(a: &[f64]) -> f64 {
+    let mut acc = [0.0; LANES];
+    let chunks = a.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for x in chunks {
+        for l in 0..LANES {
+            acc[l] += x[l];
+        }
+    }
+    for l in 0..rest.len() {
+        acc[l] += rest[l];
+    }
+    lane_sum(&acc)
+}
+
+/// `sum_t w[t] (z[t] - c)^2`, in `LANES` partial sums added in a fixed order.
+#[inline(always)]
+fn lane_weighted_sq(w: &[f64], z: &[f64], c: f64) -> f64 {
+    let mut acc = [0.0; LANES];
+    let (wc, zc) = (w.chunks_exact(LANES), z.chunks_exact(LANES));
+    let (wr, zr) = (wc.remainder(), zc.remainder());
+    for (x, y) in wc.zip(zc) {
+        for l in 0..LANES {
+            let t = y[l] - c;
+            acc[l] += x[l] * t * t;
+        }
+    }
+    for l in 0..wr.len() {
+        let t = zr[l] - c;
+        acc[l] += wr[l] * t * t;
+    }
+    lane_sum(&acc)
+}
+
+#[inline(always)]
+fn lane_sum(acc: &[f64; LANES]) -> f64 {
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]))
+}
+
+/// Squared scaled distances from point `zj` to points `lo..hi` of `za` into `r2`.
+#[inline(always)]
 fn sq_dists(za: &[f64], na: usize, lo: usize, hi: usize, zj: &[f64], r2: &mut [f64]) {
     r2.fill(0.0);
     for (k, &zjk) in zj.iter().enumerate() {
@@ -123,75 +255,136 @@ fn sq_dists(za: &[f64], na: usize, lo: usize, hi: usize, zj: &[f64], r2: &mut [f
     }
 }
 
-/// Fill column `j` (rows `j..n`, i.e. the lower triangle) of the kernel matrix, `col` being
-/// that part of the column. The diagonal gets `diag` added (noise plus jitter).
-pub(crate) fn fill_lower_column(
-    kernel: Kernel,
-    z: &[f64],
-    n: usize,
-    d: usize,
-    j: usize,
-    sf2: f64,
-    diag: f64,
-    col: &mut [f64],
-) {
-    let zj: Vec<f64> = (0..d).map(|k| z[k * n + j]).collect();
-    sq_dists(z, n, j, n, &zj, col);
-    for c in col.iter_mut() {
-        *c = kernel.eval(*c, sf2);
-    }
-    col[0] += diag;
+dispatched! {
+    /// Fill columns `c0..c1` of the kernel matrix below and on the diagonal; `cols` holds
+    /// those columns (n values each, rows above the diagonal untouched). The diagonal gets
+    /// `diag` added (noise plus jitter).
+    pub(crate) fn fill_lower_columns, fill_lower_columns_baseline(kernel: Kernel, z: &[f64],
+        n: usize, d: usize, c0: usize, c1: usize, sf2: f64, diag: f64, cols: &mut [f64])
+        -> () = fill_body
 }
 
-/// One column's share of the likelihood gradient: with `kinv_col` the lower part (rows
-/// `j..n`) of column `j` of `K^-1`, adds `sum_{i>j} W_ij dK_ij/dtheta` to `acc` (lengthscales
-/// then signal) and returns `W_jj`. `buf` needs `2 (n - j)` scratch values.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn gradient_column(
+#[inline(always)]
+fn fill_body(
     kernel: Kernel,
     z: &[f64],
     n: usize,
     d: usize,
-    j: usize,
+    c0: usize,
+    c1: usize,
+    sf2: f64,
+    diag: f64,
+    cols: &mut [f64],
+) {
+    let mut zj = vec![0.0; d];
+    for j in c0..c1 {
+        let col = &mut cols[(j - c0) * n + j..(j - c0 + 1) * n];
+        for (k, v) in zj.iter_mut().enumerate() {
+            *v = z[k * n + j];
+        }
+        sq_dists(z, n, j, n, &zj, col);
+        match kernel {
+            Kernel::SquaredExp => col.iter_mut().for_each(|c| *c = kernel_se(*c, sf2)),
+            Kernel::Matern52 => col.iter_mut().for_each(|c| *c = kernel_m52(*c, sf2)),
+        }
+        col[0] += diag;
+    }
+}
+
+// One kernel per loop, so that the match is outside the vectorised loops.
+#[inline(always)]
+fn kernel_se(r2: f64, sf2: f64) -> f64 {
+    Kernel::SquaredExp.eval(r2, sf2)
+}
+
+#[inline(always)]
+fn kernel_m52(r2: f64, sf2: f64) -> f64 {
+    Kernel::Matern52.eval(r2, sf2)
+}
+
+dispatched! {
+    /// Columns `c0..c1`'s share of the likelihood gradient: with `kinv` holding those
+    /// columns of `K^-1` (lower triangles, n values per column), adds
+    /// `sum_{i>j} W_ij dK_ij/dtheta` to `acc` (lengthscales, then signal) and returns
+    /// `sum_j W_jj`. `buf` needs `2 n` values.
+    pub(crate) fn gradient_columns, gradient_columns_baseline(kernel: Kernel, z: &[f64],
+        n: usize, d: usize, c0: usize, c1: usize, sf2: f64, alpha: &[f64], kinv: &[f64],
+        acc: &mut [f64], buf: &mut [f64]) -> f64 = gradient_body
+}
+
+#[inline(always)]
+fn gradient_body(
+    kernel: Kernel,
+    z: &[f64],
+    n: usize,
+    d: usize,
+    c0: usize,
+    c1: usize,
     sf2: f64,
     alpha: &[f64],
-    kinv_col: &[f64],
+    kinv: &[f64],
     acc: &mut [f64],
     buf: &mut [f64],
 ) -> f64 {
-    let m = n - j - 1;
-    let wjj = alpha[j] * alpha[j] - kinv_col[0];
-    if m == 0 {
-        return wjj;
-    }
-    let (r2, wg) = buf[..2 * m].split_at_mut(m);
-    let zj: Vec<f64> = (0..d).map(|k| z[k * n + j]).collect();
-    sq_dists(z, n, j + 1, n, &zj, r2);
-    let aj = alpha[j];
-    let mut sig = 0.0;
-    for t in 0..m {
-        let w = alpha[j + 1 + t] * aj - kinv_col[1 + t];
-        let (k, g) = kernel.eval_with_slope(r2[t], sf2);
-        sig += w * k;
-        wg[t] = w * g;
-    }
-    acc[d] += sig;
-    for (k, &zjk) in zj.iter().enumerate() {
-        let col = &z[k * n + j + 1..k * n + n];
-        let mut s = 0.0;
-        for (&w, &zi) in wg.iter().zip(col) {
-            let t = zi - zjk;
-            s += w * t * t;
+    let mut zj = vec![0.0; d];
+    let mut tr = 0.0;
+    for j in c0..c1 {
+        let kinv_col = &kinv[(j - c0) * n + j..(j - c0 + 1) * n];
+        tr += alpha[j] * alpha[j] - kinv_col[0];
+        let m = n - j - 1;
+        if m == 0 {
+            continue;
         }
-        acc[k] += s;
+        for (k, v) in zj.iter_mut().enumerate() {
+            *v = z[k * n + j];
+        }
+        let (r2, wg) = buf[..2 * m].split_at_mut(m);
+        sq_dists(z, n, j + 1, n, &zj, r2);
+        let aj = alpha[j];
+        let (alpha_i, kinv_i) = (&alpha[j + 1..], &kinv_col[1..]);
+        // r2 becomes W_ij k_ij, wg becomes W_ij g_ij.
+        match kernel {
+            Kernel::SquaredExp => slope_pass(Kernel::SquaredExp, r2, wg, alpha_i, kinv_i, aj, sf2),
+            Kernel::Matern52 => slope_pass(Kernel::Matern52, r2, wg, alpha_i, kinv_i, aj, sf2),
+        }
+        acc[d] += lane_total(r2);
+        for (k, &zjk) in zj.iter().enumerate() {
+            acc[k] += lane_weighted_sq(wg, &z[k * n + j + 1..k * n + n], zjk);
+        }
     }
-    wjj
+    tr
 }
 
-/// Cross-covariance block: for each of the `m` test points (rows of `zs`, dimension-major
-/// with `m` points), the column of covariances with all `n` training points, written into
-/// `out[t * n..(t + 1) * n]` (an n x m column-major matrix).
-pub(crate) fn cross_columns(
+/// Turn squared distances `r2` into `W k` and fill `wg` with `W g`, where
+/// `W_i = alpha_i a_j - K^-1_ij` (one column of `W = alpha alpha^T - K^-1`).
+#[inline(always)]
+fn slope_pass(
+    kernel: Kernel,
+    r2: &mut [f64],
+    wg: &mut [f64],
+    alpha_i: &[f64],
+    kinv_i: &[f64],
+    aj: f64,
+    sf2: f64,
+) {
+    for (((r, g), &a), &ki) in r2.iter_mut().zip(wg.iter_mut()).zip(alpha_i).zip(kinv_i) {
+        let w = a * aj - ki;
+        let (k, s) = kernel.eval_with_slope(*r, sf2);
+        *r = w * k;
+        *g = w * s;
+    }
+}
+
+dispatched! {
+    /// Cross-covariance block: for each of the `m` test points (rows of `zs`,
+    /// dimension-major with `m` points), the column of covariances with all `n` training
+    /// points, written into `out[t * n..(t + 1) * n]` (an n x m column-major matrix).
+    pub(crate) fn cross_columns, cross_columns_baseline(kernel: Kernel, z: &[f64], n: usize,
+        d: usize, zs: &[f64], m: usize, sf2: f64, out: &mut [f64]) -> () = cross_body
+}
+
+#[inline(always)]
+fn cross_body(
     kernel: Kernel,
     z: &[f64],
     n: usize,
@@ -208,12 +401,12 @@ pub(crate) fn cross_columns(
         }
         let col = &mut out[t * n..(t + 1) * n];
         sq_dists(z, n, 0, n, &zj, col);
-        for c in col.iter_mut() {
-            *c = kernel.eval(*c, sf2);
+        match kernel {
+            Kernel::SquaredExp => col.iter_mut().for_each(|c| *c = kernel_se(*c, sf2)),
+            Kernel::Matern52 => col.iter_mut().for_each(|c| *c = kernel_m52(*c, sf2)),
         }
     }
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -250,7 +443,7 @@ mod tests {
             let x = [a, b].concat();
             let z = scaled_dim_major(&x, 2, 3, &l);
             let mut col = [0.0; 2];
-            fill_lower_column(kernel, &z, 2, 3, 0, sf2, 0.25, &mut col);
+            fill_lower_columns(kernel, &z, 2, 3, 0, 1, sf2, 0.25, &mut col);
             assert!((col[0] - (sf2 + 0.25)).abs() < 1e-15);
             assert!((col[1] - want).abs() < 1e-14);
         }
@@ -269,6 +462,73 @@ mod tests {
         let r2 = MATERN_MAX_A * MATERN_MAX_A / 5.0;
         assert!(Kernel::Matern52.eval(r2, 1.0) < 1e-30);
         assert!(Kernel::Matern52.eval(r2, 1.0) > 1e-33);
+    }
+
+    #[test]
+    fn exp_matches_libm_to_2_ulp() {
+        // A dense grid over the kernels' range, the reduction's boundaries (half-integer
+        // multiples of ln 2) and the clamps.
+        let mut xs: Vec<f64> = (0..=200_000)
+            .map(|i| -90.0 * i as f64 / 200_000.0)
+            .collect();
+        for k in 0..200 {
+            let b = -(k as f64 + 0.5) * std::f64::consts::LN_2;
+            xs.extend([b, b.next_up(), b.next_down()]);
+        }
+        xs.extend([0.0, -0.0, -1e-300, -5e-324, -699.9, -700.0]);
+        let mut worst = 0.0f64;
+        for &x in &xs {
+            let (got, want) = (exp_nonpositive(x), x.exp());
+            let ulps = (got - want).abs() / (want * f64::EPSILON);
+            worst = worst.max(ulps);
+            assert!(
+                ulps <= 2.0,
+                "exp({x:e}) = {got:e}, libm {want:e}: {ulps:.2} ulp"
+            );
+        }
+        assert!(
+            worst > 0.0,
+            "a grid that never differs from libm tests nothing"
+        );
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+        assert_eq!(
+            exp_nonpositive(-1e4),
+            (-700f64).exp().max(exp_nonpositive(-700.0))
+        );
+        assert!(exp_nonpositive(f64::NEG_INFINITY) > 0.0);
+    }
+
+    #[test]
+    fn avx2_and_baseline_passes_give_the_same_bits() {
+        // The dispatched pass (AVX2 where the CPU has it) against the same source compiled
+        // for the baseline, on data with cut-off pairs and lengths not a multiple of LANES.
+        let (n, d) = (37, 3);
+        let mut rng = crate::rng::Rng::new(5);
+        let z: Vec<f64> = (0..n * d).map(|_| 6.0 * rng.normal()).collect();
+        let alpha: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+        let kinv: Vec<f64> = (0..n * n).map(|_| rng.normal()).collect();
+        for kernel in [Kernel::SquaredExp, Kernel::Matern52] {
+            let mut a = vec![0.0; n * n];
+            fill_lower_columns(kernel, &z, n, d, 0, n, 1.3, 0.1, &mut a);
+            let mut b = vec![0.0; n * n];
+            fill_lower_columns_baseline(kernel, &z, n, d, 0, n, 1.3, 0.1, &mut b);
+            assert_eq!(a, b);
+            assert!(a.contains(&0.0) && a.iter().any(|&v| v > 0.0));
+            let (zs, m) = (&z[..5 * d], 5);
+            let (mut ca, mut cb) = (vec![0.0; n * m], vec![0.0; n * m]);
+            cross_columns(kernel, &z, n, d, zs, m, 0.7, &mut ca);
+            cross_columns_baseline(kernel, &z, n, d, zs, m, 0.7, &mut cb);
+            assert_eq!(ca, cb);
+            let (mut ga, mut gb) = (vec![0.0; d + 1], vec![0.0; d + 1]);
+            let mut buf = vec![0.0; 2 * n];
+            let ta = gradient_columns(
+                kernel, &z, n, d, 0, n, 1.3, &alpha, &kinv, &mut ga, &mut buf,
+            );
+            let tb = gradient_columns_baseline(
+                kernel, &z, n, d, 0, n, 1.3, &alpha, &kinv, &mut gb, &mut buf,
+            );
+            assert_eq!((ta, ga), (tb, gb));
+        }
     }
 
     #[test]

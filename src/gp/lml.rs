@@ -5,29 +5,28 @@
 //! `log p(y|X) = -1/2 y^T alpha - sum_i log L_ii - n/2 log 2 pi`, `alpha = K^-1 y`,
 //! `K = L L^T`, and `d log p / d theta = 1/2 tr((alpha alpha^T - K^-1) dK/dtheta)`.
 //!
-//! `K^-1` comes from the Cholesky factor (`L^-T L^-1`, by column blocks on faer's
-//! triangular kernels). `W = alpha alpha^T - K^-1` is never stored: one pass over the lower
+//! `K^-1` comes from the Cholesky factor (`L^-T L^-1`, faer's triangular inverse and
+//! product). `W = alpha alpha^T - K^-1` is never stored: one pass over the lower
 //! triangle recomputes each kernel value and its lengthscale slope and contracts them with
-//! `W`, so memory stays at two n x n buffers and the work at O(n^2 D) besides the O(n^3)
+//! `W`, so memory stays at three n x n buffers and the work at O(n^2 D) besides the O(n^3)
 //! factorisation and inverse (about n^3 flops in all).
 //!
 //! Determinism: pairwise passes are split into a fixed set of column blocks that depends on
 //! `n` only; threads take blocks, and the blocks' partial sums are added in block order.
-//! The inverse goes by fixed column blocks, each computed sequentially. The Cholesky factor
-//! uses faer's parallel kernel, whose result a test checks to be bitwise the sequential
-//! one. So no result depends on scheduling or the number of threads.
+//! The Cholesky factor and the inverse use faer's parallel kernels, which split the work
+//! without changing any element's order of operations: a test checks their results to be
+//! bitwise the sequential ones. So no result depends on scheduling or the number of threads.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
-use faer::linalg::matmul::triangular::BlockStructure;
+use faer::linalg::cholesky::llt::inverse::{inverse, inverse_scratch};
 use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
 };
-use faer::{Accum, MatMut, MatRef, Par};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use faer::{MatMut, MatRef, Par};
 
-use super::kernel::{fill_lower_column, gradient_column, scaled_dim_major, Kernel};
+use super::fpenv::{self, Flushed};
+use super::kernel::{fill_lower_columns, gradient_columns, scaled_dim_major, Kernel};
 use super::{GpError, Hyper};
 
 /// Below this many points an evaluation runs on one thread: measured on 2 cores, two
@@ -107,6 +106,7 @@ where
             .into_iter()
             .map(|jobs| {
                 scope.spawn(move || {
+                    let _f = Flushed::new();
                     jobs.into_iter()
                         .map(|(idx, a, b, s)| (idx, work(a, b, s)))
                         .collect::<Vec<_>>()
@@ -120,84 +120,6 @@ where
         }
     });
     results.into_iter().map(|r| r.unwrap()).collect()
-}
-
-/// Columns per block of the inverse: blocks are computed independently (each with faer's
-/// sequential kernels), so threads can share them without changing a bit of the result.
-const INVERSE_BLOCK: usize = 128;
-
-/// Run `work(k, part)` for every part, on up to `threads` threads taking the next part as
-/// they become free (block sizes differ a lot in the triangular algorithms below).
-fn for_parts_dynamic<W>(parts: Vec<&mut [f64]>, threads: usize, work: W)
-where
-    W: Fn(usize, &mut [f64]) + Sync,
-{
-    if threads <= 1 || parts.len() <= 1 {
-        for (k, p) in parts.into_iter().enumerate() {
-            work(k, p);
-        }
-        return;
-    }
-    let slots: Vec<Mutex<Option<&mut [f64]>>> =
-        parts.into_iter().map(|p| Mutex::new(Some(p))).collect();
-    let next = AtomicUsize::new(0);
-    std::thread::scope(|scope| {
-        for _ in 0..threads.min(slots.len()) {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some(slot) = slots.get(k) else { break };
-                let part = slot.lock().unwrap().take().unwrap();
-                work(k, part);
-            });
-        }
-    });
-}
-
-/// `K^-1 = L^-T L^-1` (lower triangle, into `a`) from the Cholesky factor `L` in `a`,
-/// using `b` (n x n) for `L^-1`. Both steps go by blocks of `INVERSE_BLOCK` columns:
-/// `L^-1[c0.., block] = L[c0.., c0..]^-1 I[c0.., block]` (a triangular solve), then
-/// `K^-1[c0.., block] = L^-1[c0.., c0..]^T L^-1[c0.., block]` (a triangular product); the
-/// zero structure of `L^-1` lets each block start at row `c0`. About n^3/3 flops each, like
-/// LAPACK's trtri + lauum, but parallel over blocks with a fixed order inside each.
-fn spd_inverse_from_factor(a: &mut [f64], b: &mut [f64], n: usize, threads: usize) {
-    let w = INVERSE_BLOCK;
-    {
-        let l = &*a;
-        for_parts_dynamic(b.chunks_mut(n * w).collect(), threads, |k, cols| {
-            let (c0, wk) = (k * w, cols.len() / n);
-            let m = n - c0;
-            for t in 0..wk {
-                let col = &mut cols[t * n..(t + 1) * n];
-                col[c0..].fill(0.0);
-                col[c0 + t] = 1.0;
-            }
-            let lsub = MatRef::from_column_major_slice_with_stride(&l[c0 * n + c0..], m, m, n);
-            let rhs = MatMut::from_column_major_slice_with_stride_mut(&mut cols[c0..], m, wk, n);
-            solve_lower_triangular_in_place(lsub, rhs, Par::Seq);
-            clear_upper_simd_state();
-        });
-    }
-    let linv = &*b;
-    for_parts_dynamic(a.chunks_mut(n * w).collect(), threads, |k, cols| {
-        let (c0, wk) = (k * w, cols.len() / n);
-        let m = n - c0;
-        let sub = MatRef::from_column_major_slice_with_stride(&linv[c0 * n + c0..], m, m, n);
-        let rhs = MatRef::from_column_major_slice_with_stride(&linv[c0 * n + c0..], m, wk, n);
-        let dst = MatMut::from_column_major_slice_with_stride_mut(&mut cols[c0..], m, wk, n);
-        // The rectangular rhs is exact: above its diagonal the solve left zeros.
-        faer::linalg::matmul::triangular::matmul(
-            dst,
-            BlockStructure::Rectangular,
-            Accum::Replace,
-            sub.transpose(),
-            BlockStructure::TriangularUpper,
-            rhs,
-            BlockStructure::Rectangular,
-            1.0,
-            Par::Seq,
-        );
-        clear_upper_simd_state();
-    });
 }
 
 /// Clear the upper halves of the vector registers after faer's AVX-512 kernels
@@ -226,10 +148,13 @@ pub(crate) struct Workspace {
     n: usize,
     /// Threads for the pairwise passes (1 below `PARALLEL_MIN_N` points).
     threads: usize,
-    /// K, then its Cholesky factor L, then K^-1 (lower triangles, column-major).
+    /// K, then its Cholesky factor L (lower triangle, column-major).
     pub(crate) a: Vec<f64>,
-    /// L^-1 (lower triangle).
+    /// K^-1 (lower triangle), when the gradient is asked for.
     b: Vec<f64>,
+    /// faer's scratch for the inverse (L^-1), kept between evaluations: allocating and
+    /// touching n^2 fresh values each time cost a few percent at n = 2000.
+    scratch: Option<MemBuffer>,
 }
 
 impl Workspace {
@@ -240,6 +165,7 @@ impl Workspace {
             threads: 1,
             a: vec![0.0; n * n],
             b: Vec::new(),
+            scratch: None,
         };
         ws.set_threads(threads);
         ws
@@ -258,7 +184,7 @@ impl Workspace {
 /// The kernel matrix with `sn2 + jitter` on the diagonal, factorised in place into its
 /// lower Cholesky factor in `ws.a`. Returns `Err(())` when it is not positive definite.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn factor(
+fn factor(
     ws: &mut Workspace,
     x: &[f64],
     n: usize,
@@ -274,10 +200,7 @@ pub(crate) fn factor(
     let sf2 = hyper.log_signal_var.exp();
     let diag = hyper.log_noise_var.exp() + jitter;
     for_column_blocks(&mut ws.a, n, threads, |c0, c1, cols| {
-        for j in c0..c1 {
-            let col = &mut cols[(j - c0) * n..(j - c0 + 1) * n];
-            fill_lower_column(kernel, &z, n, d, j, sf2, diag, &mut col[j..]);
-        }
+        fill_lower_columns(kernel, &z, n, d, c0, c1, sf2, diag, cols)
     });
     let mut mem = MemBuffer::new(cholesky_in_place_scratch::<f64>(n, par, Default::default()));
     let a = MatMut::from_column_major_slice_mut(&mut ws.a, n, n);
@@ -311,9 +234,27 @@ pub(crate) fn solve(a: &[f64], n: usize, y: &[f64], par: Par) -> Vec<f64> {
 
 /// LML (and optionally its gradient, order: log lengthscales, log signal variance, log
 /// noise variance) at `hyper` for normalised targets `y`, `jitter` added to the diagonal.
-/// On return `ws.a` holds the Cholesky factor if `grad` is false, `K^-1` otherwise.
+/// On return `ws.a` holds the Cholesky factor.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn evaluate(
+    ws: &mut Workspace,
+    x: &[f64],
+    n: usize,
+    d: usize,
+    y: &[f64],
+    kernel: Kernel,
+    hyper: &Hyper,
+    jitter: f64,
+    grad: bool,
+) -> Result<(f64, Vec<f64>, Vec<f64>), GpError> {
+    // Subnormals flushed to zero on every thread taking part (`fpenv`).
+    let par = faer_par(n, ws.threads);
+    fpenv::run(par, || {
+        evaluate_flushed(ws, x, n, d, y, kernel, hyper, jitter, grad)
+    })
+}
+
+fn evaluate_flushed(
     ws: &mut Workspace,
     x: &[f64],
     n: usize,
@@ -337,34 +278,40 @@ pub(crate) fn evaluate(
     if !grad {
         return Ok((lml, Vec::new(), alpha));
     }
-    // K^-1 = L^-T L^-1 into the lower triangle of `a` (L is no longer needed).
+    // K^-1 = L^-T L^-1 (lower triangle) into `b`, by faer's triangular inverse and
+    // triangular product (LAPACK's trtri + lauum, n^3 / 3 flops each).
+    let par = faer_par(n, threads);
     ws.b.resize(n * n, 0.0);
-    spd_inverse_from_factor(&mut ws.a, &mut ws.b, n, threads);
+    {
+        let mem = ws
+            .scratch
+            .get_or_insert_with(|| MemBuffer::new(inverse_scratch::<f64>(n, par)));
+        let l = MatRef::from_column_major_slice(&ws.a, n, n);
+        let out = MatMut::from_column_major_slice_mut(&mut ws.b, n, n);
+        inverse(out, l, par, MemStack::new(mem));
+    }
     clear_upper_simd_state();
     let sf2 = hyper.log_signal_var.exp();
     let sn2 = hyper.log_noise_var.exp();
     let alpha_ref = &alpha;
     let z_ref = &z;
-    let parts = for_column_blocks(&mut ws.a, n, threads, |c0, c1, cols| {
+    let parts = for_column_blocks(&mut ws.b, n, threads, |c0, c1, cols| {
         // acc: lengthscales, signal (off-diagonal), then the trace of W.
         let mut acc = vec![0.0; d + 2];
         let mut buf = vec![0.0; 2 * n];
-        for j in c0..c1 {
-            let col = &cols[(j - c0) * n..(j - c0 + 1) * n];
-            let wjj = gradient_column(
-                kernel,
-                z_ref,
-                n,
-                d,
-                j,
-                sf2,
-                alpha_ref,
-                &col[j..],
-                &mut acc[..d + 1],
-                &mut buf,
-            );
-            acc[d + 1] += wjj;
-        }
+        acc[d + 1] = gradient_columns(
+            kernel,
+            z_ref,
+            n,
+            d,
+            c0,
+            c1,
+            sf2,
+            alpha_ref,
+            cols,
+            &mut acc[..d + 1],
+            &mut buf,
+        );
         acc
     });
     let mut acc = vec![0.0; d + 2];

@@ -23,7 +23,9 @@
 //! Optimiser starts run side by side on the available cores (each with its own n x n
 //! buffers); a lone start parallelises its own evaluations from n = 640 on. Every
 //! evaluation is bitwise independent of the thread count (fixed-order reductions), so a fit
-//! is deterministic for a seed. During optimisation a covariance that is not positive
+//! is deterministic for a seed. Subnormal numbers are flushed to zero during the linear
+//! algebra (`fpenv`: they made evaluations at the tiny lengthscales of random restarts
+//! 14x slower). During optimisation a covariance that is not positive
 //! definite is a failed evaluation, which the line search backtracks from.
 //!
 //! If the covariance at the chosen hyperparameters is not numerically positive definite,
@@ -39,6 +41,7 @@
     clippy::neg_multiply
 )]
 
+mod fpenv;
 pub mod kernel;
 pub mod lbfgsb;
 mod lml;
@@ -547,6 +550,8 @@ impl Gp {
             jobs[b % threads].push((b, mp, vp));
         }
         let run = |jobs: Vec<(usize, &mut [f64], Option<&mut [f64]>)>| {
+            // Subnormals flushed to zero, as in the fit (`fpenv`).
+            let _f = fpenv::Flushed::new();
             let mut kstar = vec![0.0; n * PREDICT_BLOCK];
             for (b, mp, vp) in jobs {
                 let t0 = b * PREDICT_BLOCK;
