@@ -287,224 +287,283 @@ fn hartmann6(x: &[f64]) -> f64 {
         .sum::<f64>()
 }
 
-/// pam's BO against scikit-optimize's gp_minimize (EI), same budget and initial points,
-/// seeds 0..5: the mean best value after 10, 20, ... evaluations and the optimiser's own
-/// seconds per iteration.
-fn bench_bo() {
-    use pam::bo::{minimize, BoOptions, Space};
-    let seeds: Vec<u64> = (0..5).collect();
-    type Case = (&'static str, fn(&[f64]) -> f64, Vec<f64>, Vec<f64>, usize);
-    let cases: Vec<Case> = vec![
-        ("branin", branin, vec![-5.0, 0.0], vec![10.0, 15.0], 40),
-        ("hartmann6", hartmann6, vec![0.0; 6], vec![1.0; 6], 60),
-    ];
-    let initial = 10;
-    let checkpoints = |budget: usize| (1..=budget / 10).map(|k| 10 * k).collect::<Vec<_>>();
-    let mean_at = |traces: &[Vec<f64>], n: usize| {
-        traces.iter().map(|t| t[n - 1]).sum::<f64>() / traces.len() as f64
-    };
-    for (name, f, lo, hi, budget) in &cases {
-        let mut traces = Vec::new();
-        let t0 = Instant::now();
-        for &seed in &seeds {
-            let space = Space::new(lo.clone(), hi.clone()).expect("box");
-            let opts = BoOptions {
-                initial,
-                seed,
-                ..BoOptions::default()
-            };
-            let r = minimize(f, space, *budget, opts).expect("bo");
-            let mut best = f64::INFINITY;
-            traces.push(
-                r.history
-                    .iter()
-                    .map(|(_, y)| {
-                        best = best.min(*y);
-                        best
-                    })
-                    .collect::<Vec<f64>>(),
-            );
-        }
-        let per_iter = t0.elapsed().as_secs_f64() / (seeds.len() * budget) as f64;
-        let at: Vec<String> = checkpoints(*budget)
-            .iter()
-            .map(|&n| format!("{n}: {:.4}", mean_at(&traces, n)))
-            .collect();
-        println!(
-            "bo_pam: {name}, budget {budget}, {} seeds: mean best after [{}]; {:.4} s per iteration",
-            seeds.len(),
-            at.join(", "),
-            per_iter
-        );
-        if std::env::var_os("PAM_BENCH_NO_REFERENCE").is_some() {
-            println!("bo_skopt: skipped (PAM_BENCH_NO_REFERENCE is set)");
-            continue;
-        }
-        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/bo_skopt.py");
-        let out = std::process::Command::new("python3")
-            .arg(script)
-            .args([name.to_string(), budget.to_string(), initial.to_string()])
-            .args(seeds.iter().map(|s| s.to_string()))
-            .output();
-        let Some(out) = out.ok().filter(|o| o.status.success()) else {
-            println!("bo_skopt: skipped (pip install scikit-optimize)");
-            continue;
-        };
-        let (mut st, mut secs) = (Vec::new(), 0.0);
-        for line in String::from_utf8_lossy(&out.stdout).lines() {
-            let w: Vec<&str> = line.split_whitespace().collect();
-            if w.len() == 8 && w[0] == "skopt_bo" {
-                secs += w[5].parse::<f64>().unwrap_or(f64::NAN);
-                st.push(
-                    w[7].split(',')
-                        .map(|v| v.parse().unwrap_or(f64::NAN))
-                        .collect::<Vec<f64>>(),
-                );
-            }
-        }
-        if st.len() != seeds.len() {
-            println!(
-                "bo_skopt: unexpected output: {}",
-                String::from_utf8_lossy(&out.stdout)
-            );
-            continue;
-        }
-        let sper = secs / (seeds.len() * budget) as f64;
-        let at: Vec<String> = checkpoints(*budget)
-            .iter()
-            .map(|&n| format!("{n}: {:.4}", mean_at(&st, n)))
-            .collect();
-        println!(
-            "bo_skopt: {name}, budget {budget}, {} seeds: mean best after [{}]; {:.4} s per iteration; pam is {:.1}x faster per iteration",
-            seeds.len(),
-            at.join(", "),
-            sper,
-            sper / per_iter
-        );
-    }
+/// One optimiser run: the best value after each evaluation and the seconds the optimiser
+/// itself spent (ask + tell, the objective excluded).
+struct BoRun {
+    trace: Vec<f64>,
+    secs: f64,
 }
 
-/// The joint-tuning objective of `pam tune-bo` (joint 1 on the realistic arm, the other
-/// joints hand-tuned, the hitting motion, log of the Eq. 2.18 loss), optimised by pam's BO
-/// and by skopt's ask/tell Optimizer (driven from here over a pipe), same budget, initial
-/// points and seeds.
-fn bench_bo_tuning() {
+/// A design both optimisers are told before their own proposals: `k` points uniform in the
+/// box from the bench's own generator (neither optimiser's design), with their values.
+fn shared_design(
+    f: &dyn Fn(&[f64]) -> f64,
+    lo: &[f64],
+    hi: &[f64],
+    k: usize,
+    seed: u64,
+) -> Vec<(Vec<f64>, f64)> {
+    let mut rng = pam::rng::Rng::new(1000 + seed);
+    (0..k)
+        .map(|_| {
+            let x: Vec<f64> = lo
+                .iter()
+                .zip(hi)
+                .map(|(a, b)| a + (b - a) * rng.uniform())
+                .collect();
+            let y = f(&x);
+            (x, y)
+        })
+        .collect()
+}
+
+/// pam's ask/tell optimiser: told `told` first (their values counted in the trace), then
+/// asking for the rest of the budget.
+fn pam_bo_run(
+    f: &dyn Fn(&[f64]) -> f64,
+    lo: &[f64],
+    hi: &[f64],
+    budget: usize,
+    initial: usize,
+    seed: u64,
+    told: &[(Vec<f64>, f64)],
+) -> BoRun {
     use pam::bo::{BoOptions, Optimizer, Space};
-    use pam::tune::{track, Weights, DEFAULT_BOUNDS};
+    let opts = BoOptions {
+        initial,
+        seed,
+        ..BoOptions::default()
+    };
+    let mut opt =
+        Optimizer::new(Space::new(lo.to_vec(), hi.to_vec()).expect("box"), opts).expect("options");
+    let (mut best, mut trace, mut secs) = (f64::INFINITY, Vec::new(), 0.0);
+    for (x, y) in told {
+        let t0 = Instant::now();
+        opt.tell(x.clone(), *y).expect("tell");
+        secs += t0.elapsed().as_secs_f64();
+        best = best.min(*y);
+        trace.push(best);
+    }
+    for _ in told.len()..budget {
+        let t0 = Instant::now();
+        let x = opt.ask();
+        secs += t0.elapsed().as_secs_f64();
+        let y = f(&x);
+        let t0 = Instant::now();
+        opt.tell(x, y).expect("tell");
+        secs += t0.elapsed().as_secs_f64();
+        best = best.min(y);
+        trace.push(best);
+    }
+    BoRun { trace, secs }
+}
+
+/// scikit-optimize's ask/tell `Optimizer` (GP, EI, as `gp_minimize` builds it), driven over
+/// a pipe by `benches/bo_skopt.py`; the objective runs here. `None` if skopt is missing.
+fn skopt_bo_run(
+    f: &dyn Fn(&[f64]) -> f64,
+    lo: &[f64],
+    hi: &[f64],
+    budget: usize,
+    initial: usize,
+    seed: u64,
+    told: &[(Vec<f64>, f64)],
+) -> Option<BoRun> {
     use std::io::{BufRead, Write};
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/bo_skopt.py");
+    let mut child = std::process::Command::new("python3")
+        .arg(script)
+        .args([budget.to_string(), initial.to_string(), seed.to_string()])
+        .args(lo.iter().zip(hi).map(|(a, b)| format!("{a:?},{b:?}")))
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .ok()?;
+    let mut stdin = child.stdin.take()?;
+    let mut lines = std::io::BufReader::new(child.stdout.take()?).lines();
+    let (mut best, mut trace) = (f64::INFINITY, Vec::new());
+    writeln!(stdin, "told {}", told.len()).ok()?;
+    for (x, y) in told {
+        let xs: Vec<String> = x.iter().map(|v| format!("{v:?}")).collect();
+        writeln!(stdin, "{},{y:?}", xs.join(",")).ok()?;
+        best = best.min(*y);
+        trace.push(best);
+    }
+    for _ in told.len()..budget {
+        let line = lines.next()?.ok()?;
+        let x: Vec<f64> = line
+            .split(',')
+            .map(|v| v.trim().parse().unwrap_or(f64::NAN))
+            .collect();
+        let y = f(&x);
+        writeln!(stdin, "{y:?}").ok()?;
+        best = best.min(y);
+        trace.push(best);
+    }
+    let secs = lines
+        .next()?
+        .ok()?
+        .trim_start_matches("seconds ")
+        .parse::<f64>()
+        .ok()?;
+    let _ = child.wait();
+    Some(BoRun { trace, secs })
+}
+
+/// pam's BO against scikit-optimize (EI) on Branin, Hartmann-6 and the joint-tuning
+/// objective of `pam tune-bo` (joint 1 on the realistic arm, the other joints hand-tuned,
+/// the hitting motion, log of the Eq. 2.18 loss): same budget, 10 initial points, seeds
+/// 0..S (`PAM_BO_BENCH_SEEDS`, default 10), in two set-ups:
+///
+/// - own design: each optimiser starts from its own 10 random points (pam a Latin
+///   hypercube, skopt uniform), which is what a user of either gets;
+/// - shared design: both are told the same 10 uniform points first, so that what differs
+///   after evaluation 10 is the BO alone.
+///
+/// Printed: the mean best value after 10, 20, ... evaluations (for the tuning objective the
+/// geometric mean of the loss), in how many seeds pam's best is at least as good, and the
+/// optimiser's own seconds per iteration.
+fn bench_bo() {
+    use pam::tune::{track, Weights, DEFAULT_BOUNDS};
+    let nseeds: u64 = std::env::var("PAM_BO_BENCH_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
     let cfg = PlantConfig::preset("realistic").expect("preset");
     let reference = pam::control::Reference::named("hit").expect("hit");
     let hand = pam::control::pid::hand_tuned();
-    let joint = 1;
-    let objective = |x: &[f64]| {
+    let tuning = |x: &[f64]| {
         let mut g = hand;
-        g[joint] = pam::control::JointGains::from_array(std::array::from_fn(|k| x[k]));
-        track(&cfg, &g, &reference, 6.0, joint, 7)
+        g[1] = pam::control::JointGains::from_array(std::array::from_fn(|k| x[k]));
+        track(&cfg, &g, &reference, 6.0, 1, 7)
             .weighted(&Weights::default())
             .max(1e-300)
             .ln()
     };
-    let (budget, initial, seeds) = (60usize, 10usize, [0u64, 1, 2, 3, 4]);
-    let (lo, hi): (Vec<f64>, Vec<f64>) = DEFAULT_BOUNDS.iter().copied().unzip();
-    let trace_mean = |traces: &[Vec<f64>]| -> String {
-        (1..=budget / 10)
-            .map(|k| {
-                let n = 10 * k;
-                let m = traces.iter().map(|t| t[n - 1]).sum::<f64>() / traces.len() as f64;
-                format!("{n}: {:.3}", m.exp())
-            })
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let (mut pam_traces, mut pam_secs) = (Vec::new(), 0.0);
-    for &seed in &seeds {
-        let mut opt = Optimizer::new(
-            Space::new(lo.clone(), hi.clone()).expect("box"),
-            BoOptions {
-                initial,
-                seed,
-                ..BoOptions::default()
-            },
-        )
-        .expect("options");
-        let mut best = f64::INFINITY;
-        let mut trace = Vec::new();
-        for _ in 0..budget {
-            let t0 = Instant::now();
-            let x = opt.ask();
-            pam_secs += t0.elapsed().as_secs_f64();
-            let y = objective(&x);
-            let t0 = Instant::now();
-            opt.tell(x, y).expect("tell");
-            pam_secs += t0.elapsed().as_secs_f64();
-            best = best.min(y);
-            trace.push(best);
-        }
-        pam_traces.push(trace);
-    }
-    let pam_per = pam_secs / (seeds.len() * budget) as f64;
-    println!(
-        "bo_pam: joint-tuning (joint {joint}, 7 parameters), budget {budget}, {} seeds: mean best loss after [{}]; {pam_per:.4} s per iteration",
-        seeds.len(),
-        trace_mean(&pam_traces)
+    let (tlo, thi): (Vec<f64>, Vec<f64>) = DEFAULT_BOUNDS.iter().copied().unzip();
+    type Case<'a> = (
+        &'a str,
+        &'a dyn Fn(&[f64]) -> f64,
+        Vec<f64>,
+        Vec<f64>,
+        usize,
+        bool,
     );
-    if std::env::var_os("PAM_BENCH_NO_REFERENCE").is_some() {
-        println!("bo_skopt: skipped (PAM_BENCH_NO_REFERENCE is set)");
-        return;
-    }
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/bo_skopt.py");
-    let (mut sk_traces, mut sk_secs) = (Vec::new(), 0.0);
-    for &seed in &seeds {
-        let mut cmd = std::process::Command::new("python3");
-        cmd.arg(script)
-            .args([
-                "asktell".to_string(),
-                budget.to_string(),
-                initial.to_string(),
-                seed.to_string(),
-            ])
-            .args(lo.iter().zip(&hi).map(|(a, b)| format!("{a},{b}")))
-            .stdin(std::process::Stdio::piped())
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::null());
-        let Ok(mut child) = cmd.spawn() else {
-            println!("bo_skopt: skipped (python3 missing)");
-            return;
-        };
-        let mut stdin = child.stdin.take().expect("stdin");
-        let mut lines = std::io::BufReader::new(child.stdout.take().expect("stdout")).lines();
-        let mut best = f64::INFINITY;
-        let mut trace = Vec::new();
-        for _ in 0..budget {
-            let Some(Ok(line)) = lines.next() else {
-                println!("bo_skopt: skipped (pip install scikit-optimize)");
-                return;
+    let cases: Vec<Case> = vec![
+        (
+            "branin",
+            &branin,
+            vec![-5.0, 0.0],
+            vec![10.0, 15.0],
+            40,
+            false,
+        ),
+        (
+            "hartmann6",
+            &hartmann6,
+            vec![0.0; 6],
+            vec![1.0; 6],
+            60,
+            false,
+        ),
+        ("joint-tuning", &tuning, tlo, thi, 60, true),
+    ];
+    let initial = 10;
+    let reference_wanted = std::env::var_os("PAM_BENCH_NO_REFERENCE").is_none();
+    let mut table = Vec::new();
+    for (name, f, lo, hi, budget, geometric) in &cases {
+        for shared in [false, true] {
+            let design = if shared {
+                "shared design"
+            } else {
+                "own design"
             };
-            let x: Vec<f64> = line
-                .split(',')
-                .map(|v| v.trim().parse().unwrap_or(f64::NAN))
+            let (mut ours, mut theirs) = (Vec::new(), Vec::new());
+            for seed in 0..nseeds {
+                let told = if shared {
+                    shared_design(*f, lo, hi, initial, seed)
+                } else {
+                    Vec::new()
+                };
+                ours.push(pam_bo_run(*f, lo, hi, *budget, initial, seed, &told));
+                if reference_wanted {
+                    match skopt_bo_run(*f, lo, hi, *budget, initial, seed, &told) {
+                        Some(r) => theirs.push(r),
+                        None => {
+                            println!("bo_skopt: skipped (pip install scikit-optimize)");
+                            return;
+                        }
+                    }
+                }
+            }
+            let mean_at = |runs: &[BoRun], n: usize| {
+                let m = runs.iter().map(|r| r.trace[n - 1]).sum::<f64>() / runs.len() as f64;
+                if *geometric {
+                    m.exp()
+                } else {
+                    m
+                }
+            };
+            let per_iter = |runs: &[BoRun]| {
+                runs.iter().map(|r| r.secs).sum::<f64>() / (runs.len() * budget) as f64
+            };
+            let checkpoints: Vec<usize> = (1..=budget / 10).map(|k| 10 * k).collect();
+            let fmt = |runs: &[BoRun]| {
+                checkpoints
+                    .iter()
+                    .map(|&n| format!("{n}: {:.4}", mean_at(runs, n)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            println!(
+                "bo_pam: {name} ({design}), budget {budget}, {nseeds} seeds: mean best after [{}]; {:.4} s per iteration",
+                fmt(&ours),
+                per_iter(&ours)
+            );
+            if theirs.is_empty() {
+                continue;
+            }
+            let wins: Vec<String> = checkpoints
+                .iter()
+                .map(|&n| {
+                    let k = ours
+                        .iter()
+                        .zip(&theirs)
+                        .filter(|(a, b)| a.trace[n - 1] <= b.trace[n - 1])
+                        .count();
+                    format!("{n}: {k}")
+                })
                 .collect();
-            let y = objective(&x);
-            writeln!(stdin, "{y:?}").expect("pipe");
-            best = best.min(y);
-            trace.push(best);
+            let ratio = per_iter(&theirs) / per_iter(&ours);
+            println!(
+                "bo_skopt: {name} ({design}), budget {budget}, {nseeds} seeds: mean best after [{}]; {:.4} s per iteration; pam is {ratio:.1}x faster per iteration; seeds where pam is at least as good [{}]",
+                fmt(&theirs),
+                per_iter(&theirs),
+                wins.join(", ")
+            );
+            for &n in &checkpoints {
+                table.push(format!(
+                    "bo_table: {name} | {design} | {n} | {:.4} | {:.4} | {} of {nseeds} | {ratio:.1}x",
+                    mean_at(&ours, n),
+                    mean_at(&theirs, n),
+                    ours.iter()
+                        .zip(&theirs)
+                        .filter(|(a, b)| a.trace[n - 1] <= b.trace[n - 1])
+                        .count()
+                ));
+            }
         }
-        if let Some(Ok(line)) = lines.next() {
-            sk_secs += line
-                .trim_start_matches("seconds ")
-                .parse::<f64>()
-                .unwrap_or(f64::NAN);
-        }
-        let _ = child.wait();
-        sk_traces.push(trace);
     }
-    let sk_per = sk_secs / (seeds.len() * budget) as f64;
-    println!(
-        "bo_skopt: joint-tuning (joint {joint}, 7 parameters), budget {budget}, {} seeds: mean best loss after [{}]; {sk_per:.4} s per iteration; pam is {:.1}x faster per iteration",
-        seeds.len(),
-        trace_mean(&sk_traces),
-        sk_per / pam_per
-    );
+    if !table.is_empty() {
+        println!(
+            "bo_table: objective | design | evaluations | pam mean best | skopt mean best | \
+             seeds pam <= skopt | optimiser time ratio"
+        );
+        for r in table {
+            println!("{r}");
+        }
+    }
 }
 
 fn main() {
@@ -528,6 +587,5 @@ fn main() {
     }
     if want("bo") {
         bench_bo();
-        bench_bo_tuning();
     }
 }
