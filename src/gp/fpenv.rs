@@ -13,6 +13,11 @@
 //! thread count. The mode is set on entry and restored on exit ([`Flushed`]); faer's
 //! parallel kernels run on a pool of threads of our own that are always in this mode
 //! ([`run`]). Elsewhere than on x86-64 nothing changes.
+//!
+//! Rust (through LLVM) assumes the default floating-point environment, so it may fold a
+//! constant expression differently from how the flushing processor would compute it; inside
+//! the flushed region the code computes on run-time data only, where the one difference is
+//! that results and operands below 2.2e-308 are 0.
 
 use std::sync::OnceLock;
 

@@ -101,7 +101,8 @@ impl Kernel {
 
 /// `e^x` for `x <= 0`, to about 2 ulp, without branches or calls, so that a loop over it
 /// vectorises (the libm `exp` is a scalar call, which was half the time of the pairwise
-/// passes). Below -700 it returns `e^-700` (the kernels cut off long before that).
+/// passes). Below -700 it returns `e^-700` and above 0 it returns 1 (the kernels cut off
+/// long before either); NaN gives NaN.
 ///
 /// Cody-Waite reduction `x = n ln 2 + r`, `|r| <= ln 2 / 2` (`n` rounded to nearest by the
 /// 1.5 * 2^52 shift, `ln 2` split in a 32-bit head, exact times `n`, and a tail), the
@@ -128,8 +129,9 @@ pub(crate) fn exp_nonpositive(x: f64) -> f64 {
         1.0 / 6.0,
         0.5,
     ];
-    let x = if x >= -700.0 { x } else { -700.0 };
-    let x = if x <= 0.0 { x } else { 0.0 };
+    // Clamped into [-700, 0]; NaN passes through (to a NaN result).
+    let x = if x < -700.0 { -700.0 } else { x };
+    let x = if x > 0.0 { 0.0 } else { x };
     let t = x * std::f64::consts::LOG2_E + SHIFT;
     let nf = t - SHIFT;
     let r = (x - nf * LN2_HI) - nf * LN2_LO;
@@ -496,6 +498,7 @@ mod tests {
             (-700f64).exp().max(exp_nonpositive(-700.0))
         );
         assert!(exp_nonpositive(f64::NEG_INFINITY) > 0.0);
+        assert!(exp_nonpositive(f64::NAN).is_nan());
     }
 
     #[test]
