@@ -4,7 +4,7 @@
 # on the fast hitting motion of Fig. 2.10, 200 trials per joint on the realistic plant; then
 # the hand-tuned and the tuned gains track the hit on all joints at once (Table 2.2), the best
 # loss per trial is plotted (Fig. 2.12) and the Pareto fronts of L_pos against L_vel are
-# listed and plotted coloured by p0 (Fig. 2.11). Writes results/tune-bo/. About 2 minutes.
+# listed and plotted coloured by p0 (Fig. 2.11). Writes results/tune-bo/. About 1 minute.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$root/results/tune-bo"
