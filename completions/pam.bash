@@ -19,6 +19,9 @@ _pam() {
             pam,calibrate)
                 cmd="pam__subcmd__calibrate"
                 ;;
+            pam,check)
+                cmd="pam__subcmd__check"
+                ;;
             pam,convert)
                 cmd="pam__subcmd__convert"
                 ;;
@@ -33,9 +36,6 @@ _pam() {
                 ;;
             pam,fit-gp)
                 cmd="pam__subcmd__fit__subcmd__gp"
-                ;;
-            pam,generate)
-                cmd="pam__subcmd__generate"
                 ;;
             pam,help)
                 cmd="pam__subcmd__help"
@@ -58,6 +58,9 @@ _pam() {
             pam__subcmd__help,calibrate)
                 cmd="pam__subcmd__help__subcmd__calibrate"
                 ;;
+            pam__subcmd__help,check)
+                cmd="pam__subcmd__help__subcmd__check"
+                ;;
             pam__subcmd__help,convert)
                 cmd="pam__subcmd__help__subcmd__convert"
                 ;;
@@ -72,9 +75,6 @@ _pam() {
                 ;;
             pam__subcmd__help,fit-gp)
                 cmd="pam__subcmd__help__subcmd__fit__subcmd__gp"
-                ;;
-            pam__subcmd__help,generate)
-                cmd="pam__subcmd__help__subcmd__generate"
                 ;;
             pam__subcmd__help,help)
                 cmd="pam__subcmd__help__subcmd__help"
@@ -101,7 +101,7 @@ _pam() {
 
     case "${cmd}" in
         pam)
-            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help"
+            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -115,7 +115,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__calibrate)
-            opts="-o -q -h -V --plant --preset --with --without --model --free --fix --horizon --cutoff --max-iter --no-robust --format --output --input-format --quiet --help --version"
+            opts="-o -q -h -V --plant --preset --with --without --model --free --fix --horizon --cutoff --max-iter --no-robust --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -126,7 +126,7 @@ _pam() {
                     return 0
                     ;;
                 --preset)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "ideal realistic" -- "${cur}"))
                     return 0
                     ;;
                 --with)
@@ -162,7 +162,7 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "text json" -- "${cur}"))
                     return 0
                     ;;
                 --output)
@@ -174,6 +174,56 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    return 0
+                    ;;
+                --pressure-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-angle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-gap)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        pam__subcmd__check)
+            opts="-q -h -V --format --list --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --format)
+                    COMPREPLY=($(compgen -W "text json" -- "${cur}"))
+                    return 0
+                    ;;
+                --list)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    return 0
+                    ;;
+                --pressure-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-angle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-gap)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -185,7 +235,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__convert)
-            opts="-o -q -h -V --output --format --input-format --quiet --help --version"
+            opts="-o -q -h -V --output --format --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -200,10 +250,22 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
                     return 0
                     ;;
                 --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    return 0
+                    ;;
+                --pressure-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-angle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-gap)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -215,7 +277,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__diagnose)
-            opts="-m -o -q -h -V --model --horizon --format --output --plot --ladder --train --max-steps --save-model --permutations --alpha --min-score --min-scale --seed --input-format --quiet --help --version"
+            opts="-m -o -q -h -V --model --horizon --format --output --plot --ladder --train --max-steps --save-model --permutations --alpha --min-score --min-scale --seed --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -234,7 +296,7 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "text json" -- "${cur}"))
                     return 0
                     ;;
                 --output)
@@ -282,6 +344,18 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    return 0
+                    ;;
+                --pressure-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-angle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-gap)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -293,7 +367,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__eval__subcmd__nrmse)
-            opts="-m -o -q -h -V --model --against --suffix --free-run --threshold --format --output --input-format --quiet --help --version"
+            opts="-m -o -q -h -V --model --against --suffix --free-run --threshold --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -308,7 +382,7 @@ _pam() {
                     return 0
                     ;;
                 --against)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "raw filtered" -- "${cur}"))
                     return 0
                     ;;
                 --suffix)
@@ -320,7 +394,7 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "md csv json" -- "${cur}"))
                     return 0
                     ;;
                 --output)
@@ -332,6 +406,18 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    return 0
+                    ;;
+                --pressure-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-angle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-gap)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -343,7 +429,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__filter)
-            opts="-o -q -h -V --output --format --input-format --columns --order --cutoff --suffix --derivatives --derivatives-only --quiet --help --version"
+            opts="-o -q -h -V --output --format --input-format --pressure-range --max-angle --max-gap --columns --order --cutoff --suffix --derivatives --derivatives-only --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -358,10 +444,22 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
                     return 0
                     ;;
                 --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    return 0
+                    ;;
+                --pressure-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-angle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-gap)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -389,7 +487,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__fit__subcmd__gp)
-            opts="-o -n -q -h -V --output --features --kernel --select --points --restarts --seed --target-suffix --joints --input-format --quiet --help --version"
+            opts="-o -n -q -h -V --output --features --kernel --select --points --restarts --seed --target-suffix --joints --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -408,11 +506,11 @@ _pam() {
                     return 0
                     ;;
                 --kernel)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "se matern52" -- "${cur}"))
                     return 0
                     ;;
                 --select)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "kmeans random equidistant all" -- "${cur}"))
                     return 0
                     ;;
                 --points)
@@ -440,6 +538,18 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    return 0
+                    ;;
+                --pressure-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-angle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-gap)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -450,22 +560,8 @@ _pam() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
-        pam__subcmd__generate)
-            opts="-q -h -V --quiet --help --version completions man"
-            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
-                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
-                return 0
-            fi
-            case "${prev}" in
-                *)
-                    COMPREPLY=()
-                    ;;
-            esac
-            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
-            return 0
-            ;;
         pam__subcmd__help)
-            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help"
+            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -479,6 +575,20 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help__subcmd__calibrate)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        pam__subcmd__help__subcmd__check)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
@@ -549,20 +659,6 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help__subcmd__fit__subcmd__gp)
-            opts=""
-            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
-                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
-                return 0
-            fi
-            case "${prev}" in
-                *)
-                    COMPREPLY=()
-                    ;;
-            esac
-            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
-            return 0
-            ;;
-        pam__subcmd__help__subcmd__generate)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
@@ -710,7 +806,7 @@ _pam() {
                     return 0
                     ;;
                 --preset)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "ideal realistic" -- "${cur}"))
                     return 0
                     ;;
                 --with)
@@ -722,7 +818,7 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "text toml json" -- "${cur}"))
                     return 0
                     ;;
                 *)
@@ -744,7 +840,7 @@ _pam() {
                     return 0
                     ;;
                 --preset)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "ideal realistic" -- "${cur}"))
                     return 0
                     ;;
                 --with)
@@ -780,7 +876,7 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
                     return 0
                     ;;
                 *)
@@ -791,7 +887,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__subsample)
-            opts="-o -n -q -h -V --output --format --input-format --method --count --columns --seed --max-iter --quiet --help --version"
+            opts="-o -n -q -h -V --output --format --input-format --pressure-range --max-angle --max-gap --method --count --columns --seed --max-iter --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -806,10 +902,22 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
                     return 0
                     ;;
                 --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    return 0
+                    ;;
+                --pressure-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-angle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-gap)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -864,7 +972,7 @@ _pam() {
                     return 0
                     ;;
                 --preset)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "ideal realistic" -- "${cur}"))
                     return 0
                     ;;
                 --with)

@@ -38,10 +38,11 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "calibrate" -d 'Calibrate a 
 complete -c pam -n "__fish_pam_needs_command" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
 complete -c pam -n "__fish_pam_needs_command" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
 complete -c pam -n "__fish_pam_needs_command" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
-complete -c pam -n "__fish_pam_needs_command" -f -a "generate"
+complete -c pam -n "__fish_pam_needs_command" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r -f -a "ideal\t''
+realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l excite -d 'What drives the arm (see above)' -r
@@ -49,13 +50,25 @@ complete -c pam -n "__fish_pam_using_subcommand record" -l duration -d 'Length o
 complete -c pam -n "__fish_pam_using_subcommand record" -l gains -d 'PID gains for pid:REF (TOML: joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0], ...; joints not named keep the hand-tuned gains)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand record" -l seed -d 'Seed of every random choice (excitation, sensor noise): same seed, same bytes' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -s o -l output -d 'Output file; `-` or omitted writes stdout (csv unless --format says otherwise)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand record" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand record" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand record" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand filter" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand filter" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
-complete -c pam -n "__fish_pam_using_subcommand filter" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand filter" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand filter" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
+complete -c pam -n "__fish_pam_using_subcommand filter" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l columns -d 'Columns to filter (comma-separated; `*` stands for a number: q_*, p_des_*, dq_*_f)' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l order -d 'Butterworth order (1-20; the thesis filters targets with order 10)' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l cutoff -d 'Cut-off frequency in Hz (below half the sampling rate)' -r
@@ -66,8 +79,17 @@ complete -c pam -n "__fish_pam_using_subcommand filter" -s q -l quiet -d 'Print 
 complete -c pam -n "__fish_pam_using_subcommand filter" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand filter" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand subsample" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
-complete -c pam -n "__fish_pam_using_subcommand subsample" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l method -d 'Selection method' -r -f -a "random\t''
 equidistant\t''
 kmeans\t''"
@@ -79,45 +101,77 @@ complete -c pam -n "__fish_pam_using_subcommand subsample" -s q -l quiet -d 'Pri
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand plant" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r -f -a "ideal\t''
+realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l without -d 'Switch effects off (comma-separated names)' -r
-complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'text (for people), toml (a plant file), json' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'text (for people), toml (a plant file), json' -r -f -a "text\t''
+toml\t''
+json\t''"
 complete -c pam -n "__fish_pam_using_subcommand plant" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand plant" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand plant" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand convert" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand convert" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r
-complete -c pam -n "__fish_pam_using_subcommand convert" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r
+complete -c pam -n "__fish_pam_using_subcommand convert" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand convert" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand convert" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
+complete -c pam -n "__fish_pam_using_subcommand convert" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
+complete -c pam -n "__fish_pam_using_subcommand convert" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand convert" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand convert" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand convert" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s o -l output -d 'Model file to write (JSON); `-` or omitted writes stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l features -d 'State composition: s1..s5 or a spec like \'q[t..t-2], p[t], p_des[t-1]\'' -r
-complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l kernel -d 'Covariance function: se (squared exponential ARD, Eq. 3.8) or matern52 (Eq. 2.11)' -r
-complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l select -d 'Training-point selection: kmeans, random, equidistant, or all usable rows' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l kernel -d 'Covariance function: se (squared exponential ARD, Eq. 3.8) or matern52 (Eq. 2.11)' -r -f -a "se\t''
+matern52\t''"
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l select -d 'Training-point selection: kmeans, random, equidistant, or all usable rows' -r -f -a "kmeans\t''
+random\t''
+equidistant\t''
+all\t''"
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s n -l points -d 'Number of training points per joint' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l restarts -d 'Optimiser restarts beyond the first start (drawn in the log bounds)' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l seed -d 'Seed of the selection and the restarts' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l target-suffix -d 'Learn the change of q_j<SUFFIX> (e.g. _f after pam filter --suffix _f) instead of q_j' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l joints -d 'Joints to model' -r
-complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s m -l model -d 'Model file from pam fit-gp' -r -F
-complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l against -d 'Compare with the raw angles or with the filtered ones (q_j<suffix>)' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l against -d 'Compare with the raw angles or with the filtered ones (q_j<suffix>)' -r -f -a "raw\t''
+filtered\t''"
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l suffix -d 'Suffix of the filtered angle columns' -r
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l threshold -d 'Free-run error (rad) that ends the prediction horizon' -r
-complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l format -d 'Table format: md (Markdown), csv or json' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l format -d 'Table format: md (Markdown), csv or json' -r -f -a "md\t''
+csv\t''
+json\t''"
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s o -l output -d 'Write the table here instead of stdout' -r -F
-complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l free-run -d 'Also evaluate a free-run rollout'
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r -f -a "ideal\t''
+realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l model -d 'Start from this physics model file (its effects and calibrated values); --with adds effects to it' -r -F
@@ -126,34 +180,49 @@ complete -c pam -n "__fish_pam_using_subcommand calibrate" -l fix -d 'Parameters
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l horizon -d 'Rows between re-anchoring to the measurement (1 = one-step error)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l cutoff -d 'Low-pass cut-off (Hz) of the angles the anchoring velocities come from' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-iter -d 'Levenberg-Marquardt iterations at most' -r
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l format -d 'Report on stderr as text (default) or json on stdout' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l format -d 'Report on stderr as text (default) or json on stdout' -r -f -a "text\t''
+json\t''"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s o -l output -d 'Model file to write (JSON); `-` or omitted writes stdout' -r -F
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l no-robust -d 'Plain least squares instead of Huber-weighted'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s m -l model -d 'Model file (pam calibrate or pam fit-gp)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l horizon -d 'Rows between re-anchoring for the horizon error (default: the model\'s)' -r
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report format: text or json' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report format: text or json' -r -f -a "text\t''
+json\t''"
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s o -l output -d 'Write the report here instead of stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write a plot: measured against predicted per joint, worst windows shaded (and the ladder\'s error after each step); SVG, or PNG for a name ending in .png (rendered by rsvg-convert, package librsvg2-bin)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the ladder\'s recalibrations' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Ladder steps at most' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Write the ladder\'s final model here' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l permutations -d 'Shifts of the null distribution per effect' -r
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l alpha -d 'Significance level' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l alpha -d 'Significance level, in (0, 1)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-score -d 'Smallest held-out fraction of residual variance an effect must explain' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-scale -d 'Smallest estimated size an effect must have to be flagged, in times its reference strength (the plant\'s default; for delay, 12 ms): weaker ones are listed, not flagged' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l seed -d 'Seed of the null distributions' -r
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l ladder -d 'Add significant effects one at a time, recalibrating on --train'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s o -l output -d 'The trial log to write (Parquet)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r -f -a "ideal\t''
+realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l reference -d 'Reference to track: a name (hit, sine0.05, sine0.1, triangle, triangle-fast) or a file with t and q_ref_0..q_ref_3' -r
@@ -179,19 +248,29 @@ complete -c pam -n "__fish_pam_using_subcommand pareto" -l input-format -d 'Inpu
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand generate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
-complete -c pam -n "__fish_pam_using_subcommand generate" -s h -l help -d 'Print help'
-complete -c pam -n "__fish_pam_using_subcommand generate" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "record" -d 'Record a time series from the simulated arm'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "generate"
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto generate help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c pam -n "__fish_pam_using_subcommand check" -l format -d 'Report as text (default) or json (one array of reports)' -r -f -a "text\t''
+json\t''"
+complete -c pam -n "__fish_pam_using_subcommand check" -l list -d 'Violations listed per column (the rest are counted)' -r
+complete -c pam -n "__fish_pam_using_subcommand check" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''
+pq\t''"
+complete -c pam -n "__fish_pam_using_subcommand check" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
+complete -c pam -n "__fish_pam_using_subcommand check" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
+complete -c pam -n "__fish_pam_using_subcommand check" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
+complete -c pam -n "__fish_pam_using_subcommand check" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand check" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand check" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

@@ -37,8 +37,7 @@ pub enum Command {
     Diagnose(cmd::diagnose::Args),
     TuneBo(cmd::tune_bo::Args),
     Pareto(cmd::pareto::Args),
-    #[command(hide = true)]
-    Generate(cmd::generate::Args),
+    Check(cmd::check::Args),
 }
 
 /// Input and output of a table-to-table subcommand.
@@ -51,11 +50,93 @@ pub struct IoArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Output format (default: from the output's extension, csv on stdout).
-    #[arg(long, value_name = "parquet|mcap|csv")]
+    #[arg(long, value_name = "FORMAT", value_parser = formats())]
     pub format: Option<Format>,
     /// Input format (default: from the input's extension, else sniffed from its content).
-    #[arg(long, value_name = "parquet|mcap|csv")]
+    #[arg(long, value_name = "FORMAT", value_parser = formats())]
     pub input_format: Option<Format>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+/// How plausible the input's values must be (see `pam::data::check`): readers refuse a file
+/// whose contract columns break these rules, naming the row and column.
+#[derive(Debug, Clone, Args)]
+#[command(next_help_heading = "Input checks")]
+pub struct LimitArgs {
+    /// Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX.
+    #[arg(long, value_name = "MIN,MAX", default_value = "-0.5,10", value_parser = parse_range,
+          allow_hyphen_values = true)]
+    pub pressure_range: (f64, f64),
+    /// Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi).
+    #[arg(long, value_name = "RAD", default_value_t = std::f64::consts::TAU, value_parser = positive)]
+    pub max_angle: f64,
+    /// Largest step of `t`, in median sample periods, within an episode (a longer one is a
+    /// gap: dropped data or a spliced file).
+    #[arg(long, value_name = "PERIODS", default_value_t = 10.0, value_parser = positive)]
+    pub max_gap: f64,
+}
+
+impl LimitArgs {
+    pub fn limits(&self) -> pam::data::Limits {
+        pam::data::Limits {
+            pressure_bar: self.pressure_range,
+            angle_rad: self.max_angle,
+            max_gap: self.max_gap,
+        }
+    }
+}
+
+fn parse_range(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("`{s}`: expected MIN,MAX (e.g. -0.5,10)"))?;
+    let (a, b): (f64, f64) = (
+        a.trim()
+            .parse()
+            .map_err(|_| format!("`{a}` is not a number"))?,
+        b.trim()
+            .parse()
+            .map_err(|_| format!("`{b}` is not a number"))?,
+    );
+    if !(a.is_finite() && b.is_finite() && a < b) {
+        return Err(format!("`{s}`: needs finite MIN < MAX"));
+    }
+    Ok((a, b))
+}
+
+/// The values of an enumerated flag whose type parses from its name: completions and
+/// `--help` list `names`, and anything else is a usage error (exit 2).
+pub fn choice<T>(names: &'static [&'static str]) -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: std::str::FromStr + Clone + Send + Sync + 'static,
+    T::Err: Into<Box<dyn std::error::Error + Send + Sync + 'static>>,
+{
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(names).try_map(|s| s.parse::<T>())
+}
+
+/// The table formats of `--format` and `--input-format`.
+pub fn formats() -> impl clap::builder::TypedValueParser<Value = Format> {
+    choice(&["parquet", "mcap", "csv", "pq"])
+}
+
+/// A number strictly between 0 and 1 (a value parser).
+pub fn probability(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v < 1.0 => Ok(v),
+        Ok(v) => Err(format!("must lie strictly between 0 and 1, got {v}")),
+        Err(_) => Err(format!("`{s}` is not a number")),
+    }
+}
+
+/// A finite number above zero (a value parser: a bad one is a usage error, exit 2).
+pub fn positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number above 0, got {v}")),
+        Err(_) => Err(format!("`{s}` is not a number")),
+    }
 }
 
 /// Output of a subcommand that makes a table.
@@ -65,7 +146,7 @@ pub struct OutArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Output format (default: from the output's extension, csv on stdout).
-    #[arg(long, value_name = "parquet|mcap|csv")]
+    #[arg(long, value_name = "FORMAT", value_parser = formats())]
     pub format: Option<Format>,
 }
 
@@ -76,7 +157,7 @@ pub struct PlantArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub plant: Option<PathBuf>,
     /// Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect).
-    #[arg(long, value_name = "ideal|realistic")]
+    #[arg(long, value_parser = ["ideal", "realistic"])]
     pub preset: Option<String>,
     /// Switch effects on (comma-separated names, after the file or preset); `EFFECT=S`
     /// also sets its strength `scale` to S (`hysteresis=2`: twice the default).

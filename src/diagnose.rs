@@ -338,7 +338,9 @@ impl Scoring {
         let obs = self.score(family, 0);
         let n = self.rows.len();
         let lo = 2 * self.block;
-        if n <= 2 * lo {
+        // A score that is not a number (a simulation that blew up on extreme data) is no
+        // evidence: it must not win against every shift by never comparing.
+        if n <= 2 * lo || !obs.is_finite() {
             return (obs, 1.0);
         }
         let mut ge = 0;
@@ -357,6 +359,9 @@ impl Scoring {
     /// channels by energy. 1 means "as strong as the reference", 0 "absent"; a negative
     /// size is the effect running backwards (not physical).
     fn coefficient(&self, family: &[Vec<Vec<f64>>]) -> f64 {
+        if family.len() < self.y.len() || family.iter().any(|f| f.is_empty()) {
+            return f64::NAN;
+        }
         let (mut num, mut den) = (0.0, 0.0);
         let all = vec![true; self.rows.len()];
         for j in 0..self.y.len() {
@@ -1055,7 +1060,7 @@ pub fn diagnose(
                 // Scan the dead time and keep the best-scoring signature. Short delays act
                 // linearly (the signature of `k x ms` is about `k` times that of `ms`), so
                 // the estimate is the scanned delay times the signature's fitted size.
-                let mut best = (f64::MIN, 0.0, Vec::new());
+                let mut best = (f64::NAN, 0.0, Vec::new());
                 for ms in [4.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0] {
                     let f = sig(&|c| {
                         enable(c, "delay");
@@ -1063,7 +1068,8 @@ pub fn diagnose(
                     });
                     let fam: Vec<Vec<Vec<f64>>> = f.into_iter().map(|x| vec![x]).collect();
                     let s = scr.score(&fam, 0);
-                    if s > best.0 {
+                    // The first scanned delay stands until a finite score beats it.
+                    if best.2.is_empty() || s > best.0 || (best.0.is_nan() && s.is_finite()) {
                         best = (s, ms, fam);
                     }
                 }

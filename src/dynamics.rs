@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::data::features::{contiguous_rows, design, FeatureSpec};
 use crate::data::subsample;
-use crate::data::Table;
+use crate::data::{Table, N_JOINTS};
 use crate::gp::{FitOptions, Gp};
 
 pub const MODEL_FORMAT: &str = "pam-model";
@@ -48,6 +48,7 @@ impl std::str::FromStr for Selection {
 
 /// The GP of one joint, with its input normalisation.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JointModel {
     pub joint: usize,
     /// Input names in order, e.g. `q_0[t-1]`.
@@ -63,6 +64,7 @@ pub struct JointModel {
 
 /// A model file: what `pam fit-gp` writes and every later subcommand reads.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DynamicsModel {
     pub format: String,
     pub version: u32,
@@ -209,17 +211,62 @@ impl DynamicsModel {
         }
         let m: DynamicsModel =
             serde_json::from_value(v).map_err(|e| format!("corrupt model file: {e}"))?;
-        FeatureSpec::parse(&m.features).map_err(|e| format!("corrupt model file: {e}"))?;
-        for jm in &m.joints {
-            if jm.x_mean.len() != jm.gp.d || jm.x_std.len() != jm.gp.d || jm.inputs.len() != jm.gp.d
+        m.validate()
+            .map_err(|e| format!("corrupt model file: {e}"))?;
+        Ok(m)
+    }
+
+    /// Every field that is read agrees with the others: the inputs and target are the ones
+    /// the features and suffix define (they are stored for readers of the file, so they must
+    /// not say something else), the normalisation is finite, each joint appears once.
+    fn validate(&self) -> Result<(), String> {
+        if self.kind != "gp" {
+            return Err(format!("kind `{}` is not `gp`", self.kind));
+        }
+        let spec = FeatureSpec::parse(&self.features)?;
+        if self.joints.is_empty() {
+            return Err("no joints".into());
+        }
+        let mut seen = [false; N_JOINTS];
+        for jm in &self.joints {
+            let j = jm.joint;
+            if j >= N_JOINTS || std::mem::replace(&mut seen[j], true) {
+                return Err(format!("joint {j} is out of range or given twice"));
+            }
+            let inputs = spec.input_names(j);
+            if jm.inputs != inputs {
+                return Err(format!(
+                    "joint {j}: inputs {:?} are not those of features `{}` ({:?})",
+                    jm.inputs, self.features, inputs
+                ));
+            }
+            let target = format!("q_{j}{}", self.target_suffix);
+            if jm.target_column != target {
+                return Err(format!(
+                    "joint {j}: target `{}` is not `{target}` (target_suffix `{}`)",
+                    jm.target_column, self.target_suffix
+                ));
+            }
+            let d = jm.gp.d;
+            if jm.x_mean.len() != d || jm.x_std.len() != d || inputs.len() != d {
+                return Err(format!("joint {j} has inconsistent sizes"));
+            }
+            if !jm.x_mean.iter().all(|v| v.is_finite())
+                || !jm.x_std.iter().all(|v| v.is_finite() && *v > 0.0)
             {
                 return Err(format!(
-                    "corrupt model file: joint {} has inconsistent sizes",
-                    jm.joint
+                    "joint {j}: x_mean must be finite and x_std finite and positive"
+                ));
+            }
+            if jm.train_rows.len() != jm.gp.n {
+                return Err(format!(
+                    "joint {j}: {} train_rows for {} training points",
+                    jm.train_rows.len(),
+                    jm.gp.n
                 ));
             }
         }
-        Ok(m)
+        Ok(())
     }
 
     pub fn spec(&self) -> FeatureSpec {

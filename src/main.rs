@@ -10,12 +10,19 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    if cmd::generate::requested() {
+        return finish(cmd::generate::main());
+    }
     let cli = match cli::Cli::try_parse() {
         Ok(c) => c,
         // clap prints help/version to stdout (exit 0) and usage errors to stderr (exit 2).
         Err(e) => e.exit(),
     };
-    match cmd::dispatch(cli) {
+    finish(cmd::dispatch(cli))
+}
+
+fn finish(result: anyhow::Result<()>) -> ExitCode {
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {

@@ -24,7 +24,12 @@ use crate::plant::config::{effect_spec, Per, ARM};
 use crate::plant::{Plant, PlantConfig, SimArm};
 
 pub const PHYSICS_FORMAT: &str = "pam-physics";
-pub const PHYSICS_VERSION: u32 = 1;
+/// Version 2: `free` names the parameters and their uncertainty only; every value lives once,
+/// in `plant` (version 1 also kept a copy of each value, which nothing read).
+pub const PHYSICS_VERSION: u32 = 2;
+
+/// Fewest predicted rows per free parameter that `calibrate` accepts.
+pub const MIN_ROWS_PER_PARAM: usize = 10;
 
 /// Effects a physics model never includes (they act on the sensors, not the arm).
 pub const SENSOR_EFFECTS: [&str; 2] = ["quantization", "pressure_noise"];
@@ -235,8 +240,10 @@ pub fn nrmse(data: &Prepared, r: &Rollout) -> [f64; N_JOINTS] {
     })
 }
 
-/// One free parameter: `effect.param[index]`, or `effect.scale`, or `arm.param[index]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// One free parameter: `effect.param[index]`, or `effect.scale`, or `arm.param[index]`. Its
+/// value, bounds and unit come from the plant configuration and the effect table; a model
+/// file stores only its name and uncertainty.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FreeParam {
     pub effect: String,
     pub param: String,
@@ -435,8 +442,10 @@ pub struct FitReport {
 }
 
 /// A calibrated physics model: the plant configuration it simulates, which parameters were
-/// free (with their values and uncertainty) and the fit reached. Serialised as versioned JSON.
+/// free (with their values and uncertainty) and the fit reached. Serialised as versioned JSON
+/// (`PhysicsFile`), validated whole on reading.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "PhysicsFile", into = "PhysicsFile")]
 pub struct PhysicsModel {
     pub format: String,
     pub version: u32,
@@ -451,6 +460,119 @@ pub struct PhysicsModel {
     pub data: Option<String>,
     #[serde(default)]
     pub provenance: BTreeMap<String, String>,
+}
+
+/// The model file as written: every value once (see [`PHYSICS_VERSION`]); unknown fields are
+/// refused, so a misspelt or stale field never silently does nothing.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PhysicsFile {
+    format: String,
+    version: u32,
+    plant: String,
+    free: Vec<FreeEntry>,
+    fit: Option<FitReport>,
+    cutoff_hz: f64,
+    horizon: usize,
+    data: Option<String>,
+    #[serde(default)]
+    provenance: BTreeMap<String, String>,
+}
+
+/// A free parameter in a model file: its name (`viscous.damping[2]`) and one standard
+/// deviation from the calibration; its value is the plant configuration's.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FreeEntry {
+    name: String,
+    std: Option<f64>,
+}
+
+impl From<PhysicsModel> for PhysicsFile {
+    fn from(m: PhysicsModel) -> Self {
+        PhysicsFile {
+            format: m.format,
+            version: m.version,
+            plant: m.plant,
+            free: m
+                .free
+                .iter()
+                .map(|f| FreeEntry {
+                    name: f.name(),
+                    std: f.std,
+                })
+                .collect(),
+            fit: m.fit,
+            cutoff_hz: m.cutoff_hz,
+            horizon: m.horizon,
+            data: m.data,
+            provenance: m.provenance,
+        }
+    }
+}
+
+impl TryFrom<PhysicsFile> for PhysicsModel {
+    type Error = String;
+
+    /// Every field read is checked: the plant file as `--plant` would be, each free name
+    /// against the effect table and the plant's enabled effects, the numbers for range.
+    fn try_from(f: PhysicsFile) -> Result<Self, String> {
+        let cfg = PlantConfig::from_toml(&f.plant)
+            .map_err(|e| format!("its plant configuration: {e}"))?;
+        let mut free: Vec<FreeParam> = Vec::with_capacity(f.free.len());
+        for (k, entry) in f.free.iter().enumerate() {
+            let mut ps = parse_free(&cfg, &entry.name).map_err(|e| format!("free[{k}]: {e}"))?;
+            if ps.len() != 1 {
+                return Err(format!(
+                    "free[{k}]: `{}` names {} parameters; a model file names each with its index",
+                    entry.name,
+                    ps.len()
+                ));
+            }
+            let mut p = ps.remove(0);
+            if p.effect != "arm" && !cfg.enabled(&p.effect) {
+                return Err(format!(
+                    "free[{k}]: `{}` belongs to effect `{}`, which the plant has switched off",
+                    entry.name, p.effect
+                ));
+            }
+            if let Some(s) = entry.std {
+                if !(s.is_finite() && s >= 0.0) {
+                    return Err(format!("free[{k}]: std {s} is not a finite number >= 0"));
+                }
+            }
+            if free.iter().any(|q| q.name() == p.name()) {
+                return Err(format!("free[{k}]: `{}` is named twice", entry.name));
+            }
+            p.std = entry.std;
+            free.push(p);
+        }
+        if !(f.cutoff_hz.is_finite() && f.cutoff_hz > 0.0) {
+            return Err(format!(
+                "cutoff_hz {} must be a positive number",
+                f.cutoff_hz
+            ));
+        }
+        if f.horizon == 0 {
+            return Err("horizon must be at least 1".into());
+        }
+        if let Some(fit) = &f.fit {
+            if fit.horizon != f.horizon || !fit.cost.is_finite() || !fit.cost_start.is_finite() {
+                return Err("fit: its horizon or cost does not match a calibration".into());
+            }
+        }
+        Ok(PhysicsModel {
+            format: f.format,
+            version: f.version,
+            plant: f.plant,
+            free,
+            fit: f.fit,
+            cutoff_hz: f.cutoff_hz,
+            horizon: f.horizon,
+            data: f.data,
+            provenance: f.provenance,
+        })
+    }
 }
 
 impl PhysicsModel {
@@ -504,13 +626,7 @@ impl PhysicsModel {
                 version.map_or("missing".into(), |x| x.to_string())
             ));
         }
-        let m: PhysicsModel =
-            serde_json::from_value(v).map_err(|e| format!("corrupt model file: {e}"))?;
-        m.config()?;
-        if m.cutoff_hz.is_nan() || m.cutoff_hz <= 0.0 || m.horizon == 0 {
-            return Err("corrupt model file: cutoff_hz and horizon must be positive".into());
-        }
-        Ok(m)
+        serde_json::from_value(v).map_err(|e| format!("corrupt model file: {e}"))
     }
 }
 
@@ -587,6 +703,23 @@ pub fn calibrate(
     };
     let mut sims = 1;
     let mut r = eval(&u).ok_or("the starting parameters are not a valid plant")?;
+    // Enough data for the free parameters and the horizon, or no model at all.
+    let rows = r.len() / N_JOINTS;
+    let need = (MIN_ROWS_PER_PARAM * np).max(2 * MIN_ROWS_PER_PARAM);
+    if rows < need {
+        return Err(format!(
+            "too few rows to calibrate: {rows} predicted rows for {np} free parameters (need at \
+             least {need}: a longer recording, or fewer --free)"
+        ));
+    }
+    let longest = data.segments.iter().map(|(s, e)| e - s).max().unwrap_or(0);
+    if longest <= opts.horizon {
+        return Err(format!(
+            "the longest contiguous stretch has {longest} rows, not more than --horizon {}: \
+             a shorter --horizon, or a recording without gaps",
+            opts.horizon
+        ));
+    }
     let mut w = if opts.robust {
         huber_weights(&r)
     } else {
@@ -730,7 +863,16 @@ pub fn calibrate(
     let cfg = config_at(&base, free, &u);
     let one = nrmse(data, &rollout(&cfg, data, Some(1)));
     let hor = nrmse(data, &rollout(&cfg, data, h));
-    let rows = r.len() / N_JOINTS;
+    let finite = cost.is_finite()
+        && u.iter().all(|x| x.is_finite())
+        && one.iter().chain(&hor).all(|x| x.is_finite());
+    if !finite {
+        return Err(
+            "the fit ended with a non-finite parameter or prediction error; no model written \
+             (check the recording with `pam check`)"
+                .into(),
+        );
+    }
     Ok((
         cfg,
         FitReport {

@@ -5,6 +5,8 @@ mod common;
 
 #[path = "it/bad_input.rs"]
 mod bad_input;
+#[path = "it/check.rs"]
+mod check;
 #[path = "it/cli.rs"]
 mod cli;
 #[path = "it/diagnose.rs"]
@@ -15,6 +17,10 @@ mod filter;
 mod formats;
 #[path = "it/gp.rs"]
 mod gp;
+#[path = "it/models.rs"]
+mod models;
+#[path = "it/outputs.rs"]
+mod outputs;
 #[path = "it/physics.rs"]
 mod physics;
 #[path = "it/record.rs"]

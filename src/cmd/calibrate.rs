@@ -11,9 +11,9 @@ use std::fmt::Write as _;
 
 use anyhow::{anyhow, bail, Context};
 
-use crate::cli::{command_line, PlantArgs};
-use crate::cmd::input_name;
-use pam::data::{read_table, Format};
+use crate::cli::{command_line, LimitArgs, PlantArgs};
+use crate::cmd::{check_outputs, input_name};
+use pam::data::{read_series, Format};
 use pam::physics::{
     calibrate, default_free, default_free_of, parse_free, CalibrateOptions, FreeParam,
     PhysicsModel, Prepared,
@@ -54,10 +54,10 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', value_name = "P,..")]
     pub fix: Vec<String>,
     /// Rows between re-anchoring to the measurement (1 = one-step error).
-    #[arg(long, default_value_t = 25)]
-    pub horizon: usize,
+    #[arg(long, default_value_t = 25, value_parser = clap::value_parser!(u32).range(1..))]
+    pub horizon: u32,
     /// Low-pass cut-off (Hz) of the angles the anchoring velocities come from.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = crate::cli::positive)]
     pub cutoff: f64,
     /// Levenberg-Marquardt iterations at most.
     #[arg(long, default_value_t = 40)]
@@ -66,14 +66,16 @@ pub struct Args {
     #[arg(long)]
     pub no_robust: bool,
     /// Report on stderr as text (default) or json on stdout.
-    #[arg(long, default_value = "text", value_name = "text|json")]
+    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
     pub format: String,
     /// Model file to write (JSON); `-` or omitted writes stdout.
     #[arg(short, long)]
     pub output: Option<std::path::PathBuf>,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "parquet|mcap|csv")]
+    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
     pub input_format: Option<Format>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
 }
 
 /// The parameter table of a calibrated model.
@@ -95,12 +97,11 @@ pub fn parameter_table(free: &[FreeParam]) -> String {
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.input);
-    if args.horizon == 0 {
-        bail!("--horizon must be at least 1");
-    }
-    if !["text", "json"].contains(&args.format.as_str()) {
-        bail!("--format: `{}` is neither text nor json", args.format);
-    }
+    check_outputs(
+        &[args.input.as_deref(), args.model.as_deref()],
+        &[args.output.as_deref()],
+    )?;
+    let horizon = args.horizon as usize;
     let (mut cfg, mut free, cutoff) = match &args.model {
         Some(path) => {
             let p = path.display().to_string();
@@ -136,6 +137,14 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     }
     for f in &args.fix {
         let fixed = parse_free(&cfg, f).map_err(|e| anyhow!("--fix: {e}"))?;
+        if let Some(both) = args.free.iter().find(|x| {
+            parse_free(&cfg, x).is_ok_and(|xs| {
+                xs.iter()
+                    .any(|a| fixed.iter().any(|b| a.name() == b.name()))
+            })
+        }) {
+            bail!("--fix {f} and --free {both} name the same parameter: free it or fix it");
+        }
         free.retain(|x| !fixed.iter().any(|y| y.name() == x.name()));
     }
     // Every free parameter's effect must be on (a parameter of a switched-off effect has no
@@ -151,10 +160,14 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             f.effect
         );
     }
-    let table = read_table(args.input.as_deref(), args.input_format)?;
+    let table = read_series(
+        args.input.as_deref(),
+        args.input_format,
+        &args.limits.limits(),
+    )?;
     let data = Prepared::from_table(&table, cutoff).map_err(|e| anyhow!("{name}: {e}"))?;
     let opts = CalibrateOptions {
-        horizon: args.horizon,
+        horizon,
         max_iter: args.max_iter,
         robust: !args.no_robust,
     };
@@ -164,7 +177,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     })
     .map_err(|e| anyhow!("{name}: {e}"))?;
     bar.finish_and_clear();
-    let mut model = PhysicsModel::new(&fitted, free, cutoff, args.horizon);
+    let mut model = PhysicsModel::new(&fitted, free, cutoff, horizon);
     model.fit = Some(report.clone());
     model.data = args.input.as_ref().map(|p| p.display().to_string());
     model.provenance.insert("command".into(), command_line());

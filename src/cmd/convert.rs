@@ -8,8 +8,8 @@
 use anyhow::anyhow;
 
 use crate::cli::IoArgs;
-use crate::cmd::{input_name, out_format};
-use pam::data::{read_table, write_table};
+use crate::cmd::{check_outputs, input_name, table_output};
+use pam::data::{read_series, write_table};
 
 /// Convert a time series between Parquet, MCAP and CSV.
 ///
@@ -26,13 +26,15 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let name = input_name(&args.io.input);
-    let table = read_table(args.io.input.as_deref(), args.io.input_format)?;
+    check_outputs(&[args.io.input.as_deref()], &[args.io.output.as_deref()])?;
+    let format = table_output(&args.io.output, args.io.format)?;
+    let table = read_series(
+        args.io.input.as_deref(),
+        args.io.input_format,
+        &args.io.limits.limits(),
+    )?;
     if table.columns.is_empty() {
         return Err(anyhow!("{name}: no columns"));
     }
-    write_table(
-        &table,
-        args.io.output.as_deref(),
-        out_format(&args.io.output, args.io.format),
-    )
+    write_table(&table, args.io.output.as_deref(), Some(format))
 }

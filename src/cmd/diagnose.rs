@@ -9,11 +9,12 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, Context};
 
+use crate::cli::LimitArgs;
 use crate::cmd::calibrate::fmt4;
-use crate::cmd::input_name;
-use pam::data::{read_table, write_atomic, Format};
+use crate::cmd::{check_outputs, input_name};
+use pam::data::{read_series, write_file, Format};
 use pam::diagnose::{diagnose, ladder, LadderStep, Model, Options, Report};
 
 /// Diagnose a model on held-out data: where it fails and which physical effect is missing.
@@ -43,10 +44,10 @@ pub struct Args {
     #[arg(long, short)]
     pub model: std::path::PathBuf,
     /// Rows between re-anchoring for the horizon error (default: the model's).
-    #[arg(long)]
-    pub horizon: Option<usize>,
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub horizon: Option<u32>,
     /// Report format: text or json.
-    #[arg(long, default_value = "text", value_name = "text|json")]
+    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
     pub format: String,
     /// Write the report here instead of stdout.
     #[arg(short, long)]
@@ -69,10 +70,10 @@ pub struct Args {
     #[arg(long, value_name = "FILE.json", requires = "ladder")]
     pub save_model: Option<std::path::PathBuf>,
     /// Shifts of the null distribution per effect.
-    #[arg(long, default_value_t = 199)]
-    pub permutations: usize,
-    /// Significance level.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 199, value_parser = clap::value_parser!(u32).range(19..))]
+    pub permutations: u32,
+    /// Significance level, in (0, 1).
+    #[arg(long, default_value_t = 0.01, value_parser = crate::cli::probability)]
     pub alpha: f64,
     /// Smallest held-out fraction of residual variance an effect must explain.
     #[arg(long, default_value_t = 0.05)]
@@ -85,8 +86,10 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "parquet|mcap|csv")]
+    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
     pub input_format: Option<Format>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
 }
 
 fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
@@ -209,36 +212,40 @@ fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.input);
     let mpath = args.model.display().to_string();
-    if !["text", "json"].contains(&args.format.as_str()) {
-        bail!("--format: `{}` is neither text nor json", args.format);
-    }
+    check_outputs(
+        &[
+            args.input.as_deref(),
+            Some(args.model.as_path()),
+            args.train.as_deref(),
+        ],
+        &[
+            args.output.as_deref(),
+            args.plot.as_deref(),
+            args.save_model.as_deref(),
+        ],
+    )?;
     let png = crate::cmd::plot_is_png(&args.plot)?;
-    if !(args.alpha > 0.0 && args.alpha < 1.0) {
-        bail!("--alpha must lie in (0, 1)");
-    }
-    if args.permutations < 19 {
-        bail!("--permutations must be at least 19");
-    }
+    let limits = args.limits.limits();
     let text =
         std::fs::read_to_string(&args.model).with_context(|| format!("{mpath}: cannot read"))?;
     let model = Model::from_json(&text).map_err(|e| anyhow!("{mpath}: {e}"))?;
-    let horizon = args.horizon.unwrap_or(match &model {
-        Model::Physics(m) => m.horizon,
-        Model::Gp(_) => 1,
-    });
-    if horizon == 0 {
-        bail!("--horizon must be at least 1");
-    }
+    let horizon = args.horizon.map_or(
+        match &model {
+            Model::Physics(m) => m.horizon,
+            Model::Gp(_) => 1,
+        },
+        |h| h as usize,
+    );
     let opts = Options {
         horizon,
-        permutations: args.permutations,
+        permutations: args.permutations as usize,
         alpha: args.alpha,
         min_score: args.min_score,
         min_scale: args.min_scale,
         seed: args.seed,
         ..Options::default()
     };
-    let table = read_table(args.input.as_deref(), args.input_format)?;
+    let table = read_series(args.input.as_deref(), args.input_format, &limits)?;
     let train_path = match (&args.train, &model) {
         (Some(p), _) => Some(p.display().to_string()),
         (None, Model::Physics(m)) => m.data.clone(),
@@ -247,7 +254,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let (rep, steps, final_model) = if args.ladder {
         let train_p = args.train.as_ref().expect("clap requires --train");
         let tname = train_p.display().to_string();
-        let train = read_table(Some(train_p), None)?;
+        let train = read_series(Some(train_p), None, &limits)?;
         let (steps, fin, reports) = ladder(
             &model,
             &train,
@@ -288,7 +295,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         crate::cmd::write_plot(p, &fig, png)?;
     }
     if let (Some(p), Some(m)) = (&args.save_model, &final_model) {
-        write_atomic(p, m.to_json().as_bytes())
+        write_file(p, m.to_json().as_bytes())
             .with_context(|| format!("{}: cannot write", p.display()))?;
     }
     crate::cmd::write_text(&args.output, &out)

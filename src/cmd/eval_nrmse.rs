@@ -10,7 +10,7 @@ use std::fmt::Write as _;
 use anyhow::{anyhow, bail, Context};
 
 use crate::cmd::input_name;
-use pam::data::{read_table, Format};
+use pam::data::{read_series, Format};
 use pam::dynamics::{free_run, one_step, DynamicsModel, JointScore};
 
 /// Evaluate a model file on a (held-out) recording: NRMSE per joint.
@@ -33,7 +33,7 @@ pub struct Args {
     #[arg(long, short)]
     pub model: std::path::PathBuf,
     /// Compare with the raw angles or with the filtered ones (q_j<suffix>).
-    #[arg(long, default_value = "raw", value_name = "raw|filtered")]
+    #[arg(long, default_value = "raw", value_parser = ["raw", "filtered"])]
     pub against: String,
     /// Suffix of the filtered angle columns.
     #[arg(long, default_value = "_f")]
@@ -42,17 +42,19 @@ pub struct Args {
     #[arg(long)]
     pub free_run: bool,
     /// Free-run error (rad) that ends the prediction horizon.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, value_parser = crate::cli::positive)]
     pub threshold: f64,
     /// Table format: md (Markdown), csv or json.
-    #[arg(long, default_value = "md", value_name = "md|csv|json")]
+    #[arg(long, default_value = "md", value_parser = ["md", "csv", "json"])]
     pub format: String,
     /// Write the table here instead of stdout.
     #[arg(short, long)]
     pub output: Option<std::path::PathBuf>,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "parquet|mcap|csv")]
+    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
     pub input_format: Option<Format>,
+    #[command(flatten)]
+    pub limits: crate::cli::LimitArgs,
 }
 
 fn render(rows: &[(&str, &JointScore)], format: &str) -> anyhow::Result<String> {
@@ -112,6 +114,10 @@ fn render(rows: &[(&str, &JointScore)], format: &str) -> anyhow::Result<String> 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let name = input_name(&args.input);
     let mpath = args.model.display().to_string();
+    crate::cmd::check_outputs(
+        &[args.input.as_deref(), Some(args.model.as_path())],
+        &[args.output.as_deref()],
+    )?;
     let text =
         std::fs::read_to_string(&args.model).with_context(|| format!("{mpath}: cannot read"))?;
     let model = DynamicsModel::from_json(&text).map_err(|e| anyhow!("{mpath}: {e}"))?;
@@ -120,16 +126,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "filtered" => args.suffix.as_str(),
         other => bail!("--against: `{other}` is neither raw nor filtered"),
     };
-    if !(args.threshold > 0.0 && args.threshold.is_finite()) {
-        bail!("--threshold must be a positive angle in rad");
-    }
-    if !["md", "csv", "json"].contains(&args.format.as_str()) {
-        bail!(
-            "--format: unknown table format `{}` (md, csv, json)",
-            args.format
-        );
-    }
-    let table = read_table(args.input.as_deref(), args.input_format)?;
+    let table = read_series(
+        args.input.as_deref(),
+        args.input_format,
+        &args.limits.limits(),
+    )?;
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;

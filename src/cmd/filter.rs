@@ -8,9 +8,9 @@
 use anyhow::{anyhow, bail};
 
 use crate::cli::{command_line, IoArgs};
-use crate::cmd::{expand_columns, input_name, out_format, output_name};
+use crate::cmd::{check_outputs, expand_columns, input_name, output_name, table_output};
 use pam::data::filter::{butter_lowpass_sos, central_difference, filtfilt};
-use pam::data::{read_table, write_table};
+use pam::data::{read_series, write_table};
 
 /// Zero-phase low-pass filter columns of a time series, optionally adding derivatives.
 ///
@@ -35,10 +35,11 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', default_value = "q_*,p_*")]
     pub columns: Vec<String>,
     /// Butterworth order (1-20; the thesis filters targets with order 10).
-    #[arg(long, default_value_t = 4)]
-    pub order: usize,
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=20))]
+    pub order: u32,
     /// Cut-off frequency in Hz (below half the sampling rate).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = crate::cli::positive,
+          allow_negative_numbers = true)]
     pub cutoff: f64,
     /// Keep the raw columns and add the filtered ones with this suffix.
     #[arg(long)]
@@ -54,13 +55,22 @@ pub struct Args {
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.io.input);
-    let mut table = read_table(args.io.input.as_deref(), args.io.input_format)?;
+    check_outputs(&[args.io.input.as_deref()], &[args.io.output.as_deref()])?;
+    let format = table_output(&args.io.output, args.io.format)?;
+    let mut table = read_series(
+        args.io.input.as_deref(),
+        args.io.input_format,
+        &args.io.limits.limits(),
+    )?;
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;
     let columns = expand_columns(&args.columns, &table);
     if columns.is_empty() {
         bail!("{name}: --columns matches no column");
+    }
+    if columns.iter().any(|c| c == "t") {
+        bail!("--columns names `t`: the time axis is what the filter runs along, not a signal");
     }
     table
         .check_finite_f64(&columns)
@@ -69,7 +79,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .dt()
         .ok_or_else(|| anyhow!("{name}: needs at least 2 rows to filter"))?;
     let fs = 1.0 / dt;
-    let sos = butter_lowpass_sos(args.order, args.cutoff, fs).map_err(|e| anyhow!("{e}"))?;
+    let sos = butter_lowpass_sos(args.order as usize, args.cutoff, fs)
+        .map_err(|e| anyhow!("{name}: {e}"))?;
     let t = table.f64("t").expect("validated").to_vec();
     for c in &columns {
         let x = table.f64(c).expect("checked above");
@@ -89,11 +100,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         table.set_f64(&out, y);
     }
     table.push_provenance(&command_line());
-    write_table(
-        &table,
-        args.io.output.as_deref(),
-        out_format(&args.io.output, args.io.format),
-    )?;
+    write_table(&table, args.io.output.as_deref(), Some(format))?;
     if !quiet {
         eprintln!(
             "pam: filtered {} columns of {} rows (order {}, {} Hz at {:.4} Hz sampling) to {}",

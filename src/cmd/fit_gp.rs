@@ -8,10 +8,10 @@
 
 use anyhow::{anyhow, bail};
 
-use crate::cli::command_line;
-use crate::cmd::{input_name, output_name};
+use crate::cli::{choice, command_line, LimitArgs};
+use crate::cmd::{check_outputs, input_name, output_name};
 use pam::data::features::FeatureSpec;
-use pam::data::{read_table, Format, N_JOINTS};
+use pam::data::{read_series, Format, N_JOINTS};
 use pam::dynamics::{DynamicsModel, FitSpec, Selection, PROV_FIT_RESTARTS, PROV_FIT_SEED};
 use pam::gp::{FitOptions, Kernel};
 
@@ -42,10 +42,11 @@ pub struct Args {
     #[arg(long, default_value = "s4")]
     pub features: String,
     /// Covariance function: se (squared exponential ARD, Eq. 3.8) or matern52 (Eq. 2.11).
-    #[arg(long, default_value = "se", value_name = "se|matern52")]
+    #[arg(long, default_value = "se", value_parser = choice::<Kernel>(&["se", "matern52"]))]
     pub kernel: Kernel,
     /// Training-point selection: kmeans, random, equidistant, or all usable rows.
-    #[arg(long, default_value = "kmeans", value_name = "METHOD")]
+    #[arg(long, default_value = "kmeans",
+          value_parser = choice::<Selection>(&["kmeans", "random", "equidistant", "all"]))]
     pub select: Selection,
     /// Number of training points per joint.
     #[arg(short = 'n', long = "points", default_value_t = 100)]
@@ -63,17 +64,24 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', default_value = "0,1,2,3")]
     pub joints: Vec<usize>,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "parquet|mcap|csv")]
+    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
     pub input_format: Option<Format>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
 }
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.input);
+    check_outputs(&[args.input.as_deref()], &[args.output.as_deref()])?;
     let features = FeatureSpec::parse(&args.features).map_err(|e| anyhow!("--features: {e}"))?;
     if let Some(j) = args.joints.iter().find(|&&j| j >= N_JOINTS) {
         bail!("--joints: no joint {j} (0 to {})", N_JOINTS - 1);
     }
-    let table = read_table(args.input.as_deref(), args.input_format)?;
+    let table = read_series(
+        args.input.as_deref(),
+        args.input_format,
+        &args.limits.limits(),
+    )?;
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;

@@ -1,5 +1,7 @@
-//! `pam generate` (hidden): writes the shell completions and man pages committed under
-//! `completions/` and `man/`, so they always come from the real CLI definition.
+//! `pam generate` (for developers): writes the shell completions and man pages committed
+//! under `completions/` and `man/`, so they always come from the real CLI definition. It is
+//! not a subcommand of [`Cli`], so that neither the completions nor the man pages offer it:
+//! `main` hands it the command line when the first argument is `generate`.
 
 use std::path::PathBuf;
 
@@ -8,13 +10,25 @@ use clap::CommandFactory;
 
 use crate::cli::Cli;
 
-#[derive(Debug, clap::Args)]
+#[derive(Debug, clap::Parser)]
+#[command(name = "pam generate")]
 pub struct Args {
     /// completions or man
     #[arg(value_parser = ["completions", "man"])]
     pub what: String,
     /// Directory to write into.
     pub dir: PathBuf,
+}
+
+/// Whether the command line asks for `pam generate`.
+pub fn requested() -> bool {
+    std::env::args_os().nth(1).is_some_and(|a| a == "generate")
+}
+
+/// Parses `pam generate ...` (clap exits on a usage error) and runs it.
+pub fn main() -> anyhow::Result<()> {
+    use clap::Parser;
+    run(Args::parse_from(std::env::args_os().skip(1)))
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {

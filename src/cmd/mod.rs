@@ -2,6 +2,7 @@
 //! No numerics here.
 
 pub mod calibrate;
+pub mod check;
 pub mod convert;
 pub mod diagnose;
 pub mod diagnose_plot;
@@ -34,7 +35,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Diagnose(a) => diagnose::run(a, quiet),
         Command::TuneBo(a) => tune_bo::run(a, quiet),
         Command::Pareto(a) => pareto::run(a),
-        Command::Generate(a) => generate::run(a),
+        Command::Check(a) => check::run(a),
     }
 }
 
@@ -58,6 +59,40 @@ impl PlantArgs {
         }
         Ok(cfg)
     }
+}
+
+/// Refuses, before any work, outputs that would destroy an input or each other (the same
+/// file), read-only outputs and directories (see `pam::data::output`). `None` and `-` are
+/// the standard streams.
+pub fn check_outputs(
+    inputs: &[Option<&std::path::Path>],
+    outputs: &[Option<&std::path::Path>],
+) -> anyhow::Result<()> {
+    let inputs: Vec<_> = inputs.iter().flatten().copied().collect();
+    let outputs: Vec<_> = outputs.iter().flatten().copied().collect();
+    pam::data::check_outputs(&inputs, &outputs).map_err(|e| anyhow!(e))
+}
+
+/// The format of a table output, refused before any work when it cannot be told or when it
+/// is binary and stdout is a terminal.
+pub fn table_output(
+    path: &Option<std::path::PathBuf>,
+    flag: Option<pam::data::Format>,
+) -> anyhow::Result<pam::data::Format> {
+    use std::io::IsTerminal;
+    let Some(format) = out_format(path, flag) else {
+        bail!(
+            "cannot tell the output format of {}; use --format",
+            output_name(path)
+        );
+    };
+    let to_stdout = path.as_ref().is_none_or(|p| p.as_os_str() == "-");
+    if to_stdout && format.is_binary() && std::io::stdout().is_terminal() {
+        bail!(
+            "refusing to write binary {format} to a terminal; redirect stdout or use --format csv"
+        );
+    }
+    Ok(format)
 }
 
 /// Whether `--plot FILE` asks for PNG (else SVG); any other extension is refused up front.
@@ -84,8 +119,7 @@ pub fn write_plot(
     } else {
         svg.into_bytes()
     };
-    pam::data::write_atomic(path, &bytes)
-        .with_context(|| format!("{}: cannot write", path.display()))
+    pam::data::write_file(path, &bytes).with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// Switch on the effect an item of `--with` names: `NAME` or `NAME=SCALE` (which also sets
@@ -160,7 +194,7 @@ pub fn output_name(p: &Option<std::path::PathBuf>) -> String {
 /// when it is `None` or `-`.
 pub fn write_text(path: &Option<std::path::PathBuf>, text: &str) -> anyhow::Result<()> {
     match path {
-        Some(p) if p.as_os_str() != "-" => pam::data::write_atomic(p, text.as_bytes())
+        Some(p) if p.as_os_str() != "-" => pam::data::write_file(p, text.as_bytes())
             .with_context(|| format!("{}: cannot write", p.display())),
         _ => {
             use std::io::Write;

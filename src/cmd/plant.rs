@@ -25,7 +25,7 @@ pub struct Args {
     #[command(flatten)]
     pub plant: PlantArgs,
     /// text (for people), toml (a plant file), json.
-    #[arg(long, default_value = "text", value_name = "text|toml|json")]
+    #[arg(long, default_value = "text", value_parser = ["text", "toml", "json"])]
     pub format: String,
 }
 

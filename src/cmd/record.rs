@@ -9,7 +9,7 @@
 use anyhow::{anyhow, bail};
 
 use crate::cli::{command_line, OutArgs, PlantArgs};
-use crate::cmd::{out_format, output_name};
+use crate::cmd::output_name;
 use pam::control::{excite, pid, Driver, Excitation, Pid, Reference};
 use pam::data::{read_table, table::meta_keys, write_table};
 use pam::plant::{Plant, SimArm};
@@ -33,10 +33,10 @@ pub struct Args {
     #[command(flatten)]
     pub plant: PlantArgs,
     /// What drives the arm (see above).
-    #[arg(long, default_value = "slow", value_name = "KIND")]
+    #[arg(long, default_value = "slow", value_name = "KIND", value_parser = excitation)]
     pub excite: String,
     /// Length of the recording in seconds (default 60, or the reference's own length).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = duration)]
     pub duration: Option<f64>,
     /// PID gains for pid:REF (TOML: joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0], ...;
     /// joints not named keep the hand-tuned gains).
@@ -49,7 +49,44 @@ pub struct Args {
     pub out: OutArgs,
 }
 
+/// `--excite`: a kind of excitation or `pid:REF` (whose REF is checked when it is read).
+fn excitation(s: &str) -> Result<String, String> {
+    if s.starts_with("pid:") || excite::KINDS.contains(&s) {
+        Ok(s.to_string())
+    } else {
+        Err(format!(
+            "unknown excitation `{s}` (known: {}, pid:REF)",
+            excite::KINDS.join(", ")
+        ))
+    }
+}
+
+/// `--duration`: seconds in (0, 100000] (a value parser: anything else is a usage error).
+fn duration(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e5 => Ok(v),
+        Ok(v) => Err(format!(
+            "must be a number of seconds in (0, 100000], got {v}"
+        )),
+        Err(_) => Err(format!("`{s}` is not a number of seconds")),
+    }
+}
+
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
+    let reference_file = args
+        .excite
+        .strip_prefix("pid:")
+        .filter(|r| Reference::named(r).is_none())
+        .map(std::path::Path::new);
+    crate::cmd::check_outputs(
+        &[
+            reference_file,
+            args.gains.as_deref(),
+            args.plant.plant.as_deref(),
+        ],
+        &[args.out.output.as_deref()],
+    )?;
+    let format = crate::cmd::table_output(&args.out.output, args.out.format)?;
     let cfg = args.plant.load()?;
     let mut plant = SimArm::new(&cfg, args.seed);
     let dt = plant.control_period();
@@ -117,8 +154,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     table.meta.insert("excitation".into(), args.excite.clone());
     table.push_provenance(&command_line());
 
-    let format = out_format(&args.out.output, args.out.format);
-    write_table(&table, args.out.output.as_deref(), format)?;
+    write_table(&table, args.out.output.as_deref(), Some(format))?;
     if !quiet {
         eprintln!(
             "pam: recorded {} rows ({duration} s at {} Hz, excitation {}, plant {}) to {}",

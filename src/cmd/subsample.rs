@@ -8,8 +8,8 @@
 use anyhow::{anyhow, bail};
 
 use crate::cli::{command_line, IoArgs};
-use crate::cmd::{expand_columns, input_name, out_format, output_name};
-use pam::data::{read_table, subsample, write_table};
+use crate::cmd::{check_outputs, expand_columns, input_name, output_name, table_output};
+use pam::data::{read_series, subsample, table::meta_keys, write_table};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
@@ -50,7 +50,13 @@ pub struct Args {
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.io.input);
-    let table = read_table(args.io.input.as_deref(), args.io.input_format)?;
+    check_outputs(&[args.io.input.as_deref()], &[args.io.output.as_deref()])?;
+    let format = table_output(&args.io.output, args.io.format)?;
+    let table = read_series(
+        args.io.input.as_deref(),
+        args.io.input_format,
+        &args.io.limits.limits(),
+    )?;
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;
@@ -96,17 +102,17 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     }
     .map_err(|e| anyhow!("{name}: {e}"))?;
     let mut out = table.take_rows(&idx);
+    let method = format!("{:?}", args.method).to_lowercase();
+    out.meta.insert(
+        meta_keys::SUBSET.into(),
+        format!("{method}, {} of {n_rows} rows", out.nrows()),
+    );
     out.push_provenance(&command_line());
-    write_table(
-        &out,
-        args.io.output.as_deref(),
-        out_format(&args.io.output, args.io.format),
-    )?;
+    write_table(&out, args.io.output.as_deref(), Some(format))?;
     if !quiet {
         eprintln!(
-            "pam: selected {} of {n_rows} rows ({}) to {}",
+            "pam: selected {} of {n_rows} rows ({method}) to {}",
             out.nrows(),
-            format!("{:?}", args.method).to_lowercase(),
             output_name(&args.io.output)
         );
     }

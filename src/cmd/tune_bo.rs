@@ -12,7 +12,7 @@ use anyhow::{anyhow, bail, Context};
 
 use crate::cli::{command_line, PlantArgs};
 use pam::control::{pid, JointGains, Reference};
-use pam::data::{encode, read_table, write_atomic, ColumnData, Format, Table, N_JOINTS};
+use pam::data::{encode, read_table, write_file, ColumnData, Format, Table, N_JOINTS};
 use pam::report::{Figure, Panel, Series};
 use pam::tune::{self, Losses, Spec, Trial, Weights, DEFAULT_BOUNDS, PARAMS};
 
@@ -49,7 +49,7 @@ pub struct Args {
     #[arg(long, default_value = "hit")]
     pub reference: String,
     /// Seconds tracked per trial (default: the reference's own duration, else 10).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::cli::positive)]
     pub duration: Option<f64>,
     /// Joints to tune, in order.
     #[arg(long, value_delimiter = ',', default_value = "0,1,2,3")]
@@ -314,6 +314,21 @@ fn gains_toml(g: &[JointGains; N_JOINTS]) -> String {
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let out = args.output.display().to_string();
+    let reference_file = std::path::Path::new(&args.reference);
+    crate::cmd::check_outputs(
+        &[
+            Reference::named(&args.reference)
+                .is_none()
+                .then_some(reference_file),
+            args.bounds.as_deref(),
+            args.gains.as_deref(),
+        ],
+        &[
+            Some(args.output.as_path()),
+            args.plot.as_deref(),
+            args.gains_out.as_deref(),
+        ],
+    )?;
     let png = crate::cmd::plot_is_png(&args.plot)?;
     if args.output.extension().and_then(|e| e.to_str()) != Some("parquet") {
         bail!("{out}: the trial log is Parquet: give it a .parquet name");
@@ -400,7 +415,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             best.unwrap_or(f64::NAN)
         ));
         let bytes = encode(&log, Format::Parquet).map_err(|e| e.to_string())?;
-        write_atomic(&args.output, &bytes).map_err(|e| format!("cannot write: {e}"))
+        write_file(&args.output, &bytes).map_err(|e| format!("cannot write: {e}"))
     })
     .map_err(|e| anyhow!("{out}: {e}"))?;
     bar.finish_and_clear();
@@ -414,7 +429,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         crate::cmd::write_plot(p, &trace_figure(&trials, &spec.joints), png)?;
     }
     if let Some(p) = &args.gains_out {
-        write_atomic(p, gains_toml(&gains).as_bytes())
+        write_file(p, gains_toml(&gains).as_bytes())
             .with_context(|| format!("{}: cannot write", p.display()))?;
     }
     if !quiet {

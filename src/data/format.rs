@@ -242,11 +242,27 @@ pub fn read_table(path: Option<&Path>, format: Option<Format>) -> anyhow::Result
     Ok(table)
 }
 
+/// Reads a time series: [`read_table`], then every contract column present checked for
+/// physical plausibility against `limits` (see `check`); the first violation is the error,
+/// naming the file, the row and the column.
+pub fn read_series(
+    path: Option<&Path>,
+    format: Option<Format>,
+    limits: &super::check::Limits,
+) -> anyhow::Result<Table> {
+    let table = read_table(path, format)?;
+    if let Some(v) = super::check::first(&table, limits) {
+        bail!("{}: {v}", display_name(path, "<stdin>"));
+    }
+    Ok(table)
+}
+
 /// Writes a table to a file, or to stdout for `None`/`-`. The format is `format` if given,
 /// else the file's extension; stdout needs `format`. Binary formats are refused on a terminal.
 ///
-/// A file is encoded fully in memory, written to a temporary file beside it and renamed over
-/// the target, so a failed run never leaves a partial or stale-looking output. A broken pipe
+/// The table is encoded fully in memory before anything is written, then written by
+/// [`super::output::write_file`] (atomic replace of a regular file, streaming into a device or
+/// FIFO), so a failed run never leaves a partial output. A broken pipe
 /// on stdout comes back with the `std::io::Error` (kind `BrokenPipe`) as the root cause, so
 /// that `main` can exit quietly when a downstream `head` closes the pipe.
 pub fn write_table(
@@ -268,7 +284,7 @@ pub fn write_table(
     let bytes = encode(table, format).map_err(|e| anyhow!("{name}: {e}"))?;
     match path {
         Some(p) if !to_stdout => {
-            write_atomic(p, &bytes).with_context(|| format!("{name}: cannot write"))
+            super::output::write_file(p, &bytes).with_context(|| format!("{name}: cannot write"))
         }
         _ => {
             let mut out = std::io::stdout().lock();
@@ -277,29 +293,6 @@ pub fn write_table(
                 .with_context(|| format!("{name}: cannot write"))
         }
     }
-}
-
-/// Writes `bytes` to a temporary file in `path`'s directory and renames it over `path`. On
-/// any error the temporary file is removed (by `NamedTempFile`'s drop) and `path` untouched.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".pam-").suffix(".tmp");
-    // NamedTempFile defaults to 0600; an output file should get the usual mode (0666 less the
-    // umask, which the kernel applies on creation), like any file a command line tool writes.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    let mut tmp = builder.tempfile_in(dir)?;
-    tmp.write_all(bytes)?;
-    tmp.flush()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
 }
 
 #[cfg(test)]

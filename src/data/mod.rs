@@ -1,14 +1,18 @@
 //! The time-series layer: the table type, the file formats of the contract (Parquet, MCAP,
 //! CSV), and the signal processing that `pam filter` and `pam subsample` expose.
 
+pub mod check;
 pub mod csvio;
 pub mod features;
 pub mod filter;
 pub mod format;
 pub mod mcapio;
+pub mod output;
 pub mod parquet;
 pub mod subsample;
 pub mod table;
 
-pub use format::{decode, encode, read_table, write_atomic, write_table, DataError, Format};
+pub use check::Limits;
+pub use format::{decode, encode, read_series, read_table, write_table, DataError, Format};
+pub use output::{check_outputs, write_file};
 pub use table::{Column, ColumnData, ContractError, Table, N_JOINTS, N_MUSCLES};

@@ -78,6 +78,9 @@ pub mod meta_keys {
     pub const PAM_VERSION: &str = "pam_version";
     /// Earlier commands of a pipeline, one per line, oldest first.
     pub const HISTORY: &str = "history";
+    /// Set by `pam subsample`: the rows are a selection, not a time series (gaps in `t` are
+    /// expected).
+    pub const SUBSET: &str = "subset";
 }
 
 /// Version of the time-series contract written into every file.

@@ -215,6 +215,7 @@ pub struct Gp {
 
 /// The serialised form of [`Gp`].
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct GpFile {
     kernel: Kernel,
     hyper: Hyper,
@@ -249,6 +250,14 @@ impl TryFrom<GpFile> for Gp {
     type Error = GpError;
     fn try_from(f: GpFile) -> Result<Self, GpError> {
         let mut g = Gp::with_hyper(&f.x, f.n, f.d, &f.y, f.kernel, &f.hyper)?;
+        // The stored likelihood is recomputed, not trusted: it must agree with the data and
+        // hyperparameters it was stored with.
+        if !(f.lml - g.lml).abs().le(&(1e-6 * g.lml.abs().max(1.0))) {
+            return Err(GpError::Shape(format!(
+                "stored lml {} disagrees with the data and hyperparameters ({})",
+                f.lml, g.lml
+            )));
+        }
         g.warnings = f.warnings;
         g.starts = f.starts;
         Ok(g)

@@ -67,7 +67,7 @@ fn nan_and_infinite_values() {
         &d,
         &["subsample", "nan.csv", "-n", "5", "-o", "out.csv"],
         "nan.csv",
-        "non-finite value (NaN) at row 5",
+        "row 5, column `q_1`: non-finite value (NaN)",
     );
     d.write("inf.csv", edit(&csv, 7, "p_4", "inf").as_bytes());
     fails(
@@ -103,7 +103,7 @@ fn non_increasing_time() {
         &d,
         &["subsample", "t.csv", "-n", "3", "-o", "out.csv"],
         "t.csv",
-        "not strictly increasing at row 10",
+        "row 10, column `t`: not strictly increasing",
     );
 }
 

@@ -34,11 +34,37 @@ fn exit_codes_usage_is_2_failure_is_1() {
     assert_eq!(d.run(&["record", "--no-such-flag"]).code, 2);
     assert_eq!(d.run(&["frobnicate"]).code, 2);
     assert_eq!(d.run(&["subsample", "x.csv"]).code, 2, "-n is required");
-    assert_eq!(
-        d.run(&["record", "--excite", "warp", "-o", "x.csv"]).code,
-        1
-    );
-    assert_eq!(d.run(&["record", "--duration=0", "-o", "x.csv"]).code, 1);
+    // A bad flag value is a usage error whatever the flag, and says what is allowed.
+    for args in [
+        &["record", "--excite", "warp", "-o", "x.csv"][..],
+        &["record", "--duration=0", "-o", "x.csv"],
+        &["record", "--duration", "-1", "-o", "x.csv"],
+        &["record", "--format", "xml"],
+        &["filter", "x.csv", "--order", "0"],
+        &["filter", "x.csv", "--cutoff", "-3"],
+        &["diagnose", "x.csv", "--model", "m.json", "--alpha", "1.5"],
+        &["diagnose", "x.csv", "--model", "m.json", "--format", "yaml"],
+        &["calibrate", "x.csv", "--horizon", "0"],
+        &[
+            "eval-nrmse",
+            "x.csv",
+            "--model",
+            "m.json",
+            "--against",
+            "smoothed",
+        ],
+        &["fit-gp", "x.csv", "--kernel", "rbf"],
+        &["convert", "x.csv", "--pressure-range", "5,1"],
+    ] {
+        let r = d.run(args);
+        assert_eq!(r.code, 2, "pam {args:?}: {}", r.stderr);
+        assert!(r.stderr.contains("invalid value"), "{args:?}: {}", r.stderr);
+    }
+    let r = d.run(&["record", "--duration", "-1", "-o", "x.csv"]);
+    assert!(r.stderr.contains("(0, 100000]"), "{}", r.stderr);
+    // A file that is not there is a failure, not a usage error.
+    assert_eq!(d.run(&["filter", "missing.csv", "-o", "x.csv"]).code, 1);
+    assert!(d.files().is_empty(), "{:?}", d.files());
 }
 
 #[test]
@@ -100,6 +126,25 @@ fn plant_prints_every_effect_and_a_file_that_reads_back() {
         .ok(&["plant", "--plant", "p.toml", "--format", "toml"])
         .stdout;
     assert_eq!(toml, again);
+}
+
+/// The completions offer the values of enumerated flags and nothing hidden.
+#[test]
+fn completions_offer_flag_values_and_hide_developer_commands() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for f in ["pam.bash", "_pam", "pam.fish"] {
+        let text = std::fs::read_to_string(root.join("completions").join(f)).unwrap();
+        assert!(!text.contains("generate"), "{f} offers `generate`");
+        for value in ["matern52", "equidistant", "realistic", "filtered", "mcap"] {
+            assert!(text.contains(value), "{f} lacks the value `{value}`");
+        }
+    }
+    let bash = std::fs::read_to_string(root.join("completions/pam.bash")).unwrap();
+    assert!(
+        bash.contains("\"parquet mcap csv pq\""),
+        "--format values in bash"
+    );
+    assert!(!root.join("man/pam-generate.1").exists());
 }
 
 /// Regenerates completions and man pages into a temporary directory and compares them with
