@@ -121,6 +121,25 @@ pub fn formats() -> impl clap::builder::TypedValueParser<Value = Format> {
     choice(&["parquet", "mcap", "csv", "pq"])
 }
 
+/// A joint index, 0 to 3 (a value parser).
+pub fn joint(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(j) if j < pam::data::N_JOINTS => Ok(j),
+        _ => Err(format!(
+            "`{s}` is no joint (0 to {})",
+            pam::data::N_JOINTS - 1
+        )),
+    }
+}
+
+/// A count of at least 1 (a value parser).
+pub fn count(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("`{s}` is not a whole number of at least 1")),
+    }
+}
+
 /// A number strictly between 0 and 1 (a value parser).
 pub fn probability(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {

@@ -60,7 +60,7 @@ pub struct Args {
     #[arg(long, default_value_t = 10.0, value_parser = crate::cli::positive)]
     pub cutoff: f64,
     /// Levenberg-Marquardt iterations at most.
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = 40, value_parser = crate::cli::count)]
     pub max_iter: usize,
     /// Plain least squares instead of Huber-weighted.
     #[arg(long)]

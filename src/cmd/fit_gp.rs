@@ -49,7 +49,7 @@ pub struct Args {
           value_parser = choice::<Selection>(&["kmeans", "random", "equidistant", "all"]))]
     pub select: Selection,
     /// Number of training points per joint.
-    #[arg(short = 'n', long = "points", default_value_t = 100)]
+    #[arg(short = 'n', long = "points", default_value_t = 100, value_parser = crate::cli::count)]
     pub n: usize,
     /// Optimiser restarts beyond the first start (drawn in the log bounds).
     #[arg(long, default_value_t = 2)]
@@ -61,7 +61,7 @@ pub struct Args {
     #[arg(long, default_value = "")]
     pub target_suffix: String,
     /// Joints to model.
-    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3")]
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3", value_parser = crate::cli::joint)]
     pub joints: Vec<usize>,
     /// Input format (default: from the extension, else sniffed).
     #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]

@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "kmeans")]
     pub method: Method,
     /// Number of rows to keep.
-    #[arg(short = 'n', long = "count", value_name = "N")]
+    #[arg(short = 'n', long = "count", value_name = "N", value_parser = crate::cli::count)]
     pub n: usize,
     /// Columns that span the space k-means clusters in (`*` stands for a number: q_*, dq_*_f).
     #[arg(long, value_delimiter = ',', default_value = "q_*,p_*")]

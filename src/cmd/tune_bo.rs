@@ -52,10 +52,10 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true, value_parser = crate::cli::positive)]
     pub duration: Option<f64>,
     /// Joints to tune, in order.
-    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3")]
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3", value_parser = crate::cli::joint)]
     pub joints: Vec<usize>,
     /// Trials per joint.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 200, value_parser = crate::cli::count)]
     pub trials: usize,
     /// Random trials before BO takes over, per joint.
     #[arg(long, default_value_t = 10)]

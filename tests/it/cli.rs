@@ -55,6 +55,9 @@ fn exit_codes_usage_is_2_failure_is_1() {
         ],
         &["fit-gp", "x.csv", "--kernel", "rbf"],
         &["convert", "x.csv", "--pressure-range", "5,1"],
+        &["fit-gp", "x.csv", "--joints", "0,4"],
+        &["tune-bo", "-o", "t.parquet", "--trials", "0"],
+        &["subsample", "x.csv", "-n", "0"],
     ] {
         let r = d.run(args);
         assert_eq!(r.code, 2, "pam {args:?}: {}", r.stderr);
