@@ -13,6 +13,12 @@
 //! f64 values are written in the shortest form that parses back to the same bits: Rust's
 //! `{}` Display, or `{:e}` for magnitudes below 1e-5 or from 1e16 on (Display would spell out
 //! hundreds of digits). Lines starting with `#` are comments, so files can be annotated.
+//!
+//! The delimiter is `,` on write. On read it is sniffed from the header and the first rows:
+//! `,`, `;`, tab or `|`, whichever splits them all into the same number (at least two) of
+//! fields. When two do, or none does and the header does not tell either, the file is refused
+//! rather than read as one column. A decimal comma (`1,5` in a `;` file) is refused by name:
+//! it is not a number to pam, and would otherwise make a column of strings.
 
 use std::borrow::Cow;
 
@@ -94,7 +100,7 @@ fn is_contract_f64(name: &str) -> bool {
 /// when there was no comment). We strip comments ourselves rather than with the csv crate's
 /// `comment` option because its positions leave comment lines out, which would make the
 /// line numbers in error messages wrong.
-fn strip_comments(bytes: &[u8]) -> (Cow<'_, [u8]>, Option<Vec<u64>>) {
+fn strip_comments(bytes: &[u8], delim: u8) -> (Cow<'_, [u8]>, Option<Vec<u64>>) {
     #[derive(PartialEq)]
     enum S {
         FieldStart,
@@ -120,7 +126,8 @@ fn strip_comments(bytes: &[u8]) -> (Cow<'_, [u8]>, Option<Vec<u64>>) {
                 (S::FieldStart, b'"') | (S::QuoteInQuoted, b'"') => S::Quoted,
                 (S::Quoted, b'"') => S::QuoteInQuoted,
                 (S::Quoted, _) => S::Quoted,
-                (_, b',' | b'\n') => S::FieldStart,
+                (_, b'\n') => S::FieldStart,
+                (_, b) if b == delim => S::FieldStart,
                 _ => S::Unquoted,
             };
         }
@@ -166,10 +173,101 @@ fn read_error(lines: &Option<Vec<u64>>, e: csv::Error) -> DataError {
     }
 }
 
+/// The delimiters a CSV file may use, as named in messages.
+const DELIMITERS: [(u8, &str); 4] = [(b',', "`,`"), (b';', "`;`"), (b'\t', "tab"), (b'|', "`|`")];
+
+/// The delimiter of a CSV file, from the header and up to 20 rows after it (see the module
+/// docs for the rule).
+fn sniff_delimiter(bytes: &[u8]) -> Result<u8, DataError> {
+    const ROWS: usize = 20;
+    // Enough lines for the header and the rows, with room for comments between them.
+    let mut end = 0;
+    for line in bytes.split_inclusive(|&b| b == b'\n').take(4 * (ROWS + 1)) {
+        end += line.len();
+    }
+    let sample = &bytes[..end];
+    // Field counts of the first records (the last one may be cut off, so it is dropped).
+    let counts = |delim: u8| -> Vec<usize> {
+        let (text, _) = strip_comments(sample, delim);
+        let mut c: Vec<usize> = ReaderBuilder::new()
+            .delimiter(delim)
+            .has_headers(false)
+            .flexible(true)
+            .from_reader(&text[..])
+            .records()
+            .take(ROWS + 2)
+            .map_while(Result::ok)
+            .map(|r| r.len())
+            .collect();
+        if end < bytes.len() || c.len() > ROWS + 1 {
+            c.pop();
+        }
+        c
+    };
+    struct Split {
+        delim: u8,
+        name: &'static str,
+        /// Rows (after the header) with as many fields as the header, and rows sampled.
+        matching: usize,
+        rows: usize,
+    }
+    let split: Vec<Split> = DELIMITERS
+        .iter()
+        .filter_map(|&(delim, name)| {
+            let c = counts(delim);
+            let header = *c.first()?;
+            (header >= 2).then(|| Split {
+                delim,
+                name,
+                matching: c[1..].iter().filter(|&&n| n == header).count(),
+                rows: c.len() - 1,
+            })
+        })
+        .collect();
+    let names = |v: &[&Split]| v.iter().map(|s| s.name).collect::<Vec<_>>().join(" and ");
+    let even: Vec<&Split> = split.iter().filter(|s| s.matching == s.rows).collect();
+    match even.as_slice() {
+        [one] => return Ok(one.delim),
+        [] => {}
+        many => {
+            return Err(DataError::Csv(format!(
+                "cannot tell the delimiter: {} both split the header and the first rows evenly",
+                names(many)
+            )))
+        }
+    }
+    // None splits every row like the header: one column if none splits the header, else the
+    // best match, whose reader then names the first line that does not fit.
+    let Some(best) = split.iter().map(|s| s.matching).max() else {
+        return Ok(b',');
+    };
+    let top: Vec<&Split> = split.iter().filter(|s| s.matching == best).collect();
+    match top.as_slice() {
+        [one] => Ok(one.delim),
+        _ => Err(DataError::Csv(format!(
+            "cannot tell the delimiter: {} both split the header but not the rows alike",
+            names(&top)
+        ))),
+    }
+}
+
+/// `1,5` or `-0,25e3`: a number written with a decimal comma (digits on both sides).
+fn decimal_comma(cell: &str) -> bool {
+    let c = cell.trim();
+    let Some((int, frac)) = c.split_once(',') else {
+        return false;
+    };
+    int.ends_with(|ch: char| ch.is_ascii_digit())
+        && frac.starts_with(|ch: char| ch.is_ascii_digit())
+        && format!("{int}.{frac}").parse::<f64>().is_ok()
+}
+
 pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes); // Excel's BOM
-    let (text, lines) = strip_comments(bytes);
+    let delim = sniff_delimiter(bytes)?;
+    let (text, lines) = strip_comments(bytes, delim);
     let mut r = ReaderBuilder::new()
+        .delimiter(delim)
         .has_headers(true)
         .flexible(false)
         .from_reader(&text[..]);
@@ -195,6 +293,26 @@ pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
                 c => c.parse().map_err(|_| row),
             })
             .collect();
+        // Only a non-comma file can hold an unquoted decimal comma. It is refused where it
+        // made the column fail as numbers: the first failing cell has one, or every cell is a
+        // number with or without one (the user's locale, not a column of strings).
+        if let (Err(first), false) = (&numbers, delim == b',') {
+            let numeric = |c: &str| c.trim().is_empty() || c.trim().parse::<f64>().is_ok();
+            let at = cells().position(decimal_comma);
+            if let Some(row) =
+                at.filter(|&r| r == *first || cells().all(|c| numeric(c) || decimal_comma(c)))
+            {
+                return Err(DataError::BadValue {
+                    column: name,
+                    message: format!(
+                        "row {row} (line {}): `{}` has a decimal comma; write numbers with a \
+                         decimal point",
+                        line(row),
+                        records[row][j].trim()
+                    ),
+                });
+            }
+        }
         let data = match numbers {
             Ok(v) => {
                 let episode: Option<Vec<u32>> = (name == "episode" && !v.is_empty())
@@ -337,6 +455,87 @@ mod tests {
         // Not a contract column: a label, not an error.
         let t = decode(b"t,q_9\n0,abc\n").unwrap();
         assert!(matches!(t.column("q_9").unwrap().data, ColumnData::Str(_)));
+    }
+
+    #[test]
+    fn the_delimiter_is_sniffed_from_the_header_and_rows() {
+        let expect = |t: &Table| {
+            assert_eq!(t.names(), ["t", "q_0", "label"]);
+            assert_eq!(t.f64("t").unwrap(), &[0.0, 0.01]);
+            assert_eq!(t.f64("q_0").unwrap(), &[1.5, -2.0]);
+            assert_eq!(
+                t.column("label").unwrap().data,
+                ColumnData::Str(vec!["a,b".into(), "c;d|e".into()])
+            );
+        };
+        for d in [",", ";", "\t", "|"] {
+            // A comment with other delimiters in it, quotes, and text holding the others.
+            let quoted = |s: &str| {
+                if s.contains(d) {
+                    format!("\"{s}\"")
+                } else {
+                    s.into()
+                }
+            };
+            let csv = format!(
+                "# made; by, hand|\tx\nt{d}q_0{d}label\n0{d}1.5{d}{}\n0.01{d}-2{d}{}\n",
+                quoted("a,b"),
+                quoted("c;d|e")
+            );
+            expect(&decode(csv.as_bytes()).unwrap_or_else(|e| panic!("{d:?}: {e}")));
+        }
+        // One column has no delimiter to find; pam's own output is plain commas.
+        assert_eq!(decode(b"v\n1\n2\n").unwrap().f64("v").unwrap(), &[1.0, 2.0]);
+        let t = decode(b"a;b\n").unwrap();
+        assert_eq!(t.names(), ["a", "b"]);
+        // Ragged rows still get the line that does not fit, in the delimiter the header has.
+        let e = decode(b"t;q_0\n0;1\n1\n").unwrap_err();
+        assert_eq!(e.to_string(), "line 3: expected 2 fields, found 1");
+        // Two delimiters that split everything alike, or none that splits the rows alike.
+        let e = decode(b"a,b;c\n1,2;3\n").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "not a valid CSV file: cannot tell the delimiter: `,` and `;` both split the \
+             header and the first rows evenly"
+        );
+        let e = decode(b"a,b;c\n1,2\n1;2\n").unwrap_err().to_string();
+        assert!(e.contains("cannot tell the delimiter: `,` and `;` both split the header but not the rows alike"), "{e}");
+    }
+
+    #[test]
+    fn a_decimal_comma_is_named() {
+        let e = decode(b"# de-DE\nt;q_0;temp\n0;1,5;20\n0,01;2;20,5\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "column `t`: row 1 (line 4): `0,01` has a decimal comma; write numbers with a \
+             decimal point"
+        );
+        // Also where the column would otherwise have become strings (not a contract name).
+        let e = decode(b"x;temp\n1;20\n2; 20,5\n").unwrap_err().to_string();
+        assert!(
+            e.starts_with("column `temp`: row 1 (line 3): `20,5` has a decimal comma"),
+            "{e}"
+        );
+        // A label column of words is still a label; a quoted `1,5` in a comma file is text.
+        let t = decode(b"x;name\n1;ab\n2;1,5\n").unwrap();
+        assert!(matches!(t.column("name").unwrap().data, ColumnData::Str(_)));
+        let t = decode(b"x,name\n1,\"1,5\"\n").unwrap();
+        assert_eq!(
+            t.column("name").unwrap().data,
+            ColumnData::Str(vec!["1,5".into()])
+        );
+        for (cell, dc) in [
+            ("1,5", true),
+            ("-0,25e3", true),
+            (" 3,0 ", true),
+            ("1,", false),
+            (",5", false),
+            ("1,2,3", false),
+            ("a,b", false),
+            ("1.5", false),
+        ] {
+            assert_eq!(decimal_comma(cell), dc, "{cell}");
+        }
     }
 
     #[test]

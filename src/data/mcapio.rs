@@ -32,7 +32,10 @@
 //! absent (the contract check names them); messages on other topics are ignored. Without our
 //! layout keys (a file from another tool) the columns are inferred from the first message of
 //! each channel, extras in sorted order. Every channel must have as many messages as the
-//! others, with the same `t`.
+//! others, with the same `t`. A channel's rows are its messages in sequence order when the
+//! sequence numbers are distinct, else (a writer that leaves them at 0, as the spec allows)
+//! in `log_time` order, then file order. Nothing in the summary section is needed: a file
+//! without summary, statistics, indexes, chunks or metadata record reads the same.
 
 use std::collections::{BTreeMap, HashMap};
 use std::io::Cursor;
@@ -380,9 +383,11 @@ fn put_f64(buf: &mut Vec<u8>, x: f64) {
 }
 
 /// Never panics: the sans-io reader is bounded by the input length, and runs behind
-/// `guard` in case the library has a panic path for some corrupt input.
+/// `guard` in case the library has a panic path for some corrupt input. Building the table
+/// (our code) runs outside it, so that a bug there shows as the panic it is.
 pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
-    guard(DataError::Mcap, || decode_inner(bytes))
+    let (messages, meta) = guard(DataError::Mcap, || read_records(bytes))?;
+    build_table(messages, meta)
 }
 
 fn read_error(e: McapError) -> DataError {
@@ -392,12 +397,22 @@ fn read_error(e: McapError) -> DataError {
     }
 }
 
-/// The messages of one of our channels, as (sequence, JSON bytes).
-type Messages = Vec<(u32, Vec<u8>)>;
-/// One message parsed: (sequence, JSON object).
-type Msg = (u32, Map<String, Value>);
+/// A message of one of our channels as read, in file order.
+struct RawMsg {
+    sequence: u32,
+    log_time: u64,
+    data: Vec<u8>,
+}
+type Messages = Vec<RawMsg>;
+/// One message parsed: (its label in errors, JSON object). The label is the sequence number
+/// when sequences identify the rows, else the row.
+type Msg = (u64, Map<String, Value>);
 
-fn decode_inner(bytes: &[u8]) -> Result<Table, DataError> {
+/// The messages of our channels and the `pam` metadata, read by the `mcap` crate.
+#[allow(clippy::type_complexity)]
+fn read_records(
+    bytes: &[u8],
+) -> Result<(HashMap<&'static str, Messages>, BTreeMap<String, String>), DataError> {
     if !bytes.starts_with(::mcap::MAGIC) {
         return Err(DataError::Mcap("missing MCAP magic".into()));
     }
@@ -450,7 +465,11 @@ fn decode_inner(bytes: &[u8]) -> Result<Table, DataError> {
                         })?;
                         if let Some(topic) = ours(topic) {
                             let v = messages.entry(topic).or_default();
-                            v.push((header.sequence, data.into_owned()));
+                            v.push(RawMsg {
+                                sequence: header.sequence,
+                                log_time: header.log_time,
+                                data: data.into_owned(),
+                            });
                         }
                     }
                     Record::Metadata(m) if m.name == METADATA_NAME => meta.extend(m.metadata),
@@ -459,7 +478,7 @@ fn decode_inner(bytes: &[u8]) -> Result<Table, DataError> {
             }
         }
     }
-    build_table(messages, meta)
+    Ok((messages, meta))
 }
 
 fn mcap_err(msg: impl Into<String>) -> DataError {
@@ -649,26 +668,37 @@ fn build_table(
     Ok(table)
 }
 
-/// Parses the JSON of each message and orders them by sequence (= row).
-fn parse_messages(topic: &str, raw: Messages) -> Result<Vec<Msg>, DataError> {
-    let mut msgs = raw
-        .into_iter()
-        .map(|(seq, data)| match serde_json::from_slice(&data) {
-            Ok(Value::Object(m)) => Ok((seq, m)),
-            Ok(_) => Err(mcap_err(format!(
-                "{topic} message {seq}: not a JSON object"
-            ))),
-            Err(e) => Err(mcap_err(format!("{topic} message {seq}: bad JSON: {e}"))),
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    msgs.sort_by_key(|(seq, _)| *seq);
-    if let Some(w) = msgs.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(mcap_err(format!(
-            "{topic}: two messages with sequence {}",
-            w[0].0
-        )));
+/// Parses the JSON of each message and puts them in row order: by sequence when the
+/// sequences tell the messages apart (pam writes the row index), else by log time and then
+/// file order, since the spec lets a writer leave every sequence at 0 (Python's `mcap` does
+/// unless told otherwise). Either way the channels must then agree on `t` row by row, which
+/// `build_table` checks.
+fn parse_messages(topic: &str, mut raw: Messages) -> Result<Vec<Msg>, DataError> {
+    let mut seqs: Vec<u32> = raw.iter().map(|m| m.sequence).collect();
+    seqs.sort_unstable();
+    let by_sequence = seqs.windows(2).all(|w| w[0] != w[1]);
+    if by_sequence {
+        raw.sort_by_key(|m| m.sequence);
+    } else {
+        raw.sort_by_key(|m| m.log_time); // stable: file order among equal times
     }
-    Ok(msgs)
+    raw.into_iter()
+        .enumerate()
+        .map(|(row, m)| {
+            let label = if by_sequence {
+                m.sequence.into()
+            } else {
+                row as u64
+            };
+            match serde_json::from_slice(&m.data) {
+                Ok(Value::Object(o)) => Ok((label, o)),
+                Ok(_) => Err(mcap_err(format!(
+                    "{topic} message {label}: not a JSON object"
+                ))),
+                Err(e) => Err(mcap_err(format!("{topic} message {label}: bad JSON: {e}"))),
+            }
+        })
+        .collect()
 }
 
 fn to_f64(v: &Value) -> Option<f64> {
@@ -923,6 +953,70 @@ mod tests {
             ColumnData::Str(vec!["x".into(), "y".into()])
         );
         assert!(t.f64("v").unwrap()[0].is_nan());
+    }
+
+    /// A foreign writer's minimal file: no chunks, summary, statistics, indexes or metadata
+    /// record, and every sequence 0. Rows follow log_time, then file order.
+    #[test]
+    fn files_without_sequences_or_summary_are_read_in_time_order() {
+        let plain = || {
+            WriteOptions::new()
+                .use_chunks(false)
+                .emit_summary_records(false)
+                .emit_summary_offsets(false)
+                .emit_statistics(false)
+                .emit_message_indexes(false)
+                .emit_chunk_indexes(false)
+                .emit_metadata_indexes(false)
+                .repeat_channels(false)
+                .repeat_schemas(false)
+                .create(Cursor::new(Vec::new()))
+                .unwrap()
+        };
+        // (t, log_time) in file order: out of time order, with a tie at 2 ns.
+        let joints = [(1.0, 1), (0.0, 0), (2.0, 2), (2.5, 2), (3.0, 3)];
+        let write = |pressures: [(f64, u64); 5]| {
+            let mut w = plain();
+            let sid = w.add_schema("x", "jsonschema", b"{}").unwrap();
+            let cj = w
+                .add_channel(sid, TOPIC_JOINTS, "json", &BTreeMap::new())
+                .unwrap();
+            let cp = w
+                .add_channel(sid, TOPIC_PRESSURES, "json", &BTreeMap::new())
+                .unwrap();
+            let h = |channel_id, log_time| MessageHeader {
+                channel_id,
+                sequence: 0,
+                log_time,
+                publish_time: log_time,
+            };
+            for ((t, ns), (pt, pns)) in joints.into_iter().zip(pressures) {
+                let q = format!(r#"{{"t":{t},"q":[{}]}}"#, 10.0 * t);
+                w.write_to_known_channel(&h(cj, ns), q.as_bytes()).unwrap();
+                let p = format!(r#"{{"t":{pt},"p":[{}]}}"#, -pt);
+                w.write_to_known_channel(&h(cp, pns), p.as_bytes()).unwrap();
+            }
+            w.finish().unwrap();
+            w.into_inner().into_inner()
+        };
+        // Another file order, but the tie (2.0 before 2.5) in the same order.
+        let bytes = write([(0.0, 0), (2.0, 2), (1.0, 1), (2.5, 2), (3.0, 3)]);
+        let summary = ::mcap::Summary::read(&bytes).unwrap();
+        assert!(summary.is_none_or(|s| s.stats.is_none() && s.chunk_indexes.is_empty()));
+        let t = decode(&bytes).unwrap();
+        assert_eq!(t.f64("t").unwrap(), &[0.0, 1.0, 2.0, 2.5, 3.0]);
+        assert_eq!(t.f64("q_0").unwrap(), &[0.0, 10.0, 20.0, 25.0, 30.0]);
+        assert_eq!(t.f64("p_0").unwrap(), &[-0.0, -1.0, -2.0, -2.5, -3.0]);
+        assert!(t.meta.is_empty());
+        // The tie in the other order: the channels disagree on `t`, refused rather than
+        // guessed.
+        let e = decode(&write([(0.0, 0), (2.5, 2), (1.0, 1), (2.0, 2), (3.0, 3)]))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "not a valid MCAP file: /pam/pressures: `t` differs from /pam/joints at row 2"
+        );
     }
 
     #[test]

@@ -9,6 +9,7 @@ pub mod mcapio;
 pub mod parquet;
 pub mod subsample;
 pub mod table;
+pub mod thrift;
 
 pub use format::{decode, encode, read_table, write_atomic, write_table, DataError, Format};
 pub use table::{Column, ColumnData, ContractError, Table, N_JOINTS, N_MUSCLES};
