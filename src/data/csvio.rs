@@ -347,6 +347,8 @@ pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
         };
         table.columns.push(Column { name, data });
     }
+    // A header naming a column twice would make a table that no command can use.
+    table.check_shape()?;
     Ok(table)
 }
 

@@ -387,7 +387,10 @@ fn put_f64(buf: &mut Vec<u8>, x: f64) {
 /// (our code) runs outside it, so that a bug there shows as the panic it is.
 pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
     let (messages, meta) = guard(DataError::Mcap, || read_records(bytes))?;
-    build_table(messages, meta)
+    let table = build_table(messages, meta)?;
+    // Another tool's `/pam/extra` may hold a column that a grouped channel holds too.
+    table.check_shape()?;
+    Ok(table)
 }
 
 fn read_error(e: McapError) -> DataError {
@@ -408,11 +411,11 @@ type Messages = Vec<RawMsg>;
 /// when sequences identify the rows, else the row.
 type Msg = (u64, Map<String, Value>);
 
+/// The messages of our channels by topic, and the `pam` metadata record's entries.
+type Records = (HashMap<&'static str, Messages>, BTreeMap<String, String>);
+
 /// The messages of our channels and the `pam` metadata, read by the `mcap` crate.
-#[allow(clippy::type_complexity)]
-fn read_records(
-    bytes: &[u8],
-) -> Result<(HashMap<&'static str, Messages>, BTreeMap<String, String>), DataError> {
+fn read_records(bytes: &[u8]) -> Result<Records, DataError> {
     if !bytes.starts_with(::mcap::MAGIC) {
         return Err(DataError::Mcap("missing MCAP magic".into()));
     }

@@ -5,6 +5,8 @@ pub mod csvio;
 pub mod features;
 pub mod filter;
 pub mod format;
+#[cfg(test)]
+mod fuzz;
 pub mod mcapio;
 pub mod parquet;
 pub mod subsample;

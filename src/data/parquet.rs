@@ -6,7 +6,8 @@
 //! `Table.meta` is the file's key-value metadata, one entry per key. pam also puts it in the
 //! metadata of the Arrow schema (the `ARROW:schema` entry), where pyarrow and pandas look,
 //! with a `PANDAS_ATTRS` entry (the same pairs as a JSON object) that pandas >= 2.1 restores
-//! as `DataFrame.attrs`. On read, the two copies must agree.
+//! as `DataFrame.attrs`, and in both places a `pam:meta_crc32`: the CRC-32 of that JSON.
+//! The footer has no checksum of its own; on read the copies must agree and the CRC match.
 //!
 //! Every page pam writes carries the CRC-32 of its bytes (the optional `crc` of the page
 //! header, which polars leaves out; `with_page_crcs` adds it), and every page that carries
@@ -29,10 +30,18 @@ use super::thrift::{Struct, Value};
 const ARROW_SCHEMA: &str = "ARROW:schema";
 /// The Arrow-schema metadata entry from which pandas restores `DataFrame.attrs` (JSON).
 const PANDAS_ATTRS: &str = "PANDAS_ATTRS";
-/// Key-value entries that the Parquet/Arrow writers add themselves: not provenance.
-const WRITER_KEYS: &[&str] = &[ARROW_SCHEMA];
+/// pam's check of the provenance: the CRC-32 of `Table.meta` as a JSON object (keys sorted,
+/// as in `PANDAS_ATTRS`), 8 hex digits. A reserved key of `Table.meta`.
+pub const META_CRC: &str = "pam:meta_crc32";
+/// Key-value entries that the writers add themselves: not provenance.
+const WRITER_KEYS: &[&str] = &[ARROW_SCHEMA, META_CRC];
 
 pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
+    if table.meta.contains_key(META_CRC) {
+        return Err(encode_error(format!(
+            "metadata key `{META_CRC}` is reserved for Parquet"
+        )));
+    }
     let df = data_frame(table)?;
     let out = write_polars(df, &table.meta, None)?;
     with_page_crcs(&out).map_err(encode_error)
@@ -71,9 +80,12 @@ fn write_polars(
     meta: &BTreeMap<String, String>,
     sizes: Option<(usize, usize)>,
 ) -> Result<Vec<u8>, DataError> {
+    let mut pairs: Vec<(String, String)> =
+        meta.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    pairs.push((META_CRC.into(), meta_crc(meta)));
     // Our own `ARROW:schema` entry, so polars does not add its own without the metadata.
-    let kv = std::iter::once((ARROW_SCHEMA.to_string(), arrow_schema(&df, meta)))
-        .chain(meta.iter().map(|(k, v)| (k.clone(), v.clone())))
+    let kv = std::iter::once((ARROW_SCHEMA.to_string(), arrow_schema(&df, &pairs, meta)))
+        .chain(pairs)
         .collect();
     let mut out = Vec::new();
     let mut writer = ParquetWriter::new(&mut out);
@@ -89,18 +101,31 @@ fn write_polars(
     Ok(out)
 }
 
+/// The `pam:meta_crc32` of a table's metadata.
+fn meta_crc(meta: &BTreeMap<String, String>) -> String {
+    let json = serde_json::to_string(meta).expect("strings serialize");
+    format!("{:08x}", crc32fast::hash(json.as_bytes()))
+}
+
 /// The `ARROW:schema` value polars would write for `df` (the schema it writes with, as an
-/// IPC message behind the legacy 8-byte prefix, base64), with `meta` and its `PANDAS_ATTRS`
-/// copy as the schema's custom metadata.
-fn arrow_schema(df: &DataFrame, meta: &BTreeMap<String, String>) -> String {
+/// IPC message behind the legacy 8-byte prefix, base64), with the key-value `pairs` as the
+/// schema's custom metadata, and `meta` as JSON in `PANDAS_ATTRS` (unless `meta` holds a
+/// `PANDAS_ATTRS` of its own, from a pandas file, which is kept).
+fn arrow_schema(
+    df: &DataFrame,
+    pairs: &[(String, String)],
+    meta: &BTreeMap<String, String>,
+) -> String {
     use polars_arrow::io::ipc::write::{default_ipc_fields, schema_to_bytes};
     let mut schema = df.schema().to_arrow(CompatLevel::newest());
     let md = schema.metadata_mut();
-    for (k, v) in meta {
+    for (k, v) in pairs {
         md.insert(k.as_str().into(), v.as_str().into());
     }
-    let attrs = serde_json::to_string(meta).expect("strings serialize");
-    md.insert(PANDAS_ATTRS.into(), attrs.into());
+    if !meta.contains_key(PANDAS_ATTRS) {
+        let attrs = serde_json::to_string(meta).expect("strings serialize");
+        md.insert(PANDAS_ATTRS.into(), attrs.into());
+    }
     let ipc = schema_to_bytes(&schema, &default_ipc_fields(schema.iter_values()), None);
     let mut framed = Vec::with_capacity(ipc.len() + 8);
     framed.extend_from_slice(&[0xff; 4]); // continuation marker, then the message length
@@ -121,7 +146,11 @@ pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
         ));
     }
     let (reader, meta) = guard(DataError::Parquet, || {
-        let mut reader = ParquetReader::new(std::io::Cursor::new(bytes));
+        // On this thread, not polars' pool: a panic of polars' on a corrupt page then stays
+        // behind `guard` without a message on stderr (the guard quiets this thread only).
+        // No slower on pam's files (50 MB, 2 cores: 150-180 ms serial, 200-270 parallel).
+        let mut reader = ParquetReader::new(std::io::Cursor::new(bytes))
+            .read_parallel(pl::ParallelStrategy::None);
         let meta = reader.get_metadata().map_err(bad)?.clone();
         Ok((reader, meta))
     })?;
@@ -131,7 +160,7 @@ pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
         kv.insert(e.key.clone(), e.value.clone().unwrap_or_default());
     }
     let names: Vec<&str> = meta.schema().fields().iter().map(|f| f.name()).collect();
-    check_arrow_schema(&kv, &names)?;
+    let arrow_keys = check_arrow_schema(&kv, &names)?;
     let columns = guard(DataError::Parquet, || {
         let df = reader.finish().map_err(bad)?;
         df.columns()
@@ -144,6 +173,7 @@ pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
             .collect::<Result<Vec<_>, DataError>>()
     })?;
 
+    let crc = kv.remove(META_CRC);
     kv.retain(|k, _| !WRITER_KEYS.contains(&k.as_str()));
     // pam's PANDAS_ATTRS lives in the Arrow schema; a tool that rewrites the file from the
     // Arrow schema (pyarrow) also copies it into the key-value metadata, where it is only a
@@ -151,7 +181,26 @@ pub fn decode(bytes: &[u8]) -> Result<Table, DataError> {
     if kv.get(PANDAS_ATTRS).is_some_and(|a| mirrors(a, &kv)) {
         kv.remove(PANDAS_ATTRS);
     }
-    Ok(Table { columns, meta: kv })
+    // The CRC covers what pam wrote: with an Arrow schema, the pairs in its metadata (a tool
+    // may add pairs to the key-value list only, as pyarrow's `add_key_value_metadata` does);
+    // without one (its key damaged, say), every pair. So it survives a rewrite by pyarrow,
+    // which keeps the Arrow schema's metadata, but not a damaged footer.
+    let covered: BTreeMap<String, String> = match &arrow_keys {
+        Some(keys) => kv
+            .iter()
+            .filter(|(k, _)| keys.contains(k))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect(),
+        None => kv.clone(),
+    };
+    if crc.is_some_and(|c| c != meta_crc(&covered)) {
+        return Err(DataError::Parquet(
+            "footer: the metadata fails its CRC check: the footer is damaged".into(),
+        ));
+    }
+    let table = Table { columns, meta: kv };
+    table.check_shape()?;
+    Ok(table)
 }
 
 /// Whether `attrs` is a JSON object of exactly the entries of `kv` other than PANDAS_ATTRS.
@@ -168,11 +217,15 @@ fn mirrors(attrs: &str, kv: &BTreeMap<String, String>) -> bool {
 /// what can tell a damaged footer from a good one: they must agree. Files from other tools
 /// pass as long as they are consistent (pyarrow writes the schema metadata into both places;
 /// an Arrow schema without metadata, as polars writes it, has nothing to compare).
-fn check_arrow_schema(kv: &BTreeMap<String, String>, names: &[&str]) -> Result<(), DataError> {
+/// Returns the keys of the Arrow schema's metadata, if the file has an Arrow schema.
+fn check_arrow_schema(
+    kv: &BTreeMap<String, String>,
+    names: &[&str],
+) -> Result<Option<Vec<String>>, DataError> {
     use polars_arrow::io::ipc::read::deserialize_schema;
     let bad = |m: String| DataError::Parquet(format!("footer: {m}"));
     let Some(encoded) = kv.get(ARROW_SCHEMA) else {
-        return Ok(());
+        return Ok(None);
     };
     let raw = BASE64
         .decode(encoded)
@@ -197,7 +250,10 @@ fn check_arrow_schema(kv: &BTreeMap<String, String>, names: &[&str]) -> Result<(
     let custom = custom.unwrap_or_default();
     for (k, v) in &custom {
         let (k, v) = (k.as_str(), v.as_str());
-        if !(k == PANDAS_ATTRS && !kv.contains_key(k)) && kv.get(k).map(String::as_str) != Some(v) {
+        // pam's PANDAS_ATTRS is in the Arrow schema only (checked below); any other entry
+        // must be in the key-value list with the same value.
+        let pams_attrs = k == PANDAS_ATTRS && !kv.contains_key(k);
+        if !pams_attrs && kv.get(k).map(String::as_str) != Some(v) {
             return Err(bad(format!(
                 "metadata `{k}` differs between the key-value pairs and the Arrow schema"
             )));
@@ -220,7 +276,7 @@ fn check_arrow_schema(kv: &BTreeMap<String, String>, names: &[&str]) -> Result<(
             }
         }
     }
-    Ok(())
+    Ok(Some(custom.into_keys().map(|k| k.to_string()).collect()))
 }
 
 /// Checks the column chunks and page headers against each other and the file size before
@@ -1013,6 +1069,8 @@ mod tests {
 
     #[test]
     fn a_damaged_page_is_refused_by_name() {
+        // The CRC-32 of zlib and gzip: its check value, as a signed 32-bit integer.
+        assert_eq!(page_crc(b"123456789"), 0xcbf4_3926_u32 as i32);
         let mut t = Table::new();
         t.set_f64("a", vec![1.0; 100]);
         t.set_f64("b", (0..100).map(f64::from).collect());
@@ -1095,16 +1153,28 @@ mod tests {
         let (polars_fields, polars_md) = arrow_metadata(&plain);
         assert_eq!(fields, polars_fields);
         assert!(polars_md.is_empty());
+        let json = serde_json::to_string(&t.meta).unwrap();
         let mut expected = t.meta.clone();
-        expected.insert(PANDAS_ATTRS.into(), serde_json::to_string(&t.meta).unwrap());
+        expected.insert(PANDAS_ATTRS.into(), json.clone());
+        let crc = format!("{:08x}", crc32fast::hash(json.as_bytes()));
+        expected.insert(META_CRC.into(), crc);
         assert_eq!(md, expected);
         let attrs: BTreeMap<String, String> = serde_json::from_str(&md[PANDAS_ATTRS]).unwrap();
         assert_eq!(attrs, t.meta);
-        // The file's own key-value pairs are exactly the table's (and the Arrow schema).
+        // The file's own key-value pairs: the table's, the Arrow schema and the CRC.
         let (fmd, _) = footer(&bytes).unwrap();
         let keys: Vec<&[u8]> = list(&fmd, 5).iter().map(|e| e.binary(1).unwrap()).collect();
-        assert_eq!(keys, [&b"ARROW:schema"[..], b"history", b"seed"]);
+        assert_eq!(
+            keys,
+            [&b"ARROW:schema"[..], b"history", b"seed", b"pam:meta_crc32"]
+        );
         assert_eq!(decode(&bytes).unwrap().meta, t.meta);
+        let mut reserved = t.clone();
+        reserved.meta.insert(META_CRC.into(), "0".into());
+        assert!(encode(&reserved)
+            .unwrap_err()
+            .to_string()
+            .contains("reserved"));
 
         // A key-value pair changed, lost or renamed behind the Arrow schema's back is refused.
         let seed_to = |v: &'static str| {
@@ -1136,14 +1206,26 @@ mod tests {
         let mut more = t.meta.clone();
         more.insert("note".into(), "later".into());
         assert_eq!(decode(&added).unwrap().meta, more);
+        // Without the Arrow schema to compare with (here its key is damaged), the CRC covers
+        // every pair, and the damaged key is one of them.
+        let renamed = with_kv(&bytes, |l| {
+            if let Value::Struct(s) = &mut l[0] {
+                s.set(1, Value::Binary(b"CRROW:schema".to_vec()));
+            }
+        });
+        assert_eq!(
+            decode(&renamed).unwrap_err().to_string(),
+            "not a valid Parquet file: footer: the metadata fails its CRC check: the footer is \
+             damaged"
+        );
         // pyarrow rewriting the file copies PANDAS_ATTRS into the key-value list: a mirror,
         // dropped on read; a PANDAS_ATTRS of other content is someone's provenance, kept.
-        let mirror = with_kv(&bytes, |l| {
-            l.push(kv(PANDAS_ATTRS, &expected[PANDAS_ATTRS]))
-        });
+        let mirror = with_kv(&bytes, |l| l.push(kv(PANDAS_ATTRS, &json)));
         assert_eq!(decode(&mirror).unwrap().meta, t.meta);
-        assert!(mirrors(&expected[PANDAS_ATTRS], &expected));
-        let mut other = expected.clone();
+        let mut with_attrs = t.meta.clone();
+        with_attrs.insert(PANDAS_ATTRS.into(), json);
+        assert!(mirrors(&with_attrs[PANDAS_ATTRS], &with_attrs));
+        let mut other = with_attrs.clone();
         other.insert(PANDAS_ATTRS.into(), r#"{"seed":"42"}"#.into());
         assert!(!mirrors(&other[PANDAS_ATTRS], &other));
         assert!(!mirrors("not json", &other));
@@ -1349,31 +1431,6 @@ pub(crate) mod census {
                 name != "recording" || body >= 200,
                 "{body} flips in data pages"
             );
-        }
-    }
-}
-#[cfg(test)]
-#[test]
-fn tmp_panics() {
-    for t in [census::recording(200), tests::awkward()] {
-        let bytes = encode(&t).unwrap();
-        let regions = census::regions(&bytes);
-        let mut rng = crate::rng::Rng::new(77);
-        for _ in 0..3000 {
-            let pos = rng.below(bytes.len());
-            let bit = rng.below(8);
-            let mut b = bytes.clone();
-            b[pos] ^= 1 << bit;
-            if let Err(e) = decode(&b) {
-                let e = e.to_string();
-                if e.contains("reader failed") {
-                    let r = regions
-                        .iter()
-                        .find(|(r, _)| r.contains(&pos))
-                        .map(|x| (x.0.clone(), x.1));
-                    eprintln!("PANIC at {pos} bit {bit} {r:?}: {e}");
-                }
-            }
         }
     }
 }
