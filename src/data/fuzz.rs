@@ -178,9 +178,13 @@ fn readers_never_panic_and_return_consistent_tables() {
                     if let Err(e) = t.check_shape() {
                         failures.push(format!("{format} {m:?} case {case}: {e}"));
                     }
-                    // The binary formats carry checksums: damage in place is refused, or
-                    // was somewhere that does not change the table.
-                    let in_place = matches!(m, Mutation::BitFlips | Mutation::Overwrite);
+                    // The binary formats carry checksums: damage in place or inserted bytes
+                    // are refused, or landed where they do not change the table (an index
+                    // that polars does not read, say).
+                    let in_place = matches!(
+                        m,
+                        Mutation::BitFlips | Mutation::Overwrite | Mutation::Insert
+                    );
                     if in_place && format != Format::Csv && !same(&t, &tables[source]) {
                         failures.push(format!("{format} {m:?} case {case}: silently changed"));
                     }

@@ -499,7 +499,7 @@ enum Site {
     /// A page header: gains its CRC.
     Page { body: usize },
     /// The copy of a chunk's ColumnMetaData that polars writes after the chunk's pages.
-    ChunkMeta { rg: usize, col: usize },
+    ChunkMeta { rg: usize, col: usize, len: usize },
     /// A column chunk's offset index: its page locations move.
     OffsetIndex { rg: usize, col: usize },
 }
@@ -558,8 +558,8 @@ fn with_page_crcs(b: &[u8]) -> Result<Vec<u8>, String> {
                 return Err(bad("pages overrun their chunk"));
             }
             chunk_range.insert((rg, col), (start, end));
-            if Struct::parse(&b[end..fstart]).is_some_and(|(s, _)| s == md) {
-                sites.push((end, Site::ChunkMeta { rg, col }));
+            if let Some((_, len)) = Struct::parse(&b[end..fstart]).filter(|(s, _)| *s == md) {
+                sites.push((end, Site::ChunkMeta { rg, col, len }));
             }
             if let Some(o) = cc.int(OFFSET_INDEX_OFFSET) {
                 sites.push((o as usize, Site::OffsetIndex { rg, col }));
@@ -613,13 +613,12 @@ fn with_page_crcs(b: &[u8]) -> Result<Vec<u8>, String> {
                 growth_at.insert(at, new.len() as i64 - used as i64);
                 Edit { at, old: used, new }
             }
-            Site::ChunkMeta { rg, col } => {
+            Site::ChunkMeta { rg, col, len } => {
                 let (_, md) = chunk_meta(&fmd, rg, col).expect("found above");
-                let old = md.to_bytes().len();
                 let md = patch_meta(&md, &edits, chunk_growth(rg, col, &growth_at))?;
                 Edit {
                     at,
-                    old,
+                    old: len,
                     new: md.to_bytes(),
                 }
             }
@@ -1292,8 +1291,7 @@ pub(crate) mod census {
                     out.push((pos + used..pos + used + body, kind));
                     pos += used + body;
                 }
-                if let Some((m, used)) = Struct::parse(&b[end..fstart]).filter(|(m, _)| m == md) {
-                    let _ = m;
+                if let Some((_, used)) = Struct::parse(&b[end..fstart]).filter(|(m, _)| m == md) {
                     out.push((end..end + used, Region::ChunkMeta));
                 }
                 for (off, len, r) in [(6, 7, Region::ColumnIndex), (4, 5, Region::OffsetIndex)] {
