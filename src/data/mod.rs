@@ -6,11 +6,14 @@ pub mod csvio;
 pub mod features;
 pub mod filter;
 pub mod format;
+#[cfg(test)]
+mod fuzz;
 pub mod mcapio;
 pub mod output;
 pub mod parquet;
 pub mod subsample;
 pub mod table;
+pub mod thrift;
 
 pub use check::Limits;
 pub use format::{decode, encode, read_series, read_table, write_table, DataError, Format};
