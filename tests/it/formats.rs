@@ -316,7 +316,7 @@ fn semicolon_csv_converts_and_a_decimal_comma_is_named() {
     let mut s = format!("# exported with a German locale\n{}\n", names.join(";"));
     for i in 0..20 {
         let row: Vec<String> = (0..names.len())
-            .map(|j| format!("{}", i as f64 * 0.01 + j as f64))
+            .map(|j| format!("{}", i as f64 * 0.01 + j as f64 * 0.1))
             .collect();
         s += &(row.join(";") + "\n");
     }
@@ -324,7 +324,7 @@ fn semicolon_csv_converts_and_a_decimal_comma_is_named() {
     d.ok(&["convert", "semi.csv", "-o", "semi.parquet"]);
     let t = d.read("semi.parquet");
     assert_eq!(t.names(), names);
-    assert_eq!(col(&t, "p_0")[3], 0.03 + 5.0);
+    assert_eq!(col(&t, "p_0")[3], 0.03 + 5.0 * 0.1);
     t.validate_contract().unwrap();
 
     d.write("de.csv", s.replace("0.03", "0,03").as_bytes());
