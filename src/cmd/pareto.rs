@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::cmd::{input_name, write_text};
 use pam::data::{read_table, Format, Table};
-use pam::report::{Figure, Panel, Points};
+use pam::report::{Figure, Marker, Panel, Points};
 
 /// The non-dominated trials of a tune-bo log (Eq. 2.19), per joint.
 ///
@@ -18,7 +18,8 @@ use pam::report::{Figure, Panel, Points};
 /// one; the front is the set of trials no other trial of the same joint dominates. The table
 /// lists, per joint, the front's trials with their objectives and p0, and the range of p0 on
 /// the front (the thesis's Fig. 2.11 finds similar co-contraction near the front). --plot
-/// draws log10 of the first two objectives of every trial coloured by p0, the front marked.
+/// draws log10 of the first two objectives of every trial coloured by p0, the front's trials
+/// as outlined diamonds in their own p0 colour.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:
   pam pareto trials.parquet
@@ -58,6 +59,9 @@ struct JointFront {
 
 #[derive(Debug, Serialize)]
 struct FrontTrial {
+    /// Row of the log (for the plot).
+    #[serde(skip)]
+    row: usize,
     iteration: usize,
     values: Vec<f64>,
     p0: f64,
@@ -102,6 +106,7 @@ fn fronts(t: &Table, name: &str, objectives: &[String]) -> anyhow::Result<Vec<Jo
                 .map(|k| {
                     let i = rows[k];
                     FrontTrial {
+                        row: i,
                         iteration: iteration[i] as usize,
                         values: obj[k].clone(),
                         p0: p0[i],
@@ -142,23 +147,60 @@ fn figure(t: &Table, fr: &[JointFront], objectives: &[String], name: &str) -> Fi
             &format!("log10 {xo}"),
             &format!("log10 {yo}"),
         );
-        p.points.push(Points {
-            name: "trials".into(),
-            x: rows.iter().map(|&i| x[i].log10()).collect(),
-            y: rows.iter().map(|&i| y[i].log10()).collect(),
-            value: Some(rows.iter().map(|&i| p0[i]).collect()),
-            value_label: "p0".into(),
-        });
-        p.points.push(Points {
-            name: "front".into(),
-            x: f.front.iter().map(|t| t.values[0].log10()).collect(),
-            y: f.front.iter().map(|t| t.values[1].log10()).collect(),
-            value: None,
-            value_label: String::new(),
-        });
+        // Front trials are drawn once, as diamonds on top, coloured by p0 like the rest.
+        let on_front = |i: &usize| f.front.iter().any(|t| t.row == *i);
+        let (front, rest): (Vec<usize>, Vec<usize>) = rows.iter().copied().partition(on_front);
+        for (name, set, marker) in [
+            ("trials", rest, Marker::Circle),
+            ("Pareto front", front, Marker::Diamond),
+        ] {
+            p.points.push(Points {
+                name: name.into(),
+                x: set.iter().map(|&i| x[i].log10()).collect(),
+                y: set.iter().map(|&i| y[i].log10()).collect(),
+                value: Some(set.iter().map(|&i| p0[i]).collect()),
+                value_label: "p0".into(),
+                marker,
+            });
+        }
         fig.panels.push(p);
     }
     fig
+}
+
+/// Per joint a summary line, then the front's trials under column headers (each column as
+/// wide as its header or its numbers, right-aligned).
+fn text_table(fr: &[JointFront]) -> String {
+    let mut s = String::new();
+    for f in fr {
+        s += &format!(
+            "joint {}: {} trials, {} on the Pareto front of {}; p0 on the front \
+             {:.3}-{:.3} (all trials {:.3}-{:.3})\n",
+            f.joint,
+            f.trials,
+            f.front.len(),
+            f.objectives.join(", "),
+            f.p0_range[0],
+            f.p0_range[1],
+            f.p0_range_all[0],
+            f.p0_range_all[1]
+        );
+        let widths: Vec<usize> = f.objectives.iter().map(|o| o.len().max(10)).collect();
+        s += "  trial";
+        for (o, w) in f.objectives.iter().zip(&widths) {
+            s += &format!("  {o:>w$}");
+        }
+        s += "     p0  unstable\n";
+        for t in &f.front {
+            s += &format!("  {:>5}", t.iteration);
+            for (v, w) in t.values.iter().zip(&widths) {
+                s += &format!("  {v:>w$.4e}");
+            }
+            let unstable = if t.unstable { "yes" } else { "no" };
+            s += &format!("  {:>5.3}  {unstable:>8}\n", t.p0);
+        }
+    }
+    s
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -197,34 +239,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
             s
         }
-        _ => {
-            let mut s = String::new();
-            for f in &fr {
-                s += &format!(
-                    "joint {}: {} trials, {} on the Pareto front of {}; p0 on the front \
-                     {:.3}-{:.3} (all trials {:.3}-{:.3})\n",
-                    f.joint,
-                    f.trials,
-                    f.front.len(),
-                    f.objectives.join(", "),
-                    f.p0_range[0],
-                    f.p0_range[1],
-                    f.p0_range_all[0],
-                    f.p0_range_all[1]
-                );
-                for t in &f.front {
-                    let v: Vec<String> = t.values.iter().map(|x| format!("{x:>11.4e}")).collect();
-                    s += &format!(
-                        "  trial {:>4}  {}  p0 {:.3}{}\n",
-                        t.iteration,
-                        v.join(" "),
-                        t.p0,
-                        if t.unstable { "  unstable" } else { "" }
-                    );
-                }
-            }
-            s
-        }
+        _ => text_table(&fr),
     };
     if let Some(p) = &args.plot {
         crate::cmd::write_plot(p, &figure(&t, &fr, &args.objectives, &name), png)?;

@@ -168,8 +168,8 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
         .expect("the encoder floor is reported");
     let res = q["estimate"]["resolution_deg"].as_f64().unwrap();
     assert!((res - 0.036).abs() < 1e-6, "resolution {res}");
-    // The plot as PNG (rendered by rsvg-convert; PAM_SKIP_PNG=1 skips it where that is
-    // missing), and a plot name of another kind refused before any work.
+    // The plot as PNG, drawn in-process (no program or font of the machine), and a plot name
+    // of another kind refused before any work.
     let r = d.run(&[
         "-q",
         "diagnose",
@@ -187,25 +187,37 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
         r.stderr
     );
     assert!(!d.path("d.jpg").exists());
-    if std::env::var_os("PAM_SKIP_PNG").is_none() {
-        d.ok(&[
-            "-q",
-            "diagnose",
-            "test.parquet",
-            "--model",
-            "model.json",
-            "--plot",
-            "d.png",
-            "-o",
-            "r.txt",
-        ]);
-        let png = std::fs::read(d.path("d.png")).unwrap();
-        assert!(
-            png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000,
-            "{} bytes",
-            png.len()
-        );
-    }
+    let plot = |name: &str| {
+        let args = ["-q", "diagnose", "test.parquet", "--model", "model.json"];
+        d.ok(&[&args[..], &["--plot", name, "-o", "r.txt"]].concat());
+        std::fs::read(d.path(name)).unwrap()
+    };
+    let png = plot("d.png");
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "PNG signature");
+    assert_eq!(&png[12..16], b"IHDR");
+    let be = |b: &[u8]| u32::from_be_bytes(b.try_into().unwrap());
+    let (w, h) = (be(&png[16..20]), be(&png[20..24]));
+    // Twice the SVG's size: the same figure written as SVG says how big it is.
+    let svg = String::from_utf8(plot("d.svg")).unwrap();
+    let size = |a: &str| -> f64 {
+        let k = svg.find(&format!(" {a}=\"")).unwrap() + a.len() + 3;
+        svg[k..k + svg[k..].find('"').unwrap()].parse().unwrap()
+    };
+    assert_eq!(
+        (w, h),
+        (
+            (2.0 * size("width")).ceil() as u32,
+            (2.0 * size("height")).ceil() as u32
+        )
+    );
+    assert!(png.len() > 50_000, "{} bytes", png.len());
+    // Same figure, same bytes.
+    assert_eq!(plot("d2.png"), png);
+    // Nothing flagged, and the figure says so.
+    assert!(
+        svg.contains(">nothing flagged ("),
+        "no 'nothing flagged' in the plot"
+    );
 }
 
 /// A GP model is diagnosed too, and its ladder refits it with the features that carry each
@@ -270,6 +282,75 @@ fn gp_ladder_refits_with_features_and_lowers_the_error() {
     d.ok(&["eval-nrmse", "test.parquet", "--model", "gp-final.json"]);
 }
 
+/// The text of the plot's `<text>` elements, in order.
+fn svg_texts(svg: &str) -> Vec<String> {
+    let unescape = |t: &str| {
+        t.replace("&lt;", "<")
+            .replace("&gt;", ">")
+            .replace("&amp;", "&")
+    };
+    svg.lines()
+        .filter(|l| l.starts_with("<text") && l.ends_with("</text>"))
+        .map(|l| unescape(&l[l.find('>').unwrap() + 1..l.len() - 7]))
+        .collect()
+}
+
+/// The diagnose plot carries the report: the flagged effects in rank order with their p and
+/// size as the JSON report gives them, each error panel named after its prediction, the
+/// worst windows, and the ladder.
+fn plot_shows_the_report(svg: &str, v: &serde_json::Value) {
+    let texts = svg_texts(svg);
+    let effects = v["effects"].as_array().unwrap();
+    let flagged: Vec<(usize, &serde_json::Value)> = effects
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e["significant"].as_bool().unwrap())
+        .collect();
+    assert!(!flagged.is_empty());
+    let head = texts
+        .iter()
+        .position(|t| t == "rank")
+        .expect("the effects table");
+    assert_eq!(
+        texts[head + 1..head + 5],
+        ["effect", "p", "size", "score (held-out variance explained)"]
+    );
+    for (row, (k, e)) in flagged.iter().enumerate() {
+        let cells = &texts[head + 5 + 5 * row..head + 10 + 5 * row];
+        assert_eq!(cells[0], format!("{}.", k + 1));
+        assert_eq!(cells[1], e["name"].as_str().unwrap());
+        assert_eq!(cells[2], format!("{:.3}", e["p_value"].as_f64().unwrap()));
+        let size: Vec<String> = e["estimate"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter(|(k, _)| *k != "explained_fraction")
+            .map(|(k, x)| format!("{k} {:.3}", x.as_f64().unwrap()))
+            .collect();
+        assert!(!size.is_empty());
+        assert_eq!(cells[3], size.join(", "));
+        assert_eq!(cells[4], format!("{:.3}", e["score"].as_f64().unwrap()));
+    }
+    let first = flagged[0].1["command"].as_str().unwrap();
+    assert!(texts.contains(&format!("add the first: {first}")));
+    let h = v["horizon"].as_u64().unwrap();
+    for j in 0..4 {
+        let title = format!("joint {j}: {h}-step prediction error (rad)");
+        assert!(texts.contains(&title), "no '{title}'");
+    }
+    let windows = v["worst_windows"].as_array().unwrap().len();
+    assert!(windows > 0);
+    for k in 1..=windows {
+        // Labelled over each joint's angle panel.
+        assert_eq!(texts.iter().filter(|t| **t == format!("#{k}")).count(), 4);
+    }
+    assert!(texts.iter().any(|t| t.starts_with("ladder: held-out")));
+    assert_eq!(
+        svg.matches("class=\"bar\"").count(),
+        v["ladder"].as_array().unwrap().len()
+    );
+}
+
 #[test]
 fn ladder_finds_two_hidden_effects() {
     let d = Dir::new();
@@ -316,6 +397,7 @@ fn ladder_finds_two_hidden_effects() {
     assert!(last < 0.5 * first, "{first} -> {last}");
     let svg = std::fs::read_to_string(d.path("ladder.svg")).unwrap();
     assert!(svg.starts_with("<?xml") && svg.contains("</svg>"));
+    plot_shows_the_report(&svg, &v);
     let m = std::fs::read_to_string(d.path("final.json")).unwrap();
     assert!(m.contains("\"pam-physics\""));
 }

@@ -160,6 +160,15 @@ fn bad_bounds_references_and_logs_give_one_line_errors_and_leave_the_log_intact(
     assert_eq!(std::fs::read(d.path("t.parquet")).unwrap(), log);
 }
 
+/// Where each whitespace-separated word of a line ends (byte offsets).
+fn token_ends(line: &str) -> Vec<usize> {
+    let b = line.as_bytes();
+    (0..b.len())
+        .filter(|&i| b[i] != b' ' && (i + 1 == b.len() || b[i + 1] == b' '))
+        .map(|i| i + 1)
+        .collect()
+}
+
 #[test]
 fn pareto_lists_the_non_dominated_trials_and_plots_them() {
     let d = Dir::new();
@@ -184,6 +193,62 @@ fn pareto_lists_the_non_dominated_trials_and_plots_them() {
     let v: serde_json::Value = serde_json::from_slice(&j.stdout).unwrap();
     let range = v[0]["p0_range"].as_array().unwrap();
     assert!(range[0].as_f64().unwrap() <= range[1].as_f64().unwrap());
+    // The front's trials are outlined diamonds in their own p0 colour (on the colour map
+    // over all of the joint's trials), the others circles: every trial is drawn once.
+    let p0 = numbers(&c, "p0");
+    let (lo, hi) = p0
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let fill = |l: &str| {
+        let k = l.find(" fill=\"").unwrap() + 7;
+        l[k..k + 7].to_string()
+    };
+    let diamonds: Vec<String> = svg
+        .lines()
+        .filter(|l| l.starts_with("<polygon class=\"marker"))
+        .map(fill)
+        .collect();
+    let expected: Vec<String> = front
+        .iter()
+        .map(|&i| pam::report::svg::colormap((p0[i] - lo) / (hi - lo)))
+        .collect();
+    assert_eq!(diamonds, expected);
+    let circles = svg
+        .lines()
+        .filter(|l| l.starts_with("<circle") && l.contains("class=\"marker"))
+        .count();
+    assert_eq!(circles + diamonds.len(), lp.len());
+    // The text table has column headers over aligned columns.
+    let r = d.ok(&["pareto", "t.parquet"]);
+    let text = String::from_utf8(r.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[0].starts_with("joint 1: 12 trials"), "{text}");
+    let head: Vec<&str> = lines[1].split_whitespace().collect();
+    assert_eq!(
+        head,
+        ["trial", "l_pos", "l_vel", "p0", "unstable"],
+        "{text}"
+    );
+    assert_eq!(lines.len(), 2 + front.len(), "{text}");
+    for (row, &i) in lines[2..].iter().zip(&front) {
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        assert_eq!(cells[0], i.to_string());
+        assert_eq!(cells[1], format!("{:.4e}", lp[i]));
+        assert_eq!(cells[4], "no");
+        // Right-aligned under their headers: every cell ends where its header ends.
+        assert_eq!(token_ends(row), token_ends(lines[1]), "{text}");
+    }
+    // The plot as PNG, twice the size of the SVG, the same bytes every time.
+    let png = |name: &str| {
+        d.ok(&["pareto", "t.parquet", "--plot", name, "-o", "out.txt"]);
+        std::fs::read(d.path(name)).unwrap()
+    };
+    let a = png("f.png");
+    assert!(a.starts_with(b"\x89PNG\r\n\x1a\n") && &a[12..16] == b"IHDR");
+    assert_eq!(u32::from_be_bytes(a[16..20].try_into().unwrap()), 1800);
+    assert_eq!(a, png("g.png"));
     // A file that is not a trial log is refused.
     d.ok(&["-q", "record", "--duration", "1", "-o", "rec.parquet"]);
     let r = d.run(&["pareto", "rec.parquet"]);
