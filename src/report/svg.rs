@@ -331,7 +331,14 @@ impl Panel {
             return TABLE_TOP + TABLE_ROW * (rows as f64 - 1.0) + 14.0;
         }
         let h = self.height.map_or(ph, |h| finite_or(h, ph));
-        let h = h.max(self.margin_top() + self.margin_bottom() + 40.0);
+        // The plot is at least 40 px high, and as high as the side column's legend (and a
+        // 30 px colour bar below it): the legend never reaches into the next panel.
+        let legend = self.legend_size().map_or(0.0, |(_, h)| h);
+        let side = match self.has_cbar() {
+            true => legend + 14.0 * f64::from(legend > 0.0) + 30.0,
+            false => legend,
+        };
+        let h = h.max(self.margin_top() + self.margin_bottom() + side.max(40.0));
         h + self.bar_labels(plot_w).1
     }
 
@@ -377,6 +384,9 @@ impl Panel {
 
     /// Width and height of the legend box, None without entries.
     fn legend_size(&self) -> Option<(f64, f64)> {
+        if !self.is_xy() {
+            return None;
+        }
         let entries = self.legend_entries();
         let longest = entries.iter().map(|e| e.0.chars().count()).max()?;
         let bh = entries.len() as f64 * LEGEND_ROW + 8.0;
@@ -1468,6 +1478,25 @@ mod tests {
             }
         }
         assert!(checked > 1000, "{checked} points checked");
+        // A short panel with a long legend grows to hold it: the legend ends above the frame's
+        // bottom, so it never reaches the panel below.
+        let mut fig = Figure::new("");
+        let mut p = Panel::new("many", "", "");
+        p.height = Some(80.0);
+        for k in 0..10 {
+            let y = vec![k as f64, k as f64 + 1.0];
+            p.series
+                .push(Series::new(&format!("s{k}"), vec![0.0, 1.0], y));
+        }
+        fig.panels.push(p);
+        fig.panels.push(Panel::new("next", "x", "y"));
+        let d = drawn(&panel_tags(&fig.to_svg())[0]);
+        assert!(
+            d.legend.unwrap().y1 <= d.frame.y1,
+            "{:?} {:?}",
+            d.legend,
+            d.frame
+        );
         // Every panel's frame starts and ends at the same x: stacked time axes line up.
         let svg = crowded_figure().to_svg();
         let frames: Vec<Px> = panel_tags(&svg).iter().map(|t| drawn(t).frame).collect();

@@ -169,6 +169,53 @@ fn token_ends(line: &str) -> Vec<usize> {
         .collect()
 }
 
+/// Every data marker of every panel lies wholly inside that panel's frame (none clipped by
+/// or drawn over it), in pixel space.
+fn markers_inside_frames(svg: &str) {
+    let num = |l: &str, a: &str| -> f64 {
+        let k = l.find(&format!(" {a}=\"")).unwrap() + a.len() + 3;
+        l[k..k + l[k..].find('"').unwrap()].parse().unwrap()
+    };
+    let mut n = 0;
+    for group in svg.split("<g class=\"panel\">").skip(1) {
+        let lines: Vec<&str> = group.lines().collect();
+        let frame = lines
+            .iter()
+            .find(|l| l.contains("class=\"frame\""))
+            .unwrap();
+        let (x0, y0) = (num(frame, "x"), num(frame, "y"));
+        let (x1, y1) = (x0 + num(frame, "width"), y0 + num(frame, "height"));
+        for l in lines.iter().filter(|l| l.contains("class=\"marker")) {
+            let (lo, hi) = if l.starts_with("<circle") {
+                let (x, y, r) = (num(l, "cx"), num(l, "cy"), num(l, "r") + 0.2);
+                ((x - r, y - r), (x + r, y + r))
+            } else {
+                let k = l.find("points=\"").unwrap() + 8;
+                let pts: Vec<(f64, f64)> = l[k..k + l[k..].find('"').unwrap()]
+                    .split(' ')
+                    .map(|p| {
+                        let (a, b) = p.split_once(',').unwrap();
+                        (a.parse().unwrap(), b.parse().unwrap())
+                    })
+                    .collect();
+                let w = num(l, "stroke-width") / 2.0;
+                let min =
+                    |f: fn(&(f64, f64)) -> f64| pts.iter().map(f).fold(f64::INFINITY, f64::min) - w;
+                let max = |f: fn(&(f64, f64)) -> f64| {
+                    pts.iter().map(f).fold(f64::NEG_INFINITY, f64::max) + w
+                };
+                ((min(|p| p.0), min(|p| p.1)), (max(|p| p.0), max(|p| p.1)))
+            };
+            assert!(
+                lo.0 > x0 && lo.1 > y0 && hi.0 < x1 && hi.1 < y1,
+                "{l} outside the frame {frame}"
+            );
+            n += 1;
+        }
+    }
+    assert!(n > 0);
+}
+
 #[test]
 fn pareto_lists_the_non_dominated_trials_and_plots_them() {
     let d = Dir::new();
@@ -220,6 +267,7 @@ fn pareto_lists_the_non_dominated_trials_and_plots_them() {
         .filter(|l| l.starts_with("<circle") && l.contains("class=\"marker"))
         .count();
     assert_eq!(circles + diamonds.len(), lp.len());
+    markers_inside_frames(&svg);
     // The text table has column headers over aligned columns.
     let r = d.ok(&["pareto", "t.parquet"]);
     let text = String::from_utf8(r.stdout).unwrap();
