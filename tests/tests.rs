@@ -25,6 +25,8 @@ mod outputs;
 mod physics;
 #[path = "it/record.rs"]
 mod record;
+#[path = "it/sim2.rs"]
+mod sim2;
 #[path = "it/subsample.rs"]
 mod subsample;
 #[path = "it/tune.rs"]
