@@ -4,9 +4,13 @@
 //! pam's time-series contract as CSV.
 //!
 //! ```text
-//! pam-sim2 --seed S [--duration 120] [--rate 100] [--hidden EFFECT[=STRENGTH],...]
-//!          [--nominal-arm] [--excite mixed|holds|step] -o FILE.csv
+//! pam-sim2 --seed S [--arm-seed A] [--duration 120] [--rate 100]
+//!     [--hidden EFFECT[=STRENGTH],...] [--nominal-arm] [--excite mixed|holds|step] -o FILE.csv
 //! ```
+//!
+//! `--seed` draws the arm, the excitation and the sensor noise; `--arm-seed` (default: the
+//! seed) draws the arm and its effects' parameters alone, so that two recordings of one robot
+//! can differ only in excitation and noise (train `--seed 1`, test `--seed 101 --arm-seed 1`).
 //!
 //! Output: `#` comment lines (seed, rate, excitation, the strength of every hidden effect, every
 //! drawn parameter), then `t,q_0..q_3,p_0..p_7,p_des_0..p_des_7`, one row per control step;
@@ -63,8 +67,9 @@
 //!   `M11 = J1 + M2 l1^2 + J2 + 2 a l1 cos q2`, `M12 = J2 + a l1 cos q2`, `M22 = J2`,
 //!   Coriolis `h1 = -a l1 sin q2 (2 dq1 dq2 + dq2^2)`, `h2 = a l1 sin q2 dq1^2`, gravity
 //!   `g1 = g ((m1 d1 + M2 l1) sin q1 + a sin(q1 + q2))`, `g2 = g a sin(q1 + q2)`, and
-//!   `M ddq = tau + g - h`. With these values joint 2's inertia is about 0.03 kg m^2, so a
-//!   3 bar pressure difference accelerates it by about 25 000 deg/s^2 (thesis: 28 000).
+//!   `M ddq = tau + g - h`. With these values joint 2's inertia is about 0.03 kg m^2, and a
+//!   3 bar / 0 bar pair at rest gives about 17 N m, about 600 rad/s^2 (35 000 deg/s^2) before
+//!   the force-velocity law and the stretched antagonist brake it (thesis: up to 28 000).
 //! * **End stops** (pam: a stiff linear stop): a Hunt-Crossley contact beyond |q| = 1.5 rad
 //!   (geometry: ±85 deg), `tau = -sgn(q) max(0, 3000 d^1.5 (1 + 0.8 sgn(q) dq))`,
 //!   `d = |q| - 1.5` (plausible, chosen).
@@ -80,7 +85,7 @@
 //! The arm starts at rest, q = 0, pressures at the first command, and runs 2 s under it before
 //! the first row.
 //!
-//! # Hidden effects (off unless named; STRENGTH multiplies the named quantity; 0 = off)
+//! # Hidden effects (off unless named; STRENGTH 0-10, default 1, multiplies the named quantity)
 //!
 //! * `delay`: a transport delay `d` of the valve command, U(15, 25) ms per seed (20 ms
 //!   nominal; thesis: the joint reacts about 2 control steps after a command), times the
@@ -150,6 +155,7 @@ use excite::{Excitation, Mode};
 
 struct Args {
     seed: u64,
+    arm_seed: u64,
     duration: f64,
     rate: f64,
     hidden: Strengths,
@@ -158,7 +164,7 @@ struct Args {
     output: String,
 }
 
-const USAGE: &str = "usage: pam-sim2 --seed S [--duration 120] [--rate 100] \
+const USAGE: &str = "usage: pam-sim2 --seed S [--arm-seed A] [--duration 120] [--rate 100] \
 [--hidden EFFECT[=STRENGTH],...] [--nominal-arm] [--excite mixed|holds|step] -o FILE.csv";
 
 fn parse_hidden(list: &str, into: &mut Strengths) -> Result<(), String> {
@@ -191,6 +197,7 @@ fn parse_hidden(list: &str, into: &mut Strengths) -> Result<(), String> {
 
 fn parse(argv: &[String]) -> Result<Args, String> {
     let mut seed = None;
+    let mut arm_seed = None;
     let mut duration = 120.0;
     let mut rate = 100.0;
     let mut hidden = [0.0; 8];
@@ -220,6 +227,13 @@ fn parse(argv: &[String]) -> Result<Args, String> {
                         .map_err(|_| format!("--seed: `{v}` is not a whole number"))?,
                 );
             }
+            "--arm-seed" => {
+                let v = value("--arm-seed")?;
+                arm_seed = Some(
+                    v.parse::<u64>()
+                        .map_err(|_| format!("--arm-seed: `{v}` is not a whole number"))?,
+                );
+            }
             "--duration" => {
                 let v = value("--duration")?;
                 duration = v
@@ -247,16 +261,18 @@ fn parse(argv: &[String]) -> Result<Args, String> {
             "--nominal-arm" if inline.is_none() => nominal = true,
             "-o" | "--output" => output = Some(value("-o")?),
             "-h" | "--help" => return Err(String::new()),
-            other => return Err(format!("unknown argument `{other}`")),
+            _ => return Err(format!("unknown argument `{a}`")),
         }
     }
     let seed = seed.ok_or("--seed is required")?;
+    let arm_seed = arm_seed.unwrap_or(seed);
     let output = output.ok_or("-o FILE.csv is required")?;
     if (duration * rate).round() < 1.0 {
         return Err("--duration times --rate gives no row".into());
     }
     Ok(Args {
         seed,
+        arm_seed,
         duration,
         rate,
         hidden,
@@ -271,6 +287,7 @@ fn render(args: &Args, arm: &Arm, rows: &[record::Row]) -> String {
     let mut s = String::with_capacity(rows.len() * 200 + 4096);
     s += "# pam-sim2: a second simulator of the 4-joint PAM arm, independent of pam's plant\n";
     let _ = writeln!(s, "# seed = {}", args.seed);
+    let _ = writeln!(s, "# arm_seed = {}", args.arm_seed);
     let _ = writeln!(s, "# rate = {} Hz", args.rate);
     let _ = writeln!(s, "# duration = {} s", args.duration);
     let _ = writeln!(s, "# excite = {}", args.mode.name());
@@ -351,7 +368,7 @@ fn main() {
             std::process::exit(2);
         }
     };
-    let arm = Arm::draw(args.seed, args.nominal);
+    let arm = Arm::draw(args.arm_seed, args.nominal);
     let mut excitation = Excitation::new(args.mode, args.seed, args.duration);
     let rows = record::record(
         &arm,

@@ -150,6 +150,13 @@ fn same_seed_same_bytes_different_seeds_differ() {
         .zip(arm("c.csv"))
         .all(|(x, y)| *x != y || x.contains("upper_link_length")));
     // ...and --nominal-arm makes them equal while the excitation still differs.
+    // --arm-seed keeps the robot and changes only excitation and noise.
+    run("8", "same-arm.csv", &["--arm-seed", "7"]);
+    assert_eq!(arm("a.csv"), arm("same-arm.csv"));
+    assert_ne!(
+        data_of(&bytes(&d, "a.csv")),
+        data_of(&bytes(&d, "same-arm.csv"))
+    );
     run("7", "na.csv", &["--nominal-arm"]);
     run("8", "nb.csv", &["--nominal-arm"]);
     assert_eq!(arm("na.csv"), arm("nb.csv"));
