@@ -199,7 +199,7 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -l horizon -d 'Rows be
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report format: text or json' -r -f -a "text\t''
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s o -l output -d 'Write the report here instead of stdout' -r -F
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write a plot: measured against predicted per joint, worst windows shaded (and the ladder\'s error after each step); SVG, or PNG for a name ending in .png (rendered by rsvg-convert, package librsvg2-bin)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write a plot: the ranked missing effects, measured against predicted per joint with worst windows shaded, the prediction error under each joint (and the ladder\'s error after each step); SVG, or PNG for a name ending in .png' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the ladder\'s recalibrations' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Ladder steps at most' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Write the ladder\'s final model here' -r -F

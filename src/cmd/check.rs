@@ -57,7 +57,21 @@ fn format_of(path: &std::path::Path, flag: Option<Format>) -> String {
         .unwrap_or_else(|_| "?".into())
 }
 
-fn render(name: &str, format: &str, s: &Summary, meta: &[(String, String)]) -> String {
+/// The page-checksum line of a Parquet file (None for other formats or an unreadable file).
+fn checksums(path: &std::path::Path, format: &str) -> Option<(usize, usize)> {
+    if format != Format::Parquet.to_string() || path.as_os_str() == "-" {
+        return None;
+    }
+    pam::data::parquet::page_checksums(&std::fs::read(path).ok()?).ok()
+}
+
+fn render(
+    name: &str,
+    format: &str,
+    s: &Summary,
+    meta: &[(String, String)],
+    crcs: Option<(usize, usize)>,
+) -> String {
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -66,6 +80,12 @@ fn render(name: &str, format: &str, s: &Summary, meta: &[(String, String)]) -> S
         s.columns.len(),
         if s.ok { "ok" } else { "FAILS the contract" }
     );
+    if let Some((pages, with)) = crcs {
+        let _ = writeln!(
+            o,
+            "  page checksums: {with} of {pages} pages carry a CRC, every one verified"
+        );
+    }
     if s.missing.is_empty() {
         let _ = writeln!(o, "  contract: every required column present");
     } else {
@@ -153,8 +173,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .filter(|(k, _)| k.as_str() != "plant")
                     .map(|(k, v)| (k.clone(), v.clone()))
                     .collect();
-                text += &render(&name, &format, &s, &meta);
+                let crcs = checksums(path, &format);
+                text += &render(&name, &format, &s, &meta, crcs);
                 let mut v = serde_json::to_value(&s)?;
+                if let Some((pages, with)) = crcs {
+                    v["pages"] = pages.into();
+                    v["pages_with_crc"] = with.into();
+                }
                 v["file"] = name.into();
                 v["format"] = format.into();
                 v["provenance"] = serde_json::to_value(&table.meta)?;

@@ -52,9 +52,9 @@ pub struct Args {
     /// Write the report here instead of stdout.
     #[arg(short, long)]
     pub output: Option<std::path::PathBuf>,
-    /// Also write a plot: measured against predicted per joint, worst windows shaded (and
-    /// the ladder's error after each step); SVG, or PNG for a name ending in .png (rendered
-    /// by rsvg-convert, package librsvg2-bin).
+    /// Also write a plot: the ranked missing effects, measured against predicted per joint
+    /// with worst windows shaded, the prediction error under each joint (and the ladder's
+    /// error after each step); SVG, or PNG for a name ending in .png.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<std::path::PathBuf>,
     /// Add significant effects one at a time, recalibrating on --train.

@@ -107,7 +107,8 @@ pub fn plot_is_png(plot: &Option<std::path::PathBuf>) -> anyhow::Result<bool> {
     }
 }
 
-/// Writes a figure to `path` as SVG, or as PNG (rendered by rsvg-convert) when `png`.
+/// Writes a figure to `path` as SVG, or as PNG (rendered in-process, `report::svg_to_png`)
+/// when `png`.
 pub fn write_plot(
     path: &std::path::Path,
     fig: &pam::report::Figure,

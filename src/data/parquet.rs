@@ -284,9 +284,10 @@ fn check_arrow_schema(
 /// negative `num_values`) makes it attempt an allocation so large that the process aborts,
 /// which no `catch_unwind` can stop. Only flat columns are accepted (the table has no other
 /// kind), so every page value is one row. A page whose header carries a CRC must match it.
-fn check_pages(bytes: &[u8], meta: &pl::FileMetadata) -> Result<(), DataError> {
+fn check_pages(bytes: &[u8], meta: &pl::FileMetadata) -> Result<(usize, usize), DataError> {
     let bad = |m: String| DataError::Parquet(m);
     let mut rows = 0usize;
+    let (mut pages, mut with_crc) = (0usize, 0usize);
     for rg in &meta.row_groups {
         let n = rg.num_rows();
         rows = rows.saturating_add(n);
@@ -350,6 +351,8 @@ fn check_pages(bytes: &[u8], meta: &pl::FileMetadata) -> Result<(), DataError> {
                     return Err(bad(format!("column `{name}`: bad page header")));
                 }
                 let (page_bytes, rest) = chunk[used..].split_at(h.compressed as usize);
+                pages += 1;
+                with_crc += usize::from(h.crc.is_some());
                 if h.crc.is_some_and(|crc| crc != page_crc(page_bytes)) {
                     let at = end as usize - chunk.len();
                     return Err(bad(format!(
@@ -371,7 +374,24 @@ fn check_pages(bytes: &[u8], meta: &pl::FileMetadata) -> Result<(), DataError> {
             meta.num_rows
         )));
     }
-    Ok(())
+    Ok((pages, with_crc))
+}
+
+/// How many pages a Parquet file has and how many carry a CRC, all of which verified (for
+/// `pam check`); the same errors as [`decode`] for a damaged file.
+pub fn page_checksums(bytes: &[u8]) -> Result<(usize, usize), DataError> {
+    let bad = |e: pl::PolarsError| DataError::Parquet(one_line(e));
+    if bytes.len() < 12 || !bytes.starts_with(b"PAR1") || !bytes.ends_with(b"PAR1") {
+        return Err(DataError::Parquet(
+            "missing PAR1 magic (truncated or not Parquet)".into(),
+        ));
+    }
+    let meta = guard(DataError::Parquet, || {
+        let mut reader = ParquetReader::new(std::io::Cursor::new(bytes))
+            .read_parallel(pl::ParallelStrategy::None);
+        Ok(reader.get_metadata().map_err(bad)?.clone())
+    })?;
+    check_pages(bytes, &meta)
 }
 
 /// The fields of a Parquet page header that `check_pages` needs (-1 when absent).

@@ -125,6 +125,16 @@ fn implausible_values_are_refused_with_row_and_column_and_can_be_relaxed() {
     assert_eq!(f["gaps"], 0);
     assert_eq!(f["provenance"]["seed"], "4");
     assert!(f["missing"].as_array().unwrap().is_empty());
+    // Parquet: every page carries a verified CRC.
+    d.ok(&["-q", "convert", "ok.mcap", "-o", "ok.parquet"]);
+    let r = d.ok(&["check", "ok.parquet"]);
+    let out = String::from_utf8(r.stdout).unwrap();
+    let line = out.lines().find(|l| l.contains("page checksums")).unwrap();
+    let (with, pages): (usize, usize) = {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        (w[2].parse().unwrap(), w[4].parse().unwrap())
+    };
+    assert!(pages >= 21 && with == pages, "{line}");
     // A file that is not a recording at all: the reader's error, exit 1.
     d.write("junk.parquet", b"PAR1 not really PAR1");
     let r = d.run(&["check", "junk.parquet"]);
