@@ -133,6 +133,20 @@ pub struct Effect {
     pub command: Option<String>,
 }
 
+impl Effect {
+    /// Its size as the reports write it: every estimate but the explained fraction (the
+    /// score says that), as `name value`.
+    pub fn size_text(&self) -> String {
+        let est: Vec<String> = self
+            .estimate
+            .iter()
+            .filter(|(k, _)| k.as_str() != "explained_fraction")
+            .map(|(k, v)| format!("{k} {v:.3}"))
+            .collect();
+        est.join(", ")
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct RegimeBin {
     pub label: String,

@@ -8,8 +8,8 @@
 use anyhow::anyhow;
 
 use crate::cli::IoArgs;
-use crate::cmd::{check_outputs, input_name, table_output};
-use pam::data::{read_series, write_table};
+use crate::cmd::input_name;
+use pam::data::write_table;
 
 /// Convert a time series between Parquet, MCAP and CSV.
 ///
@@ -26,13 +26,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let name = input_name(&args.io.input);
-    check_outputs(&[args.io.input.as_deref()], &[args.io.output.as_deref()])?;
-    let format = table_output(&args.io.output, args.io.format)?;
-    let table = read_series(
-        args.io.input.as_deref(),
-        args.io.input_format,
-        &args.io.limits.limits(),
-    )?;
+    let (table, format) = args.io.open()?;
     if table.columns.is_empty() {
         return Err(anyhow!("{name}: no columns"));
     }

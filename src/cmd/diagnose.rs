@@ -127,12 +127,6 @@ fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
     );
     let _ = writeln!(s, "\nwhich effect is missing (evidence: held-out variance explained, p against a circular-shift null)");
     for (k, ef) in rep.effects.iter().enumerate() {
-        let est: Vec<String> = ef
-            .estimate
-            .iter()
-            .filter(|(k, _)| k.as_str() != "explained_fraction")
-            .map(|(k, v)| format!("{k} {v:.3}"))
-            .collect();
         let _ = writeln!(
             s,
             "  {}. {:<14} score {:>6.3}  p {:<6} {}{}",
@@ -141,7 +135,7 @@ fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
             ef.score,
             ef.p_value.map_or("-".into(), |p| format!("{p:.3}")),
             if ef.significant { "SIGNIFICANT " } else { "" },
-            est.join(", ")
+            ef.size_text()
         );
         if let Some(n) = &ef.note {
             if !ef.significant && ef.p_value.is_some() && ef.name == "missing-state" {

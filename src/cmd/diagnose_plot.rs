@@ -5,24 +5,12 @@
 //! arranges the report's series and numbers for `pam::report`.
 
 use pam::data::N_JOINTS;
-use pam::diagnose::{Effect, LadderStep, Report};
+use pam::diagnose::{LadderStep, Report};
 use pam::report::svg::PALETTE;
 use pam::report::{Band, Bar, Figure, Panel, Series};
 
 /// Slot height of a joint's error panel, shorter than the angle panel above it.
 const ERROR_PANEL_HEIGHT: f64 = 150.0;
-
-/// The size of an effect as the text report writes it: every estimate but the explained
-/// fraction (the score says that), as `name value`.
-fn size(ef: &Effect) -> String {
-    let est: Vec<String> = ef
-        .estimate
-        .iter()
-        .filter(|(k, _)| k.as_str() != "explained_fraction")
-        .map(|(k, v)| format!("{k} {v:.3}"))
-        .collect();
-    est.join(", ")
-}
 
 /// The flagged effects with their rank in the report, or "nothing flagged".
 fn effects_panel(rep: &Report) -> Panel {
@@ -41,7 +29,7 @@ fn effects_panel(rep: &Report) -> Panel {
             format!("{}.", k + 1),
             ef.name.clone(),
             ef.p_value.map_or("-".into(), |v| format!("{v:.3}")),
-            size(ef),
+            ef.size_text(),
             format!("{:.3}", ef.score),
         ]);
     }

@@ -8,9 +8,9 @@
 use anyhow::{anyhow, bail};
 
 use crate::cli::{command_line, IoArgs};
-use crate::cmd::{check_outputs, expand_columns, input_name, output_name, table_output};
+use crate::cmd::{expand_columns, input_name, output_name};
 use pam::data::filter::{butter_lowpass_sos, central_difference, filtfilt};
-use pam::data::{read_series, write_table};
+use pam::data::write_table;
 
 /// Zero-phase low-pass filter columns of a time series, optionally adding derivatives.
 ///
@@ -55,13 +55,7 @@ pub struct Args {
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.io.input);
-    check_outputs(&[args.io.input.as_deref()], &[args.io.output.as_deref()])?;
-    let format = table_output(&args.io.output, args.io.format)?;
-    let mut table = read_series(
-        args.io.input.as_deref(),
-        args.io.input_format,
-        &args.io.limits.limits(),
-    )?;
+    let (mut table, format) = args.io.open()?;
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;

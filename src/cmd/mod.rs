@@ -95,6 +95,22 @@ pub fn table_output(
     Ok(format)
 }
 
+impl crate::cli::IoArgs {
+    /// The start of every table-to-table command, before any work: outputs that would
+    /// destroy the input refused, the output format told (and binary refused on a terminal),
+    /// then the input read as a time series with its plausibility checks.
+    pub fn open(&self) -> anyhow::Result<(pam::data::Table, pam::data::Format)> {
+        check_outputs(&[self.input.as_deref()], &[self.output.as_deref()])?;
+        let format = table_output(&self.output, self.format)?;
+        let table = pam::data::read_series(
+            self.input.as_deref(),
+            self.input_format,
+            &self.limits.limits(),
+        )?;
+        Ok((table, format))
+    }
+}
+
 /// Whether `--plot FILE` asks for PNG (else SVG); any other extension is refused up front.
 pub fn plot_is_png(plot: &Option<std::path::PathBuf>) -> anyhow::Result<bool> {
     match plot {

@@ -8,8 +8,8 @@
 use anyhow::{anyhow, bail};
 
 use crate::cli::{command_line, IoArgs};
-use crate::cmd::{check_outputs, expand_columns, input_name, output_name, table_output};
-use pam::data::{read_series, subsample, table::meta_keys, write_table};
+use crate::cmd::{expand_columns, input_name, output_name};
+use pam::data::{subsample, table::meta_keys, write_table};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
@@ -50,13 +50,7 @@ pub struct Args {
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.io.input);
-    check_outputs(&[args.io.input.as_deref()], &[args.io.output.as_deref()])?;
-    let format = table_output(&args.io.output, args.io.format)?;
-    let table = read_series(
-        args.io.input.as_deref(),
-        args.io.input_format,
-        &args.io.limits.limits(),
-    )?;
+    let (table, format) = args.io.open()?;
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;
