@@ -658,41 +658,47 @@ fn regime(
 fn regimes(table: &Table, data: &Prepared, err: &[[f64; N_JOINTS]]) -> Vec<Regime> {
     let n = data.n;
     let mut out = Vec::new();
-    // Quantile bins of one quantity. One regime per joint would be 4x the text: bin every
-    // row by the quantity of the joint with the largest error.
-    let worst = (0..N_JOINTS)
-        .max_by(|&a, &b| {
-            let sq = |j: usize| -> f64 {
-                err.iter()
-                    .map(|e| e[j] * e[j])
-                    .filter(|x| x.is_finite())
-                    .sum()
-            };
-            sq(a).total_cmp(&sq(b))
-        })
-        .unwrap_or(0);
+    // Quantile bins of one quantity: each joint's rows by its own value of it (its own
+    // quantiles), so that every column of the table is binned by its own joint. The label
+    // gives each joint's interval, in column order, or one interval when they agree (a
+    // quantity shared by the joints, such as the elapsed time).
     let quantile_bins = |name: &str, value: &dyn Fn(usize, usize) -> f64, k: usize| {
-        let v: Vec<f64> = (0..n).map(|i| value(i, worst)).collect();
-        let edges = quantile_edges(&v, k);
-        let bin: Vec<Option<usize>> = v
-            .iter()
-            .map(|x| {
-                x.is_finite()
-                    .then(|| edges.iter().filter(|&&e| *x >= e).count())
+        let vals: Vec<Vec<f64>> = (0..N_JOINTS)
+            .map(|j| (0..n).map(|i| value(i, j)).collect())
+            .collect();
+        let edges: Vec<Vec<f64>> = vals.iter().map(|v| quantile_edges(v, k)).collect();
+        let bins: Vec<Vec<Option<usize>>> = (0..N_JOINTS)
+            .map(|j| {
+                vals[j]
+                    .iter()
+                    .map(|x| {
+                        (x.is_finite() && edges[j].len() + 1 == k)
+                            .then(|| edges[j].iter().filter(|&&e| *x >= e).count())
+                    })
+                    .collect()
             })
             .collect();
+        let interval = |j: usize, b: usize| -> String {
+            let e = &edges[j];
+            if e.len() + 1 != k {
+                return "-".into();
+            }
+            let lo = if b == 0 { f64::NEG_INFINITY } else { e[b - 1] };
+            let hi = if b + 1 == k { f64::INFINITY } else { e[b] };
+            format!("[{lo:.3}, {hi:.3})")
+        };
+        let shared = edges.windows(2).all(|w| w[0] == w[1]);
         let labels: Vec<String> = (0..k)
             .map(|b| {
-                let lo = if b == 0 {
-                    f64::NEG_INFINITY
+                if shared {
+                    interval(0, b)
                 } else {
-                    edges[b - 1]
-                };
-                let hi = if b + 1 == k { f64::INFINITY } else { edges[b] };
-                format!("joint {worst}: [{lo:.3}, {hi:.3})")
+                    let per: Vec<String> = (0..N_JOINTS).map(|j| interval(j, b)).collect();
+                    format!("{}/{k}: {}", b + 1, per.join(" "))
+                }
             })
             .collect();
-        regime(name, &labels, &|i, _| bin[i], err)
+        regime(name, &labels, &|i, j| bins[j][i], err)
     };
     out.push(quantile_bins(
         "speed |dq| (rad/s)",
@@ -781,6 +787,8 @@ fn regimes(table: &Table, data: &Prepared, err: &[[f64; N_JOINTS]]) -> Vec<Regim
 }
 
 fn worst_windows(data: &Prepared, err: &[[f64; N_JOINTS]], win: usize) -> Vec<Window> {
+    // A window holds one row at least (a second of a recording slower than 1 Hz is none).
+    let win = win.max(1);
     let n = data.n;
     let overall: [f64; N_JOINTS] = std::array::from_fn(|j| {
         let v: Vec<f64> = err.iter().map(|e| e[j]).filter(|x| x.is_finite()).collect();
@@ -864,7 +872,7 @@ pub fn diagnose(
             let eh: Vec<[f64; N_JOINTS]> = (0..n)
                 .map(|i| {
                     std::array::from_fn(|j| {
-                        if rh.valid[i] && !rh.anchored[i] {
+                        if rh.valid[i] {
                             data.q[i][j] - rh.q[i][j]
                         } else {
                             f64::NAN
@@ -1208,10 +1216,12 @@ pub fn diagnose(
     let floor: [f64; N_JOINTS] =
         std::array::from_fn(|j| res[j] / 12f64.sqrt() / data.range_of_joint(j));
     if res.iter().any(|&r| r > 0.0) {
+        // The model is at the floor when every quantised joint is: one joint predicted to
+        // its encoder's resolution says nothing of the others.
         let ratio = (0..N_JOINTS)
             .filter(|&j| res[j] > 0.0)
             .map(|j| floor[j] / nrmse_one[j].max(1e-300))
-            .fold(0.0, f64::max);
+            .fold(f64::INFINITY, f64::min);
         let mut est = std::collections::BTreeMap::new();
         est.insert(
             "resolution_deg".to_string(),
@@ -1295,7 +1305,7 @@ fn block_mse(data: &Prepared, r: &Rollout, block: usize) -> Vec<f64> {
     let mut out = Vec::new();
     let (mut s, mut k) = (0.0, 0usize);
     for i in 0..data.n {
-        if r.valid[i] && !r.anchored[i] {
+        if r.valid[i] {
             for j in 0..N_JOINTS {
                 let e = (data.q[i][j] - r.q[i][j]) / ranges[j];
                 if e.is_finite() {
@@ -1608,5 +1618,92 @@ mod tests {
         assert!(p0 > 0.01, "p without the effect {p0}");
         let (_, p1) = sc.test(&fam, 99, &mut rng);
         assert!(p1 <= 0.01, "p with the effect {p1}");
+    }
+
+    #[test]
+    fn a_nan_score_is_no_evidence_and_an_empty_family_has_no_size() {
+        let (sc, fam) = case(1.0);
+        let nan_fam: Vec<Vec<Vec<f64>>> = fam
+            .iter()
+            .map(|f| f.iter().map(|c| vec![f64::NAN; c.len()]).collect())
+            .collect();
+        let mut rng = Rng::new(2);
+        let (s, p) = sc.test(&nan_fam, 99, &mut rng);
+        assert!(s.is_nan() && p == 1.0, "score {s}, p {p}");
+        assert!(sc.coefficient(&[vec![]]).is_nan());
+        assert!(sc.coefficient(&[]).is_nan());
+    }
+
+    #[test]
+    fn worst_windows_of_a_slow_recording_hold_a_row_each() {
+        // At 0.25 Hz a second holds no row: windows of one row, no underflow.
+        // (A physics model refuses such a recording; the windows must not underflow all the
+        // same: made at 100 Hz, then spaced 4 s apart.)
+        let mut t = crate::data::Table::new();
+        let n = 30;
+        t.set_f64("t", (0..n).map(|i| i as f64 * 0.01).collect());
+        for j in 0..N_JOINTS {
+            t.set_f64(
+                &format!("q_{j}"),
+                (0..n).map(|i| (i as f64 * 0.3).sin()).collect(),
+            );
+        }
+        for m in 0..crate::data::N_MUSCLES {
+            t.set_f64(&format!("p_{m}"), vec![1.5; n]);
+            t.set_f64(&format!("p_des_{m}"), vec![1.5; n]);
+        }
+        let mut data = Prepared::from_table(&t, 10.0).unwrap();
+        data.t = (0..n).map(|i| i as f64 * 4.0).collect();
+        data.dt = 4.0;
+        let err: Vec<[f64; N_JOINTS]> = (0..n).map(|i| [i as f64; N_JOINTS]).collect();
+        let w = worst_windows(&data, &err, (1.0f64 / 4.0).round() as usize);
+        assert!(!w.is_empty());
+        assert_eq!(w[0].t_start, w[0].t_end);
+        assert_eq!(
+            w[0].t_start,
+            4.0 * (n - 1) as f64,
+            "the largest error is the last row"
+        );
+    }
+
+    #[test]
+    fn each_joint_is_binned_by_its_own_value() {
+        // q_0 rises, q_1 falls over the recording; the error of each joint is its angle. The
+        // lowest quarter of each joint's own angle holds its smallest errors.
+        let n = 400;
+        let mut t = crate::data::Table::new();
+        t.set_f64("t", (0..n).map(|i| i as f64 * 0.01).collect());
+        let q0: Vec<f64> = (0..n).map(|i| i as f64 / n as f64).collect();
+        let q1: Vec<f64> = (0..n).map(|i| 3.0 - i as f64 / n as f64).collect();
+        t.set_f64("q_0", q0.clone());
+        t.set_f64("q_1", q1.clone());
+        t.set_f64("q_2", vec![0.0; n]);
+        t.set_f64("q_3", vec![0.0; n]);
+        for m in 0..crate::data::N_MUSCLES {
+            t.set_f64(&format!("p_{m}"), vec![1.5; n]);
+            t.set_f64(&format!("p_des_{m}"), vec![1.5; n]);
+        }
+        let data = Prepared::from_table(&t, 10.0).unwrap();
+        let err: Vec<[f64; N_JOINTS]> = (0..n).map(|i| [q0[i], q1[i], 0.0, 0.0]).collect();
+        let regs = regimes(&t, &data, &err);
+        let angle = regs
+            .iter()
+            .find(|r| r.name.starts_with("joint angle"))
+            .unwrap();
+        let low = &angle.bins[0];
+        assert!(low.rms[0] < 0.2 && low.rms[1] < 2.3, "{:?}", low.rms);
+        let high = &angle.bins[3];
+        assert!(high.rms[0] > 0.8 && high.rms[1] > 2.8, "{:?}", high.rms);
+        // The label gives each joint's own interval.
+        assert!(low.label.starts_with("1/4: [-inf, "), "{}", low.label);
+        assert_eq!(low.label.matches('[').count(), N_JOINTS, "{}", low.label);
+        // A quantity the joints share (elapsed time) gets one interval.
+        let time = regs.iter().find(|r| r.name.starts_with("elapsed")).unwrap();
+        assert_eq!(
+            time.bins[0].label.matches('[').count(),
+            1,
+            "{}",
+            time.bins[0].label
+        );
     }
 }

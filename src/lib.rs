@@ -18,4 +18,5 @@ pub mod physics;
 pub mod plant;
 pub mod report;
 pub mod rng;
+pub mod stats;
 pub mod tune;

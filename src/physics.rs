@@ -34,6 +34,14 @@ pub const MIN_ROWS_PER_PARAM: usize = 10;
 /// Effects a physics model never includes (they act on the sensors, not the arm).
 pub const SENSOR_EFFECTS: [&str; 2] = ["quantization", "pressure_noise"];
 
+/// Sample rates a physics model runs at (Hz): the recording's own rate is the model's step.
+pub const RATE_RANGE_HZ: (f64, f64) = (20.0, 1000.0);
+
+/// Largest deviation of a step of `t` from the median period, as a fraction of it, that
+/// still counts as uniform sampling (timestamp jitter); a step above 1.5 periods is a gap
+/// between segments instead.
+pub const JITTER: f64 = 0.1;
+
 /// A recording prepared for physics models: raw and filtered angles, velocities of the
 /// filtered angles, pressures and commands, and its contiguous segments.
 #[derive(Debug, Clone)]
@@ -76,10 +84,30 @@ impl Prepared {
         let dt = table
             .dt()
             .ok_or("cannot tell the sample interval from column `t`")?;
+        let rate = 1.0 / dt;
+        if !(RATE_RANGE_HZ.0..=RATE_RANGE_HZ.1).contains(&rate) {
+            return Err(format!(
+                "sampled at {rate:.4} Hz (median step {dt} s): physics models run at the \
+                 recording's rate, which must lie in {} to {} Hz",
+                RATE_RANGE_HZ.0, RATE_RANGE_HZ.1
+            ));
+        }
         let q: Vec<[f64; N_JOINTS]> = rows_of(table, "q_")?;
         let p = rows_of(table, "p_")?;
         let p_des = rows_of(table, "p_des_")?;
         let episode = table.numeric("episode");
+        // The model steps once per row, so the rows must be evenly spaced (gaps aside).
+        if let Some(i) = (1..n).find(|&i| {
+            let step = t[i] - t[i - 1];
+            step <= 1.5 * dt && (step - dt).abs() > JITTER * dt
+        }) {
+            return Err(format!(
+                "not uniformly sampled: row {i} is {} s after the row before, the median \
+                 period is {dt} s (a model steps once per row; resample the recording to a \
+                 uniform rate)",
+                t[i] - t[i - 1]
+            ));
+        }
         let mut segments = Vec::new();
         let mut start = 0;
         for i in 1..=n {
@@ -148,7 +176,9 @@ impl Prepared {
 }
 
 /// Predicted angles and velocities per row (made from earlier rows); `valid[i]` is false
-/// where no prediction exists (the first row of each segment).
+/// where no prediction exists (the first row of each segment). Every valid row is scored:
+/// the prediction at an anchored row was made before the anchoring (it is the one that ran
+/// the longest since the last anchor), so it is a prediction like any other.
 #[derive(Debug, Clone)]
 pub struct Rollout {
     pub q: Vec<[f64; N_JOINTS]>,
@@ -156,7 +186,7 @@ pub struct Rollout {
     /// Predicted pressures (bar).
     pub p: Vec<[f64; N_MUSCLES]>,
     pub valid: Vec<bool>,
-    /// Rows where the model was anchored to the measurement.
+    /// Rows where the model's state was then set to the measurement.
     pub anchored: Vec<bool>,
 }
 
@@ -187,7 +217,16 @@ pub fn rollout_mechanics(cfg: &PlantConfig, data: &Prepared) -> Rollout {
 /// The loop behind both: per segment a fresh model, anchored every `every` rows, stepped
 /// with the recorded commands (and, if `forced`, the measured pressures).
 fn run_anchored(cfg: &PlantConfig, data: &Prepared, every: usize, forced: bool) -> Rollout {
-    let cfg = model_config(cfg);
+    let mut cfg = model_config(cfg);
+    // One model step per row: the recording's period, whatever rate the file was made at
+    // (kept as configured when it agrees to rounding: a median of differences of float
+    // times is 100 Hz to 1e-13, not exactly).
+    if let Some(hz) = cfg.arm.get_mut("control_hz") {
+        let rate = 1.0 / data.dt;
+        if (rate - hz[0]).abs() > 1e-6 * hz[0] {
+            hz[0] = rate;
+        }
+    }
     let n = data.n;
     let mut out = Rollout {
         q: vec![[f64::NAN; N_JOINTS]; n],
@@ -224,7 +263,7 @@ pub fn nrmse(data: &Prepared, r: &Rollout) -> [f64; N_JOINTS] {
     std::array::from_fn(|j| {
         let (mut s, mut k) = (0.0, 0usize);
         for i in 0..data.n {
-            if r.valid[i] && !r.anchored[i] {
+            if r.valid[i] {
                 let e = data.q[i][j] - r.q[i][j];
                 if e.is_finite() {
                     s += e * e;
@@ -630,13 +669,13 @@ impl PhysicsModel {
     }
 }
 
-/// Range-normalised angle residuals of a rollout (measured minus predicted, not anchored
-/// rows), stacked joint-major over the valid rows.
+/// Range-normalised angle residuals of a rollout (measured minus predicted), stacked
+/// joint-major over the valid rows.
 fn residuals(data: &Prepared, r: &Rollout, ranges: &[f64; N_JOINTS]) -> Vec<f64> {
     let mut out = Vec::with_capacity(data.n * N_JOINTS);
     for j in 0..N_JOINTS {
         for i in 0..data.n {
-            if r.valid[i] && !r.anchored[i] {
+            if r.valid[i] {
                 let e = (data.q[i][j] - r.q[i][j]) / ranges[j];
                 out.push(if e.is_finite() { e } else { 10.0 });
             }
@@ -936,6 +975,37 @@ mod tests {
         assert!((b - 0.03).abs() < 0.006, "damping {b}, {:?}", free[0]);
         assert!(free[0].std.unwrap() > 0.0);
         assert!(rep.cost < rep.cost_start);
+    }
+
+    #[test]
+    fn every_predicted_row_counts_in_the_nrmse() {
+        // One-step prediction scores all rows but each segment's first (it once scored only
+        // the rows that were not anchored: one per segment at horizon 1).
+        let mut cfg = PlantConfig::preset("ideal").unwrap();
+        cfg.set_enabled("hysteresis", true).unwrap();
+        let t = record(&cfg, 3.0, 5);
+        let data = Prepared::from_table(&t, 10.0).unwrap();
+        let model = PlantConfig::preset("ideal").unwrap();
+        for h in [1, 7] {
+            let r = rollout(&model, &data, Some(h));
+            let got = nrmse(&data, &r);
+            for j in 0..N_JOINTS {
+                let e: Vec<f64> = (1..data.n).map(|i| data.q[i][j] - r.q[i][j]).collect();
+                let want = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt()
+                    / data.range_of_joint(j);
+                assert!((got[j] - want).abs() <= 1e-12 * want, "h {h} joint {j}");
+            }
+        }
+        // A model without the hysteresis: one step is far better than 25 and a free run.
+        let one = nrmse(&data, &rollout(&model, &data, Some(1)));
+        let h25 = nrmse(&data, &rollout(&model, &data, Some(25)));
+        let free = nrmse(&data, &rollout(&model, &data, None));
+        for j in 0..N_JOINTS {
+            assert!(
+                one[j] < h25[j] && h25[j] <= free[j] * 1.5,
+                "{one:?} {h25:?} {free:?}"
+            );
+        }
     }
 
     #[test]

@@ -23,6 +23,8 @@ mod models;
 mod outputs;
 #[path = "it/physics.rs"]
 mod physics;
+#[path = "it/rates.rs"]
+mod rates;
 #[path = "it/record.rs"]
 mod record;
 #[path = "it/sim2.rs"]

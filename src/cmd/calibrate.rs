@@ -30,7 +30,10 @@ use pam::physics::{
 /// with the recorded commands; --horizon 1 fits the one-step error. Each parameter is
 /// reported with one standard deviation (Gauss-Newton covariance, inflated for autocorrelated
 /// residuals) and the model file records the fit reached (NRMSE one-step and at the horizon).
-/// Works on any recording in the time-series contract, not only the simulator's.
+/// Works on any recording in the time-series contract, not only the simulator's: the model
+/// steps once per row, at the recording's own rate (any uniform rate from 20 to 1000 Hz;
+/// steps may jitter by 10 % of the median period, a step above 1.5 periods starts a new
+/// segment, and anything else is refused as non-uniform sampling).
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:
   pam record --preset ideal --with hysteresis --excite random --duration 40 --seed 1 -o train.parquet

@@ -1,0 +1,142 @@
+//! A physics model steps once per row of the recording: at 50, 100 and 200 Hz the same arm
+//! calibrates to the same accuracy over the same time span, and a recording that is not
+//! uniformly sampled, or sampled outside 20-1000 Hz, is refused with one line.
+
+use crate::common::Dir;
+
+/// Records 20 s of the ideal arm (with encoder and pressure noise) at `hz`.
+fn record_at(d: &Dir, hz: u32, seed: &str, name: &str) {
+    let toml = d
+        .ok(&[
+            "plant",
+            "--preset",
+            "ideal",
+            "--with",
+            "quantization,pressure_noise",
+            "--format",
+            "toml",
+        ])
+        .stdout;
+    let text = String::from_utf8(toml).unwrap();
+    assert!(text.contains("control_hz = 100.0"), "{text}");
+    let plant = format!("p{hz}.toml");
+    d.write(
+        &plant,
+        text.replace("control_hz = 100.0", &format!("control_hz = {hz}.0"))
+            .as_bytes(),
+    );
+    d.ok(&[
+        "-q",
+        "record",
+        "--plant",
+        &plant,
+        "--excite",
+        "random",
+        "--duration",
+        "20",
+        "--seed",
+        seed,
+        "-o",
+        name,
+    ]);
+}
+
+fn mean_horizon_nrmse(d: &Dir, data: &str, horizon: u32) -> f64 {
+    let out = d.ok(&[
+        "-q",
+        "calibrate",
+        data,
+        "--preset",
+        "ideal",
+        "--horizon",
+        &horizon.to_string(),
+        "--format",
+        "json",
+        "-o",
+        "m.json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let h: Vec<f64> = v["nrmse_horizon"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    h.iter().sum::<f64>() / h.len() as f64
+}
+
+#[test]
+fn the_model_steps_at_the_recordings_rate() {
+    let d = Dir::new();
+    // The same quarter-second horizon at each rate.
+    let mut errs = Vec::new();
+    for (hz, horizon) in [(50, 12), (100, 25), (200, 50)] {
+        let name = format!("r{hz}.parquet");
+        record_at(&d, hz, "1", &name);
+        errs.push((hz, mean_horizon_nrmse(&d, &name, horizon)));
+    }
+    let best = errs.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+    for &(hz, e) in &errs {
+        // Simulated at 10 ms per row, the 50 Hz recording was 30 times worse (4.9e-2).
+        assert!(e < 3e-3 && e < 2.0 * best, "{hz} Hz: NRMSE {e} ({errs:?})");
+    }
+}
+
+#[test]
+fn uneven_or_out_of_range_sampling_is_refused() {
+    let d = Dir::new();
+    d.ok(&[
+        "-q",
+        "record",
+        "--duration",
+        "3",
+        "--seed",
+        "2",
+        "-o",
+        "r.csv",
+    ]);
+    let text = std::fs::read_to_string(d.path("r.csv")).unwrap();
+    // Every third step 30 % longer: jitter beyond 10 % of the period.
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let header = lines.iter().position(|l| l.starts_with("t,")).unwrap();
+    for (k, l) in lines.iter_mut().skip(header + 1).enumerate() {
+        let (t, rest) = l.split_once(',').unwrap();
+        let t: f64 = t.parse().unwrap();
+        let shifted = t + 0.003 * k.div_ceil(3) as f64;
+        *l = format!("{shifted},{rest}");
+    }
+    d.write("jitter.csv", (lines.join("\n") + "\n").as_bytes());
+    let r = d.run(&[
+        "calibrate",
+        "jitter.csv",
+        "--preset",
+        "ideal",
+        "-o",
+        "m.json",
+    ]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert_eq!(r.stderr.lines().count(), 1, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("jitter.csv: not uniformly sampled: row "),
+        "{}",
+        r.stderr
+    );
+    // 10 Hz: below the rates a model runs at.
+    let slow: Vec<String> = text
+        .lines()
+        .enumerate()
+        .filter(|(i, l)| {
+            *i <= header || (l.starts_with(|c: char| c.is_ascii_digit()) && i % 10 == 0)
+        })
+        .map(|(_, l)| l.to_string())
+        .collect();
+    d.write("slow.csv", (slow.join("\n") + "\n").as_bytes());
+    let r = d.run(&["calibrate", "slow.csv", "--preset", "ideal", "-o", "m.json"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("which must lie in 20 to 1000 Hz"),
+        "{}",
+        r.stderr
+    );
+    assert!(!d.path("m.json").exists());
+}
