@@ -32,18 +32,18 @@ use crate::physics::{
     calibrate, default_free_of, nrmse, rollout, rollout_mechanics, CalibrateOptions, FitReport,
     PhysicsModel, Prepared, Rollout,
 };
+use crate::plant::config::{effect_spec, Diagnosis, EFFECTS};
 use crate::plant::PlantConfig;
 use crate::rng::Rng;
 
-/// The physical candidates, in the vocabulary of the report.
-pub const CANDIDATES: [&str; 6] = [
-    "delay",
-    "hysteresis",
-    "friction",
-    "viscous",
-    "slack",
-    "thermal",
-];
+/// The physical candidates, in the effect table's order: every effect it marks
+/// `Diagnosis::Candidate`.
+pub fn candidates() -> impl Iterator<Item = &'static str> {
+    EFFECTS
+        .iter()
+        .filter(|e| matches!(e.diagnosis, Diagnosis::Candidate { .. }))
+        .map(|e| e.name)
+}
 
 /// A model to diagnose.
 #[derive(Debug, Clone)]
@@ -1045,7 +1045,7 @@ pub fn diagnose(
     let mut effects = Vec::new();
     // The significant mechanical families, removed before the missing-state test.
     let mut families: Vec<Vec<Vec<Vec<f64>>>> = Vec::new();
-    for e in CANDIDATES {
+    for e in candidates() {
         if effects_in.iter().any(|x| x == e) {
             continue;
         }
@@ -1271,14 +1271,11 @@ pub fn diagnose(
     })
 }
 
-/// GP feature terms that carry an effect (`pam fit-gp --features`).
+/// GP feature terms that carry an effect (`pam fit-gp --features`): the effect table's, and
+/// lagged angles for a missing state.
 pub fn gp_terms(effect: &str) -> &'static str {
-    match effect {
-        "delay" => "p_des[t-1..t-3]",
-        "hysteresis" => "p[t-1..t-2]",
-        "friction" | "viscous" => "dq[t]",
-        "slack" => "dq[t-1],p[t-1]",
-        "thermal" => "t[t]",
+    match effect_spec(effect).map(|e| e.diagnosis) {
+        Some(Diagnosis::Candidate { gp_terms }) => gp_terms,
         _ => "q[t-1..t-3]",
     }
 }
@@ -1399,7 +1396,7 @@ pub fn ladder(
         let rep = diagnose(&current, test, opts, Some(train_path), model_path)?;
         // A GP can also take lagged states for a missing state.
         let addable = |name: &str| {
-            CANDIDATES.contains(&name)
+            candidates().any(|c| c == name)
                 || (name == "missing-state" && matches!(current, Model::Gp(_)))
         };
         let queue: Vec<String> = rep
@@ -1704,6 +1701,42 @@ mod tests {
             1,
             "{}",
             time.bins[0].label
+        );
+    }
+
+    #[test]
+    fn every_effect_has_one_role_and_candidates_can_be_added() {
+        use crate::data::features::FeatureSpec;
+        use crate::physics::{parse_free, sensor_effects};
+        let mut cfg = PlantConfig::preset("realistic").unwrap();
+        let mut seen = 0;
+        for e in EFFECTS {
+            // Each default free parameter names a parameter of its own effect.
+            cfg.set_enabled(e.name, true).unwrap();
+            for name in e.default_free {
+                assert!(name.starts_with(&format!("{}.", e.name)), "{name}");
+                assert!(parse_free(&cfg, name).is_ok(), "{name}");
+            }
+            match e.diagnosis {
+                Diagnosis::Candidate { gp_terms } => {
+                    seen += 1;
+                    assert!(
+                        !e.default_free.is_empty(),
+                        "{}: nothing to calibrate",
+                        e.name
+                    );
+                    FeatureSpec::parse(&format!("s4,{gp_terms}"))
+                        .unwrap_or_else(|err| panic!("{}: {gp_terms}: {err}", e.name));
+                }
+                Diagnosis::Sensor => assert!(e.default_free.is_empty(), "{}", e.name),
+                Diagnosis::Base => assert!(e.in_ideal, "{} is in every base model", e.name),
+                Diagnosis::NotDiagnosable(why) => assert!(!why.is_empty()),
+            }
+        }
+        assert_eq!(candidates().count(), seen);
+        assert_eq!(
+            sensor_effects().collect::<Vec<_>>(),
+            ["quantization", "pressure_noise"]
         );
     }
 }

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::data::filter::{butter_lowpass_sos, central_difference, filtfilt};
 use crate::data::{Table, N_JOINTS, N_MUSCLES};
 use crate::linalg::{solve_spd, spd_inverse};
-use crate::plant::config::{effect_spec, Per, ARM};
+use crate::plant::config::{effect_spec, Diagnosis, Per, ARM, EFFECTS};
 use crate::plant::{Plant, PlantConfig, SimArm};
 
 pub const PHYSICS_FORMAT: &str = "pam-physics";
@@ -31,8 +31,13 @@ pub const PHYSICS_VERSION: u32 = 2;
 /// Fewest predicted rows per free parameter that `calibrate` accepts.
 pub const MIN_ROWS_PER_PARAM: usize = 10;
 
-/// Effects a physics model never includes (they act on the sensors, not the arm).
-pub const SENSOR_EFFECTS: [&str; 2] = ["quantization", "pressure_noise"];
+/// Effects a physics model never includes: they act on the sensors, not the arm.
+pub fn sensor_effects() -> impl Iterator<Item = &'static str> {
+    EFFECTS
+        .iter()
+        .filter(|e| e.diagnosis == Diagnosis::Sensor)
+        .map(|e| e.name)
+}
 
 /// Sample rates a physics model runs at (Hz): the recording's own rate is the model's step.
 pub const RATE_RANGE_HZ: (f64, f64) = (20.0, 1000.0);
@@ -193,7 +198,7 @@ pub struct Rollout {
 /// The configuration a model simulates: sensor effects off.
 pub fn model_config(cfg: &PlantConfig) -> PlantConfig {
     let mut c = cfg.clone();
-    for e in SENSOR_EFFECTS {
+    for e in sensor_effects() {
         if let Some(x) = c.effects.get_mut(e) {
             x.enabled = false;
         }
@@ -408,39 +413,21 @@ pub fn parse_free(cfg: &PlantConfig, text: &str) -> Result<Vec<FreeParam>, Strin
     Ok(out)
 }
 
-/// The parameters `pam calibrate` frees by default for each enabled effect.
-pub const DEFAULT_FREE: &[(&str, &[&str])] = &[
-    ("delay", &["delay.delay_ms"]),
-    ("pressure_lag", &["pressure_lag.scale"]),
-    ("force_velocity", &["force_velocity.v_max"]),
-    (
-        "hysteresis",
-        &["hysteresis.friction", "hysteresis.length_scale"],
-    ),
-    ("slack", &["slack.slack", "slack.free_speed"]),
-    ("viscous", &["viscous.damping"]),
-    ("friction", &["friction.coulomb", "friction.stiction"]),
-    ("gravity", &["gravity.mgl"]),
-    ("thermal", &["thermal.force_coefficient"]),
-    ("crosstalk", &["crosstalk.coupling"]),
-];
-
-/// Default free parameters of one effect.
+/// Default free parameters of one effect (the effect table's `default_free`).
 pub fn default_free_of(cfg: &PlantConfig, effect: &str) -> Vec<FreeParam> {
-    DEFAULT_FREE
-        .iter()
-        .filter(|(e, _)| *e == effect)
-        .flat_map(|(_, names)| names.iter())
+    effect_spec(effect)
+        .into_iter()
+        .flat_map(|e| e.default_free.iter())
         .flat_map(|n| parse_free(cfg, n).expect("the default list is valid"))
         .collect()
 }
 
-/// Default free parameters of every enabled (non-sensor) effect.
+/// Default free parameters of every enabled effect, in the effect table's order.
 pub fn default_free(cfg: &PlantConfig) -> Vec<FreeParam> {
-    DEFAULT_FREE
+    EFFECTS
         .iter()
-        .filter(|(e, _)| cfg.enabled(e))
-        .flat_map(|(e, _)| default_free_of(cfg, e))
+        .filter(|e| cfg.enabled(e.name))
+        .flat_map(|e| default_free_of(cfg, e.name))
         .collect()
 }
 

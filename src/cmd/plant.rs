@@ -11,7 +11,7 @@ use std::io::Write;
 use anyhow::bail;
 
 use crate::cli::PlantArgs;
-use pam::plant::config::{ParamSpec, ARM, EFFECTS};
+use pam::plant::config::{Diagnosis, ParamSpec, ARM, EFFECTS};
 
 /// Print the plant's effects: what each does, whether it is on, its parameters.
 ///
@@ -76,14 +76,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             s += "\neffects:\n";
             for e in EFFECTS {
                 let c = &cfg.effects[e.name];
+                let role = match e.diagnosis {
+                    Diagnosis::Candidate { .. } => "a candidate `pam diagnose` tests for".into(),
+                    Diagnosis::Base => "part of every base model".into(),
+                    Diagnosis::Sensor => "a sensor effect, never part of a model".into(),
+                    Diagnosis::NotDiagnosable(why) => format!("not diagnosed: {why}"),
+                };
                 s += &format!(
-                    "  [{}] {:<15} scale {} ({})\n      {}\n      source: {}\n",
+                    "  [{}] {:<15} scale {} ({})\n      {}\n      source: {}\n      diagnosis: {role}; calibrated by default: {}\n",
                     if c.enabled { "on " } else { "off" },
                     e.name,
                     c.scale,
                     e.scale_doc,
                     e.summary,
-                    e.source
+                    e.source,
+                    if e.default_free.is_empty() {
+                        "nothing".to_string()
+                    } else {
+                        e.default_free.join(", ")
+                    }
                 );
                 param_lines(&mut s, e.params, &c.params);
             }

@@ -64,7 +64,27 @@ pub struct EffectSpec {
     pub source: &'static str,
     /// On in the `ideal` preset (effects without unobserved state or sensor artefacts).
     pub in_ideal: bool,
+    /// The parameters `pam calibrate` frees by default when the effect is on (`EFFECT.PARAM`;
+    /// a per-joint or per-muscle one frees every element).
+    pub default_free: &'static [&'static str],
+    /// What the diagnosis does with it.
+    pub diagnosis: Diagnosis,
     pub params: &'static [ParamSpec],
+}
+
+/// The diagnosis's view of an effect: every effect is exactly one of these, so a new effect
+/// is added here and in the simulator, and the calibration and diagnosis follow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Diagnosis {
+    /// A candidate the diagnosis tests for; `gp_terms` are the `pam fit-gp` features that
+    /// carry it in a learned model.
+    Candidate { gp_terms: &'static str },
+    /// Part of every base model: calibrated, never reported as missing.
+    Base,
+    /// Acts on the sensors, never part of a model (the encoder's is reported as the floor).
+    Sensor,
+    /// Not diagnosed (yet), and why.
+    NotDiagnosable(&'static str),
 }
 
 const fn p(
@@ -120,6 +140,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies delay_ms",
         source: "thesis 2.2.2 and DESIGN.md: the joint first reacts about 2 control steps after a commanded step",
         in_ideal: false,
+        default_free: &["delay.delay_ms"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "p_des[t-1..t-3]" },
         params: &[p("delay_ms", "ms", Per::Scalar, &[12.0], 0.0, 200.0,
                     "dead time before a new command reaches the valve")],
     },
@@ -129,6 +151,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies tau_ms",
         source: "thesis Fig. 2.4a: a 0 -> 3 bar step settles within about 250 ms; reference simulators use 16-44 ms first-order lags",
         in_ideal: true,
+        default_free: &["pressure_lag.scale"],
+        diagnosis: Diagnosis::Base,
         params: &[
             p("tau_ms", "ms", Per::Muscle, &[52.0, 52.0, 40.0, 40.0, 40.0, 40.0, 40.0, 40.0], 0.1, 2000.0,
               "time constant of the pressure loop (larger for the 1 m muscles: more air volume)"),
@@ -142,6 +166,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies the length dependence around the rest contraction (0 = force independent of length)",
         source: "Chou & Hannaford 1996; Tondu & Lopez 2000; thesis 2.2.3: 1200 N at 6 bar, stretched antagonist pulls harder",
         in_ideal: true,
+        default_free: &[],
+        diagnosis: Diagnosis::Base,
         params: &[
             p("braid_angle", "deg", Per::Scalar, &[27.5], 5.0, 54.0,
               "initial braid angle alpha0: a = 3/tan^2(alpha0), b = 1/sin^2(alpha0) (27.5 deg gives about 1200 N at 6 bar)"),
@@ -159,6 +185,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "divides v_max (stronger damping)",
         source: "thesis Eq. 2.1 (Hill); coefficients plausible",
         in_ideal: true,
+        default_free: &["force_velocity.v_max"],
+        diagnosis: Diagnosis::Base,
         params: &[
             p("v_max", "m/s", Per::Scalar, &[5.0], 0.05, 100.0, "shortening velocity at which tension vanishes"),
             p("curvature", "1", Per::Scalar, &[1.0], 0.05, 10.0, "Hill's a/F0: smaller is a more curved hyperbola"),
@@ -171,6 +199,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies friction",
         source: "thesis 2.2.3 (hysteresis caused by friction between the braided strands, [26]); Dahl 1976",
         in_ideal: false,
+        default_free: &["hysteresis.friction", "hysteresis.length_scale"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "p[t-1..t-2]" },
         params: &[
             p("friction", "1", Per::Scalar, &[0.06], 0.0, 1.0,
               "braid friction force as a fraction of p*A0 (the force scale of the muscle)"),
@@ -184,6 +214,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies slack and divides free_speed",
         source: "thesis 3.2.1 (elongation and slack of the cables as unobserved dependencies); values plausible",
         in_ideal: false,
+        default_free: &["slack.slack", "slack.free_speed"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t-1],p[t-1]" },
         params: &[
             p("slack", "mm", Per::Scalar, &[2.0], 0.0, 50.0, "play of each tendon"),
             p("free_speed", "m/s", Per::Scalar, &[1.5], 0.001, 100.0, "largest speed at which an unloaded muscle takes up slack"),
@@ -195,6 +227,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies damping",
         source: "thesis 2.2.1 (cable-driven joints; joints 2 and 3 have more friction, Fig. 2.10); values plausible",
         in_ideal: true,
+        default_free: &["viscous.damping"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]" },
         params: &[p("damping", "N m s/rad", Per::Joint, &[0.01, 0.015, 0.03, 0.02], 0.0, 10.0, "viscous coefficient per joint")],
     },
     EffectSpec {
@@ -203,6 +237,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies coulomb and stiction",
         source: "thesis 2.2.3 (stiction in the joints), Fig. 2.10 (joints 2 and 3 have more friction: cables run through the arm)",
         in_ideal: false,
+        default_free: &["friction.coulomb", "friction.stiction"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]" },
         params: &[
             p("coulomb", "N m", Per::Joint, &[0.04, 0.06, 0.25, 0.18], 0.0, 50.0, "sliding friction torque"),
             p("stiction", "N m", Per::Joint, &[0.06, 0.09, 0.38, 0.27], 0.0, 50.0, "breakaway torque (at least coulomb)"),
@@ -215,6 +251,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies mgl",
         source: "thesis 2.2.1 (six PAMs pull in the vertical direction; joint 0 is horizontal); values plausible for < 700 g moving mass",
         in_ideal: true,
+        default_free: &["gravity.mgl"],
+        diagnosis: Diagnosis::Base,
         params: &[p("mgl", "N m", Per::Joint, &[0.0, 0.9, 0.35, 0.06], 0.0, 100.0, "mass x gravity x distance to the centre of mass")],
     },
     EffectSpec {
@@ -223,6 +261,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies force_coefficient",
         source: "thesis 2.2.3 and 3.1 (time-varying behaviour through temperature; unobserved temperature)",
         in_ideal: false,
+        default_free: &["thermal.force_coefficient"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "t[t]" },
         params: &[
             p("heating", "K/J", Per::Scalar, &[0.02], 0.0, 10.0, "temperature rise per joule of pneumatic work"),
             p("time_constant", "s", Per::Scalar, &[200.0], 1.0, 1e5, "cooling time constant to ambient"),
@@ -235,6 +275,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies coupling",
         source: "thesis 2.2.1 (the PAMs share the same air pressure supply)",
         in_ideal: false,
+        default_free: &["crosstalk.coupling"],
+        diagnosis: Diagnosis::NotDiagnosable("no signature of a shared supply yet: it slows every fill at once, like a longer pressure lag"),
         params: &[p("coupling", "1", Per::Scalar, &[0.25], 0.0, 10.0,
                     "filling slows by 1 / (1 + coupling * total demanded inflow / max_rate)")],
     },
@@ -244,6 +286,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies resolution",
         source: "thesis 2.2.1 (about 0.07 deg) and 3.3 (0.036 deg)",
         in_ideal: false,
+        default_free: &[],
+        diagnosis: Diagnosis::Sensor,
         params: &[p("resolution", "deg", Per::Joint, &[0.036], 1e-6, 10.0, "angle per encoder count")],
     },
     EffectSpec {
@@ -252,6 +296,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies sigma",
         source: "plausible for the piezo-resistive pressure sensors of the robot",
         in_ideal: false,
+        default_free: &[],
+        diagnosis: Diagnosis::Sensor,
         params: &[p("sigma", "bar", Per::Scalar, &[0.008], 0.0, 1.0, "standard deviation per sample")],
     },
 ];
