@@ -115,7 +115,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__calibrate)
-            opts="-o -q -h -V --plant --preset --with --without --model --free --fix --horizon --cutoff --max-iter --no-robust --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
+            opts="-o -q -h -V --plant --preset --with --without --model --free --fix --horizon --cutoff --max-iter --no-robust --staged --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0

@@ -191,6 +191,7 @@ complete -c pam -n "__fish_pam_using_subcommand calibrate" -l pressure-range -d 
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l no-robust -d 'Plain least squares instead of Huber-weighted'
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l staged -d 'Calibrate in stages: the pneumatic parameters (delay, pressure_lag, crosstalk) on the pressure error first, then the mechanical ones on the angle error with the measured pressures, then all together (--max-iter per stage)'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s V -l version -d 'Print version'

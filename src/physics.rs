@@ -219,6 +219,13 @@ pub fn rollout_mechanics(cfg: &PlantConfig, data: &Prepared) -> Rollout {
     run_anchored(cfg, data, 1, true)
 }
 
+/// Anchored rollout of the mechanics alone over `horizon` rows: the pressures forced along the
+/// measured ones, so that the pneumatics play no part (the mechanics stage of
+/// [`calibrate_staged`]).
+pub fn rollout_forced(cfg: &PlantConfig, data: &Prepared, horizon: usize) -> Rollout {
+    run_anchored(cfg, data, horizon.max(1), true)
+}
+
 /// The loop behind both: per segment a fresh model, anchored every `every` rows, stepped
 /// with the recorded commands (and, if `forced`, the measured pressures).
 fn run_anchored(cfg: &PlantConfig, data: &Prepared, every: usize, forced: bool) -> Rollout {
@@ -704,48 +711,36 @@ fn normal_matrix(jac: &[Vec<f64>], w: &[f64]) -> Vec<f64> {
     m
 }
 
-/// Calibrates `free` parameters of `base` to `data` by Levenberg-Marquardt (forward-difference
-/// Jacobian, columns simulated in parallel, box bounds by projection, Huber weights when
-/// `robust`). Returns the calibrated configuration; the parameters get their values and
-/// standard deviations (Gauss-Newton covariance `s^2 (J^T W J)^-1`, inflated for the
-/// autocorrelation of the residuals).
-pub fn calibrate(
-    base: &PlantConfig,
-    data: &Prepared,
-    free: &mut [FreeParam],
+/// Where a Levenberg-Marquardt run ended.
+struct Lm {
+    u: Vec<f64>,
+    r: Vec<f64>,
+    w: Vec<f64>,
+    cost: f64,
+    cost_start: f64,
+    iterations: usize,
+    sims: usize,
+    converged: bool,
+    /// Scaled Jacobian of the last iteration, one column per parameter.
+    jac: Vec<Vec<f64>>,
+}
+
+/// Robust Levenberg-Marquardt over the parameters `free` (their bounds and typical sizes)
+/// from `u0`, minimising the (Huber-)weighted squares of the residuals `eval(u)` (`None`: not
+/// a valid plant). Forward-difference Jacobian, columns evaluated in parallel, box bounds by
+/// projection.
+fn levenberg_marquardt(
+    free: &[FreeParam],
+    u0: Vec<f64>,
+    eval: &(dyn Fn(&[f64]) -> Option<Vec<f64>> + Sync),
     opts: &CalibrateOptions,
-    mut progress: impl FnMut(usize, f64),
-) -> Result<(PlantConfig, FitReport), String> {
-    let base = model_config(base);
-    let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
-    let h = Some(opts.horizon.max(1));
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<Lm, String> {
     let np = free.len();
     let typ: Vec<f64> = free.iter().map(|f| f.typical()).collect();
-    let mut u: Vec<f64> = free.iter().map(|f| f.value.clamp(f.min, f.max)).collect();
-    let eval = |u: &[f64]| -> Option<Vec<f64>> {
-        let c = config_at(&base, free, u);
-        c.validate().ok()?;
-        Some(residuals(data, &rollout(&c, data, h), &ranges))
-    };
+    let mut u = u0;
     let mut sims = 1;
     let mut r = eval(&u).ok_or("the starting parameters are not a valid plant")?;
-    // Enough data for the free parameters and the horizon, or no model at all.
-    let rows = r.len() / N_JOINTS;
-    let need = (MIN_ROWS_PER_PARAM * np).max(2 * MIN_ROWS_PER_PARAM);
-    if rows < need {
-        return Err(format!(
-            "too few rows to calibrate: {rows} predicted rows for {np} free parameters (need at \
-             least {need}: a longer recording, or fewer --free)"
-        ));
-    }
-    let longest = data.segments.iter().map(|(s, e)| e - s).max().unwrap_or(0);
-    if longest <= opts.horizon {
-        return Err(format!(
-            "the longest contiguous stretch has {longest} rows, not more than --horizon {}: \
-             a shorter --horizon, or a recording without gaps",
-            opts.horizon
-        ));
-    }
     let mut w = if opts.robust {
         huber_weights(&r)
     } else {
@@ -781,7 +776,7 @@ pub fn calibrate(
                 .chunks(chunk)
                 .map(|ks| {
                     let ks = ks.to_vec();
-                    let (u, steps, eval) = (&u, &steps, &eval);
+                    let (u, steps) = (&u, &steps);
                     scope.spawn(move || {
                         ks.into_iter()
                             .map(|k| {
@@ -861,6 +856,157 @@ pub fn calibrate(
             break;
         }
     }
+    Ok(Lm {
+        u,
+        r,
+        w,
+        cost,
+        cost_start,
+        iterations,
+        sims,
+        converged,
+        jac,
+    })
+}
+
+/// Effects whose parameters act on the pneumatics alone (in the plant, the pressures do not
+/// depend on the mechanics): the first stage of [`calibrate_staged`] fits them to the
+/// measured pressures.
+pub const PNEUMATIC_EFFECTS: [&str; 3] = ["delay", "pressure_lag", "crosstalk"];
+
+/// Range-normalised pressure residuals of a rollout, muscle-major over the valid rows.
+fn pressure_residuals(data: &Prepared, r: &Rollout) -> Vec<f64> {
+    let mut out = Vec::with_capacity(data.n * N_MUSCLES);
+    for m in 0..N_MUSCLES {
+        let (lo, hi) = data
+            .p
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p[m]), h.max(p[m])));
+        let range = if hi > lo { hi - lo } else { 1.0 };
+        for i in 0..data.n {
+            if r.valid[i] {
+                let e = (data.p[i][m] - r.p[i][m]) / range;
+                out.push(if e.is_finite() { e } else { 10.0 });
+            }
+        }
+    }
+    out
+}
+
+/// [`calibrate`] in three stages, each a Levenberg-Marquardt run warm-started from the
+/// last: the pneumatic parameters (of [`PNEUMATIC_EFFECTS`]) on the pressure error of the
+/// rollout; the mechanical ones on the angle error with the measured pressures forced (so
+/// a pneumatic misfit cannot leak into the arm's parameters); then all of them together on
+/// the angle error, which gives the values, uncertainties and report. `opts.max_iter`
+/// bounds each stage.
+pub fn calibrate_staged(
+    base: &PlantConfig,
+    data: &Prepared,
+    free: &mut [FreeParam],
+    opts: &CalibrateOptions,
+    mut progress: impl FnMut(usize, f64),
+) -> Result<(PlantConfig, FitReport), String> {
+    let mut base = model_config(base);
+    let h = opts.horizon.max(1);
+    let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
+    let mut sims = 0;
+    let mut done = 0;
+    for pneumatic in [true, false] {
+        let idx: Vec<usize> = (0..free.len())
+            .filter(|&k| PNEUMATIC_EFFECTS.contains(&free[k].effect.as_str()) == pneumatic)
+            .collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let sub: Vec<FreeParam> = idx.iter().map(|&k| free[k].clone()).collect();
+        let current = base.clone();
+        let cfg_of = |u: &[f64]| {
+            let c = config_at(&current, &sub, u);
+            c.validate().ok().map(|()| c)
+        };
+        let eval = |u: &[f64]| -> Option<Vec<f64>> {
+            let c = cfg_of(u)?;
+            Some(if pneumatic {
+                pressure_residuals(data, &rollout(&c, data, Some(h)))
+            } else {
+                residuals(data, &rollout_forced(&c, data, h), &ranges)
+            })
+        };
+        let u0: Vec<f64> = sub.iter().map(|f| f.value.clamp(f.min, f.max)).collect();
+        let lm = levenberg_marquardt(&sub, u0, &eval, opts, &mut |it, c| progress(done + it, c))?;
+        sims += lm.sims;
+        done += lm.iterations;
+        for (&k, &x) in idx.iter().zip(&lm.u) {
+            free[k].value = x;
+        }
+        // The next stage starts from this one's values.
+        set_all(&mut base, free);
+    }
+    let (cfg, mut rep) = calibrate(&base, data, free, opts, |it, c| progress(done + it, c))?;
+    rep.iterations += done;
+    rep.simulations += sims;
+    Ok((cfg, rep))
+}
+
+/// Writes every parameter's value into `cfg`.
+fn set_all(cfg: &mut PlantConfig, free: &[FreeParam]) {
+    for f in free {
+        set_param(cfg, f, f.value);
+    }
+}
+
+/// Calibrates `free` parameters of `base` to `data` by Levenberg-Marquardt on the angle
+/// error of the anchored rollout ([`levenberg_marquardt`], Huber weights when `robust`).
+/// Returns the calibrated configuration; the parameters get their values and standard
+/// deviations (Gauss-Newton covariance `s^2 (J^T W J)^-1`, inflated for the autocorrelation
+/// of the residuals).
+pub fn calibrate(
+    base: &PlantConfig,
+    data: &Prepared,
+    free: &mut [FreeParam],
+    opts: &CalibrateOptions,
+    mut progress: impl FnMut(usize, f64),
+) -> Result<(PlantConfig, FitReport), String> {
+    let base = model_config(base);
+    let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
+    let h = Some(opts.horizon.max(1));
+    let np = free.len();
+    let typ: Vec<f64> = free.iter().map(|f| f.typical()).collect();
+    let u0: Vec<f64> = free.iter().map(|f| f.value.clamp(f.min, f.max)).collect();
+    let fixed: &[FreeParam] = free;
+    let eval = |u: &[f64]| -> Option<Vec<f64>> {
+        let c = config_at(&base, fixed, u);
+        c.validate().ok()?;
+        Some(residuals(data, &rollout(&c, data, h), &ranges))
+    };
+    // Enough data for the free parameters and the horizon, or no model at all.
+    let rows = data.segments.iter().map(|(s, e)| e - s - 1).sum::<usize>();
+    let need = (MIN_ROWS_PER_PARAM * np).max(2 * MIN_ROWS_PER_PARAM);
+    if rows < need {
+        return Err(format!(
+            "too few rows to calibrate: {rows} predicted rows for {np} free parameters (need at \
+             least {need}: a longer recording, or fewer --free)"
+        ));
+    }
+    let longest = data.segments.iter().map(|(s, e)| e - s).max().unwrap_or(0);
+    if longest <= opts.horizon {
+        return Err(format!(
+            "the longest contiguous stretch has {longest} rows, not more than --horizon {}: \
+             a shorter --horizon, or a recording without gaps",
+            opts.horizon
+        ));
+    }
+    let Lm {
+        u,
+        r,
+        w,
+        cost,
+        cost_start,
+        iterations,
+        sims,
+        converged,
+        jac,
+    } = levenberg_marquardt(fixed, u0, &eval, opts, &mut progress)?;
     // Uncertainty at the optimum (Jacobian of the last iteration).
     if np > 0 && !jac.is_empty() {
         let nres = r.len();
@@ -962,6 +1108,54 @@ mod tests {
         assert!((b - 0.03).abs() < 0.006, "damping {b}, {:?}", free[0]);
         assert!(free[0].std.unwrap() > 0.0);
         assert!(rep.cost < rep.cost_start);
+    }
+
+    #[test]
+    fn staged_calibration_recovers_the_pneumatics_from_the_pressures_and_then_the_arm() {
+        // The true arm: slower valves on two muscles, a heavier link 1.
+        let mut truth = PlantConfig::preset("ideal").unwrap();
+        {
+            let tau = truth
+                .effects
+                .get_mut("pressure_lag")
+                .unwrap()
+                .params
+                .get_mut("tau_ms")
+                .unwrap();
+            tau[2] *= 1.3;
+            tau[5] *= 0.8;
+        }
+        truth.arm.get_mut("inertia").unwrap()[1] *= 1.2;
+        let data = Prepared::from_table(&record(&truth, 10.0, 4), 10.0).unwrap();
+        let start = PlantConfig::preset("ideal").unwrap();
+        let mut free = parse_free(&start, "pressure_lag.tau_ms").unwrap();
+        free.extend(parse_free(&start, "arm.inertia[1]").unwrap());
+        let opts = CalibrateOptions::default();
+        let (fitted, rep) = calibrate_staged(&start, &data, &mut free, &opts, |_, _| {}).unwrap();
+        let want = &truth.effects["pressure_lag"].params["tau_ms"];
+        let got = &fitted.effects["pressure_lag"].params["tau_ms"];
+        // Each within 5 % (the perturbations were 30 % and 20 %).
+        for m in 0..N_MUSCLES {
+            assert!(
+                (got[m] / want[m] - 1.0).abs() < 0.05,
+                "tau {got:?} vs {want:?}"
+            );
+        }
+        let inertia = fitted.arm["inertia"][1];
+        let want_i = truth.arm["inertia"][1];
+        assert!(
+            (inertia / want_i - 1.0).abs() < 0.05,
+            "inertia {inertia} vs {want_i}"
+        );
+        // The fit reports every stage's work and ends at the truth's accuracy.
+        let exact = nrmse(&data, &rollout(&truth, &data, Some(25)));
+        for j in 0..N_JOINTS {
+            assert!(
+                rep.nrmse_horizon[j] <= 1.5 * exact[j] + 1e-5,
+                "{rep:?} vs {exact:?}"
+            );
+        }
+        assert!(rep.iterations > 2 && rep.cost < rep.cost_start);
     }
 
     #[test]

@@ -15,8 +15,8 @@ use crate::cli::{command_line, LimitArgs, PlantArgs};
 use crate::cmd::{check_outputs, input_name};
 use pam::data::{read_series, Format};
 use pam::physics::{
-    calibrate, default_free, default_free_of, parse_free, CalibrateOptions, FreeParam,
-    PhysicsModel, Prepared,
+    calibrate, calibrate_staged, default_free, default_free_of, parse_free, CalibrateOptions,
+    FreeParam, PhysicsModel, Prepared,
 };
 
 /// Calibrate a physics model to measured data.
@@ -68,6 +68,11 @@ pub struct Args {
     /// Plain least squares instead of Huber-weighted.
     #[arg(long)]
     pub no_robust: bool,
+    /// Calibrate in stages: the pneumatic parameters (delay, pressure_lag, crosstalk) on the
+    /// pressure error first, then the mechanical ones on the angle error with the measured
+    /// pressures, then all together (--max-iter per stage).
+    #[arg(long)]
+    pub staged: bool,
     /// Report on stderr as text (default) or json on stdout.
     #[arg(long, default_value = "text", value_parser = ["text", "json"])]
     pub format: String,
@@ -175,9 +180,14 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         robust: !args.no_robust,
     };
     let bar = crate::progress::spinner(quiet, "calibrating");
-    let (fitted, report) = calibrate(&cfg, &data, &mut free, &opts, |it, cost| {
+    let show = |it: usize, cost: f64| {
         bar.set_message(format!("calibrating: iteration {it}, cost {cost:.4e}"));
-    })
+    };
+    let (fitted, report) = if args.staged {
+        calibrate_staged(&cfg, &data, &mut free, &opts, show)
+    } else {
+        calibrate(&cfg, &data, &mut free, &opts, show)
+    }
     .map_err(|e| anyhow!("{name}: {e}"))?;
     bar.finish_and_clear();
     let mut model = PhysicsModel::new(&fitted, free, cutoff, horizon);

@@ -140,3 +140,83 @@ fn uneven_or_out_of_range_sampling_is_refused() {
     );
     assert!(!d.path("m.json").exists());
 }
+
+#[test]
+fn staged_calibration_through_the_binary() {
+    // Slower valves than the defaults: the staged fit finds them from the pressures.
+    let d = Dir::new();
+    let toml = String::from_utf8(
+        d.ok(&["plant", "--preset", "ideal", "--format", "toml"])
+            .stdout,
+    )
+    .unwrap();
+    let slow = toml.replace(
+        "tau_ms = [52.0, 52.0, 40.0, 40.0, 40.0, 40.0, 40.0, 40.0]",
+        "tau_ms = [70.0, 70.0, 55.0, 55.0, 55.0, 55.0, 55.0, 55.0]",
+    );
+    assert_ne!(slow, toml, "the plant file names tau_ms as expected");
+    d.write("slow.toml", slow.as_bytes());
+    d.ok(&[
+        "-q",
+        "record",
+        "--plant",
+        "slow.toml",
+        "--excite",
+        "random",
+        "--duration",
+        "10",
+        "--seed",
+        "3",
+        "-o",
+        "r.parquet",
+    ]);
+    let out = d.ok(&[
+        "-q",
+        "calibrate",
+        "r.parquet",
+        "--preset",
+        "ideal",
+        "--free",
+        "pressure_lag.tau_ms,viscous.damping",
+        "--staged",
+        "--format",
+        "json",
+        "-o",
+        "m.json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let staged = v["nrmse_horizon"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .sum::<f64>()
+        / 4.0;
+    let model = std::fs::read_to_string(d.path("m.json")).unwrap();
+    assert!(staged < 2e-3, "staged fit: 25-step NRMSE {staged}");
+    let m: serde_json::Value = serde_json::from_str(&model).unwrap();
+    let plant = m["plant"].as_str().unwrap();
+    let line = plant.lines().find(|l| l.starts_with("tau_ms")).unwrap();
+    let tau: Vec<f64> = line
+        .trim_start_matches("tau_ms = [")
+        .trim_end_matches(']')
+        .split(", ")
+        .map(|x| x.parse().unwrap())
+        .collect();
+    for (got, want) in tau
+        .iter()
+        .zip([70.0, 70.0, 55.0, 55.0, 55.0, 55.0, 55.0, 55.0])
+    {
+        assert!((got / want - 1.0).abs() < 0.05, "{line}");
+    }
+    // The model it wrote is one pam reads.
+    d.ok(&[
+        "-q",
+        "diagnose",
+        "r.parquet",
+        "--model",
+        "m.json",
+        "--permutations",
+        "19",
+    ]);
+}
