@@ -7,9 +7,15 @@
 # takes the first *flagged* effect as the answer ("none" if nothing is flagged).
 #
 #   scripts/confusion.sh [OUT.md] [STRENGTHS] [SEEDS]
+#   SIM=sim2 scripts/confusion.sh results/confusion-sim2.md "1 2"
 #
 # Defaults: results/confusion.md, strengths "0.5 1 2 4", seeds "1 2 3" (the control runs on
-# twice as many seeds). Takes about 8 minutes on 2 cores. Needs python3 (for the JSON).
+# twice as many seeds). Takes about 2-8 minutes on 2 cores. Needs python3 (for the JSON).
+#
+# SIM=sim2 records from `pam-sim2` instead, the second simulator written apart from pam's
+# plant (other equations for the arm and for every effect, its arm drawn per seed within
+# +-30 %): train with --seed s, test with --seed s+100 --arm-seed s (the same robot, other
+# excitation and noise); pam's `viscous` is sim2's `viscous_extra`.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$root/results/confusion.md}")"
@@ -18,21 +24,36 @@ seeds="${3:-1 2 3}"
 effects="delay hysteresis friction viscous slack thermal"
 cargo build --release --quiet --manifest-path "$root/Cargo.toml"
 pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}" # PAM=path: another binary
+sim="${SIM:-pam}"
+sim2="${CARGO_TARGET_DIR:-$root/target}/release/pam-sim2"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
 # One case: EFFECT STRENGTH SEED -> a line "effect strength seed answer nrmse score..." in
 # $work/EFFECT-STRENGTH-SEED.txt.
 case_run() {
-  local e=$1 k=$2 s=$3 pam=$4 work=$5
+  local e=$1 k=$2 s=$3 pam=$4 work=$5 sim=$6 sim2=$7
   local t="$work/$e-$k-$s" with="quantization,pressure_noise" model=(--preset ideal)
-  case $e in
-    none) ;;
-    viscous) with="$with,viscous=$k"; model+=(--without viscous) ;; # `ideal` has viscous
-    *) with="$with,$e=$k" ;;
-  esac
-  "$pam" -q record --preset ideal --with "$with" --excite random --duration 40 --seed "$s" -o "$t-train.parquet"
-  "$pam" -q record --preset ideal --with "$with" --excite random --duration 30 --seed $((s + 100)) -o "$t-test.parquet"
+  if [ "$sim" = sim2 ]; then
+    local hidden=()
+    case $e in
+      none) ;;
+      viscous) hidden=(--hidden "viscous_extra=$k"); model+=(--without viscous) ;;
+      *) hidden=(--hidden "$e=$k") ;;
+    esac
+    "$sim2" --seed "$s" --duration 40 "${hidden[@]}" -o "$t-train.csv"
+    "$sim2" --seed $((s + 100)) --arm-seed "$s" --duration 30 "${hidden[@]}" -o "$t-test.csv"
+    "$pam" -q convert "$t-train.csv" -o "$t-train.parquet"
+    "$pam" -q convert "$t-test.csv" -o "$t-test.parquet"
+  else
+    case $e in
+      none) ;;
+      viscous) with="$with,viscous=$k"; model+=(--without viscous) ;; # `ideal` has viscous
+      *) with="$with,$e=$k" ;;
+    esac
+    "$pam" -q record --preset ideal --with "$with" --excite random --duration 40 --seed "$s" -o "$t-train.parquet"
+    "$pam" -q record --preset ideal --with "$with" --excite random --duration 30 --seed $((s + 100)) -o "$t-test.parquet"
+  fi
   "$pam" -q calibrate "$t-train.parquet" "${model[@]}" -o "$t-model.json"
   "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --format json > "$t-diag.json"
   python3 - "$t-diag.json" "$e" "$k" "$s" > "$t.txt" <<'PY'
@@ -62,12 +83,12 @@ export -f case_run
       for s in $seeds; do echo "$e $k $s"; done
     done
   done
-} | xargs -P 2 -L 1 bash -c 'case_run "$0" "$1" "$2" "'"$pam"'" "'"$work"'"'
+} | xargs -P 2 -L 1 bash -c 'case_run "$0" "$1" "$2" "'"$pam"'" "'"$work"'" "'"$sim"'" "'"$sim2"'"'
 
 cat "$work"/*.txt > "$work/all.rows"
-python3 - "$out" "$strengths" "$seeds" "$work/all.rows" <<'PY'
+python3 - "$out" "$strengths" "$seeds" "$work/all.rows" "$sim" <<'PY'
 import sys, collections
-out, strengths, seeds = sys.argv[1], sys.argv[2], sys.argv[3]
+out, strengths, seeds, sim = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[5]
 rows = [l.split() for l in open(sys.argv[4]) if l.strip()]
 labels = ["delay", "hysteresis", "friction", "viscous", "slack", "thermal", "missing-state", "none"]
 order = ["none"] + labels[:6]
@@ -76,16 +97,33 @@ for e, k, s, ans, score, size, name in rows:
     cases[(e, k)].append((int(s), ans, score, size))
 def strength_key(k):
     return float(k)
-lines = [
-    "# Confusion matrix of `pam diagnose` on the simulated arm",
-    "",
-    f"Made by `scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`; the control on",
-    "twice as many seeds). Each row is one hidden effect at one strength (times the plant's",
-    "default); each column counts the cases whose first *flagged* effect was that one",
-    "(`none`: nothing flagged). Train 40 s (seed s), test 30 s (seed s + 100), `random`",
-    "excitation, plant `ideal` + quantization + pressure_noise + the hidden effect; the model",
-    "is calibrated with `--preset ideal` (for viscous: `--without viscous`).",
-    "",
+if sim == "sim2":
+    intro = [
+        "# Confusion matrix of `pam diagnose` on the second simulator (`pam-sim2`)",
+        "",
+        f"Made by `SIM=sim2 scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`; the",
+        "control on twice as many seeds). `pam-sim2` is written apart from pam's plant: other",
+        "equations for the arm and for every effect, its arm drawn per seed within +-30 % of the",
+        "nominal one, encoder quantisation and pressure noise on. Each row is one hidden effect",
+        "at one strength (times sim2's own default); each column counts the cases whose first",
+        "*flagged* effect was that one (`none`: nothing flagged). Train 40 s (seed s), test 30 s",
+        "(seed s + 100, the same arm), sim2's own excitation; the model is calibrated with",
+        "`--preset ideal` (for viscous, sim2's `viscous_extra`: `--without viscous`).",
+        "",
+    ]
+else:
+    intro = [
+        "# Confusion matrix of `pam diagnose` on the simulated arm",
+        "",
+        f"Made by `scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`; the control on",
+        "twice as many seeds). Each row is one hidden effect at one strength (times the plant's",
+        "default); each column counts the cases whose first *flagged* effect was that one",
+        "(`none`: nothing flagged). Train 40 s (seed s), test 30 s (seed s + 100), `random`",
+        "excitation, plant `ideal` + quantization + pressure_noise + the hidden effect; the model",
+        "is calibrated with `--preset ideal` (for viscous: `--without viscous`).",
+        "",
+    ]
+lines = intro + [
     "| hidden | strength | " + " | ".join(labels) + " | correct |",
     "| --- | --- | " + " | ".join("---" for _ in labels) + " | --- |",
 ]
@@ -110,6 +148,6 @@ for e, k, s, ans, score, size, name in sorted(rows, key=lambda r: (order.index(r
     lines.append(f"{e:11} {k:4} {s:3} -> {ans:14} {name:11} score {score:>7} size {size:>6}")
 lines.append("```")
 open(out, "w").write("\n".join(lines) + "\n")
-print("\n".join(lines[9:9 + 2 + sum(1 for _ in cases)]))
+print("\n".join(lines[len(intro):len(intro) + 2 + sum(1 for _ in cases)]))
 PY
 echo "wrote $out"
