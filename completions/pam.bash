@@ -115,7 +115,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__calibrate)
-            opts="-o -q -h -V --plant --preset --with --without --model --free --fix --horizon --cutoff --max-iter --no-robust --staged --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
+            opts="-o -q -h -V --plant --preset --with --without --perturb-arm --arm-seed --model --free --fix --horizon --cutoff --max-iter --no-robust --staged --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -134,6 +134,14 @@ _pam() {
                     return 0
                     ;;
                 --without)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --perturb-arm)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --arm-seed)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -795,7 +803,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__plant)
-            opts="-q -h -V --plant --preset --with --without --format --quiet --help --version"
+            opts="-q -h -V --plant --preset --with --without --perturb-arm --arm-seed --format --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -814,6 +822,14 @@ _pam() {
                     return 0
                     ;;
                 --without)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --perturb-arm)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --arm-seed)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -829,7 +845,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__record)
-            opts="-o -q -h -V --plant --preset --with --without --excite --duration --gains --seed --output --format --quiet --help --version"
+            opts="-o -q -h -V --plant --preset --with --without --perturb-arm --arm-seed --excite --duration --gains --seed --output --format --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -848,6 +864,14 @@ _pam() {
                     return 0
                     ;;
                 --without)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --perturb-arm)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --arm-seed)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -953,7 +977,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__tune__subcmd__bo)
-            opts="-o -q -h -V --output --plant --preset --with --without --reference --duration --joints --trials --initial --bounds --weights --gains --seed --resume --gains-out --plot --quiet --help --version"
+            opts="-o -q -h -V --output --plant --preset --with --without --perturb-arm --arm-seed --reference --duration --joints --trials --initial --bounds --weights --gains --seed --resume --gains-out --plot --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -980,6 +1004,14 @@ _pam() {
                     return 0
                     ;;
                 --without)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --perturb-arm)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --arm-seed)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -45,6 +45,8 @@ complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in p
 realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l excite -d 'What drives the arm (see above)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l duration -d 'Length of the recording in seconds (default 60, or the reference\'s own length)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l gains -d 'PID gains for pid:REF (TOML: joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0], ...; joints not named keep the hand-tuned gains)' -r -F
@@ -105,6 +107,8 @@ complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in pl
 realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'text (for people), toml (a plant file), json' -r -f -a "text\t''
 toml\t''
 json\t''"
@@ -174,6 +178,8 @@ complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-i
 realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l model -d 'Start from this physics model file (its effects and calibrated values); --with adds effects to it' -r -F
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l free -d 'Free parameters instead of the defaults: EFFECT.PARAM, EFFECT.PARAM[i], EFFECT.scale or arm.PARAM[i] (a per-joint parameter without index frees all of its elements)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l fix -d 'Parameters to hold at their values (removed from the free set)' -r
@@ -226,6 +232,8 @@ complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l preset -d 'Built-in 
 realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l reference -d 'Reference to track: a name (hit, sine0.05, sine0.1, triangle, triangle-fast) or a file with t and q_ref_0..q_ref_3' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l duration -d 'Seconds tracked per trial (default: the reference\'s own duration, else 10)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l joints -d 'Joints to tune, in order' -r

@@ -185,6 +185,23 @@ pub struct PlantArgs {
     /// Switch effects off (comma-separated names).
     #[arg(long, value_name = "EFFECT,..", value_delimiter = ',')]
     pub without: Vec<String>,
+    /// Another robot of the same design: multiply each arm parameter a lab cannot read off a
+    /// datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit,
+    /// rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in
+    /// [1 - F, 1 + F], e.g. 0.3 for +-30 %.
+    #[arg(long, value_name = "F", default_value_t = 0.0, value_parser = fraction)]
+    pub perturb_arm: f64,
+    /// Seed of the --perturb-arm draw (one robot per seed).
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "perturb_arm")]
+    pub arm_seed: u64,
+}
+
+/// A fraction in [0, 1) (a value parser).
+fn fraction(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if (0.0..1.0).contains(&v) => Ok(v),
+        _ => Err(format!("`{s}` is not a fraction in [0, 1)")),
+    }
 }
 
 /// The command line as one string, shell-quoted where needed (for provenance).

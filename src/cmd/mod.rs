@@ -57,7 +57,8 @@ impl PlantArgs {
         for name in &self.without {
             cfg.set_enabled(name, false).context("--without")?;
         }
-        Ok(cfg)
+        cfg.perturbed(self.perturb_arm, self.arm_seed)
+            .context("--perturb-arm")
     }
 }
 

@@ -428,7 +428,61 @@ fn set_param(
     Ok(())
 }
 
+/// The base arm's parameters that a lab cannot read off a datasheet (`arm.NAME` or
+/// `EFFECT.NAME`): what differs from robot to robot of one design, what `pam record
+/// --perturb-arm` draws anew and what a calibration has to learn.
+pub static UNKNOWN_TO_A_LAB: &[&str] = &[
+    "arm.inertia",
+    "arm.lever",
+    "arm.rest_contraction",
+    "pressure_lag.tau_ms",
+    "pressure_lag.max_rate",
+    "mckibben.rubber_stiffness",
+    "force_velocity.v_max",
+    "viscous.damping",
+    "gravity.mgl",
+];
+
 impl PlantConfig {
+    /// This arm with every value of [`UNKNOWN_TO_A_LAB`] multiplied by its own factor drawn
+    /// uniformly in `[1 - fraction, 1 + fraction]` (seeded; element by element for per-joint
+    /// and per-muscle values) and clamped to the parameter's range: another robot of the
+    /// same design. `fraction` 0 is the identity.
+    pub fn perturbed(&self, fraction: f64, seed: u64) -> Result<PlantConfig, ConfigError> {
+        if !(0.0..1.0).contains(&fraction) {
+            return Err(ConfigError::Invalid(format!(
+                "the arm perturbation {fraction} must lie in [0, 1)"
+            )));
+        }
+        let mut c = self.clone();
+        if fraction == 0.0 {
+            return Ok(c);
+        }
+        let mut rng = crate::rng::Rng::stream(seed, 0xa11);
+        for name in UNKNOWN_TO_A_LAB {
+            let (group, param) = name.split_once('.').expect("GROUP.NAME");
+            let (spec, values) = if group == "arm" {
+                (ARM.iter().find(|s| s.name == param), c.arm.get_mut(param))
+            } else {
+                (
+                    effect_spec(group).and_then(|e| e.params.iter().find(|s| s.name == param)),
+                    c.effects
+                        .get_mut(group)
+                        .and_then(|e| e.params.get_mut(param)),
+                )
+            };
+            let (Some(spec), Some(values)) = (spec, values) else {
+                unreachable!("UNKNOWN_TO_A_LAB names a parameter of the tables: {name}");
+            };
+            for v in values.iter_mut() {
+                let f = 1.0 + fraction * (2.0 * rng.uniform() - 1.0);
+                *v = (*v * f).clamp(spec.min, spec.max);
+            }
+        }
+        c.validate()?;
+        Ok(c)
+    }
+
     pub fn preset(name: &str) -> Result<PlantConfig, ConfigError> {
         let ideal = match name {
             "ideal" => true,
@@ -688,5 +742,49 @@ mod tests {
         assert!(matches!(e, ConfigError::Toml { line: 1, .. }), "{e}");
         let e = PlantConfig::from_toml("[arm]\np_min = 3.5\n").unwrap_err();
         assert!(e.to_string().contains("p_min"), "{e}");
+    }
+
+    #[test]
+    fn a_perturbed_arm_moves_only_what_a_lab_cannot_read_off_a_datasheet() {
+        let base = PlantConfig::preset("ideal").unwrap();
+        assert_eq!(base.perturbed(0.0, 3).unwrap(), base);
+        let a = base.perturbed(0.3, 3).unwrap();
+        assert_eq!(a, base.perturbed(0.3, 3).unwrap(), "same seed, same arm");
+        assert_ne!(
+            a,
+            base.perturbed(0.3, 4).unwrap(),
+            "another seed, another arm"
+        );
+        let listed = |group: &str, name: &str| {
+            UNKNOWN_TO_A_LAB.contains(&format!("{group}.{name}").as_str())
+        };
+        let (mut moved, mut max_dev) = (0, 0.0f64);
+        let mut compare = |group: &str, name: &str, was: &[f64], now: &[f64]| {
+            for (x, y) in was.iter().zip(now) {
+                if listed(group, name) {
+                    if *x != 0.0 {
+                        let dev = (y / x - 1.0).abs();
+                        assert!(dev <= 0.3 + 1e-12, "{group}.{name}: {x} -> {y}");
+                        max_dev = max_dev.max(dev);
+                        moved += usize::from(dev > 0.0);
+                    }
+                } else {
+                    assert_eq!(x, y, "{group}.{name} is on the datasheet and must not move");
+                }
+            }
+        };
+        for (name, v) in &base.arm {
+            compare("arm", name, v, &a.arm[name]);
+        }
+        for (e, c) in &base.effects {
+            assert_eq!(c.enabled, a.effects[e].enabled);
+            for (name, v) in &c.params {
+                compare(e, name, v, &a.effects[e].params[name]);
+            }
+        }
+        // 4 + 4 + 8 + 8 + 1 + 1 + 1 + 4 + 3 (gravity on joint 0 is 0) values drawn.
+        assert_eq!(moved, 34);
+        assert!(max_dev > 0.2, "the draws span the range: {max_dev}");
+        assert!(base.perturbed(1.0, 1).is_err());
     }
 }

@@ -162,3 +162,59 @@ fn a_reference_file_drives_the_pid() {
         q[499]
     );
 }
+
+#[test]
+fn a_perturbed_arm_is_another_robot_recorded_with_its_truth() {
+    let d = Dir::new();
+    let rec = |name: &str, extra: &[&str]| {
+        let mut args = vec![
+            "-q",
+            "record",
+            "--preset",
+            "ideal",
+            "--duration",
+            "2",
+            "--seed",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", name]);
+        d.ok(&args);
+        std::fs::read(d.path(name)).unwrap()
+    };
+    // (The bytes differ by the output's name in the provenance: compare the data.)
+    let cols = |name: &str, extra: &[&str]| {
+        rec(name, extra);
+        d.read(name).columns
+    };
+    let nominal = cols("n.parquet", &[]);
+    let a = cols("a.parquet", &["--perturb-arm", "0.3", "--arm-seed", "5"]);
+    let again = cols("a2.parquet", &["--perturb-arm", "0.3", "--arm-seed", "5"]);
+    let b = cols("b.parquet", &["--perturb-arm", "0.3", "--arm-seed", "6"]);
+    assert!(a == again, "same arm seed, same data");
+    assert!(a != nominal && a != b, "another arm, other data");
+    // The drawn arm travels in the provenance: a plant file that records the same data.
+    let t = d.read("a.parquet");
+    let plant = &t.meta["plant"];
+    assert_ne!(plant, &d.read("n.parquet").meta["plant"]);
+    d.write("drawn.toml", plant.as_bytes());
+    d.ok(&[
+        "-q",
+        "record",
+        "--plant",
+        "drawn.toml",
+        "--duration",
+        "2",
+        "--seed",
+        "1",
+        "-o",
+        "c.parquet",
+    ]);
+    let c = d.read("c.parquet");
+    assert_eq!(
+        c.columns, t.columns,
+        "the provenance's plant reproduces the data"
+    );
+    let r = d.run(&["record", "--perturb-arm", "1", "-o", "x.parquet"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
