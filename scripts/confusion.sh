@@ -8,6 +8,7 @@
 #
 #   scripts/confusion.sh [OUT.md] [STRENGTHS] [SEEDS]
 #   SIM=sim2 scripts/confusion.sh results/confusion-sim2.md "1 2"
+#   SIM=perturbed scripts/confusion.sh results/confusion-perturbed.md "1 2"
 #
 # Defaults: results/confusion.md, strengths "0.5 1 2 4", seeds "1 2 3" (the control runs on
 # twice as many seeds). Takes about 2-8 minutes on 2 cores. Needs python3 (for the JSON).
@@ -15,7 +16,9 @@
 # SIM=sim2 records from `pam-sim2` instead, the second simulator written apart from pam's
 # plant (other equations for the arm and for every effect, its arm drawn per seed within
 # +-30 %): train with --seed s, test with --seed s+100 --arm-seed s (the same robot, other
-# excitation and noise); pam's `viscous` is sim2's `viscous_extra`.
+# excitation and noise); pam's `viscous` is sim2's `viscous_extra`. SIM=perturbed records
+# from pam's plant with its arm drawn anew per seed (`--perturb-arm 0.3 --arm-seed s`, the
+# same arm for training and test), while the model starts from the nominal arm.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$root/results/confusion.md}")"
@@ -51,8 +54,10 @@ case_run() {
       viscous) with="$with,viscous=$k"; model+=(--without viscous) ;; # `ideal` has viscous
       *) with="$with,$e=$k" ;;
     esac
-    "$pam" -q record --preset ideal --with "$with" --excite random --duration 40 --seed "$s" -o "$t-train.parquet"
-    "$pam" -q record --preset ideal --with "$with" --excite random --duration 30 --seed $((s + 100)) -o "$t-test.parquet"
+    local arm=()
+    [ "$sim" = perturbed ] && arm=(--perturb-arm 0.3 --arm-seed "$s")
+    "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration 40 --seed "$s" -o "$t-train.parquet"
+    "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration 30 --seed $((s + 100)) -o "$t-test.parquet"
   fi
   "$pam" -q calibrate "$t-train.parquet" "${model[@]}" -o "$t-model.json"
   "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --format json > "$t-diag.json"
@@ -97,7 +102,19 @@ for e, k, s, ans, score, size, name in rows:
     cases[(e, k)].append((int(s), ans, score, size))
 def strength_key(k):
     return float(k)
-if sim == "sim2":
+if sim == "perturbed":
+    intro = [
+        "# Confusion matrix of `pam diagnose` on pam's arm with its arm parameters drawn anew",
+        "",
+        f"Made by `SIM=perturbed scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`;",
+        "the control on twice as many seeds). As `confusion.md`, but each seed is another robot:",
+        "every arm parameter a lab cannot read off a datasheet drawn within +-30 %",
+        "(`--perturb-arm 0.3 --arm-seed s`, the same robot for training and test), while the model",
+        "is calibrated from the `ideal` preset's nominal arm (`--preset ideal`; for viscous:",
+        "`--without viscous`).",
+        "",
+    ]
+elif sim == "sim2":
     intro = [
         "# Confusion matrix of `pam diagnose` on the second simulator (`pam-sim2`)",
         "",
