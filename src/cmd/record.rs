@@ -11,7 +11,7 @@ use anyhow::{anyhow, bail};
 use crate::cli::{command_line, OutArgs, PlantArgs};
 use crate::cmd::output_name;
 use pam::control::{excite, pid, Driver, Excitation, Pid, Reference};
-use pam::data::{read_table, table::meta_keys, write_table};
+use pam::data::{read_series, table::meta_keys, write_table, Limits};
 use pam::plant::{Plant, SimArm};
 
 /// Record a time series from the simulated arm.
@@ -102,7 +102,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                         Reference::NAMES.join(", ")
                     );
                 }
-                let table = read_table(Some(path), None)?;
+                // A reference is a time series: its `t` and `q_ref_*` are checked too.
+                let table = read_series(Some(path), None, &Limits::default())?;
                 Reference::from_table(&table).map_err(|e| anyhow!("{r}: {e}"))?
             }
         };

@@ -12,7 +12,9 @@ use anyhow::{anyhow, bail, Context};
 
 use crate::cli::{command_line, PlantArgs};
 use pam::control::{pid, JointGains, Reference};
-use pam::data::{encode, read_table, write_file, ColumnData, Format, Table, N_JOINTS};
+use pam::data::{
+    encode, read_series, read_table, write_file, ColumnData, Format, Limits, Table, N_JOINTS,
+};
 use pam::report::{Figure, Panel, Series};
 use pam::tune::{self, Losses, Spec, Trial, Weights, DEFAULT_BOUNDS, PARAMS};
 
@@ -362,7 +364,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                     Reference::NAMES.join(", ")
                 );
             }
-            let table = read_table(Some(path), None)?;
+            let table = read_series(Some(path), None, &Limits::default())?;
             Reference::from_table(&table).map_err(|e| anyhow!("{}: {e}", args.reference))?
         }
     };
