@@ -285,7 +285,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__diagnose)
-            opts="-m -o -q -h -V --model --horizon --format --output --plot --ladder --train --max-steps --save-model --permutations --alpha --min-score --min-scale --seed --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
+            opts="-m -o -q -h -V --model --horizon --format --output --plot --ladder --train --refit --max-steps --save-model --permutations --alpha --min-score --min-scale --seed --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0

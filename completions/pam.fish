@@ -207,7 +207,7 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report f
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s o -l output -d 'Write the report here instead of stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write a plot: the ranked missing effects, measured against predicted per joint with worst windows shaded, the prediction error under each joint (and the ladder\'s error after each step); SVG, or PNG for a name ending in .png' -r -F
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the ladder\'s recalibrations' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the ladder\'s recalibrations and the refit check' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Ladder steps at most' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Write the ladder\'s final model here' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l permutations -d 'Shifts of the null distribution per effect' -r
@@ -223,6 +223,7 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -l pressure-range -d '
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l ladder -d 'Add significant effects one at a time, recalibrating on --train'
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l refit -d 'Also judge every candidate by refitting it (physics models): base and base + effect calibrated on the first 70 % of --train with the same budget, compared on the rest by a Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates at --alpha; the held-out error on the test recording is reported beside'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s V -l version -d 'Print version'

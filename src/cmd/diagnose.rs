@@ -9,12 +9,13 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{anyhow, Context};
+use anyhow::{anyhow, bail, Context};
 
 use crate::cli::LimitArgs;
 use crate::cmd::calibrate::fmt4;
 use crate::cmd::{check_outputs, input_name};
 use pam::data::{read_series, write_file, Format};
+use pam::diagnose::refit::{refit_check, RefitReport};
 use pam::diagnose::{diagnose, ladder, LadderStep, Model, Options, Report};
 
 /// Diagnose a model on held-out data: where it fails and which physical effect is missing.
@@ -60,9 +61,15 @@ pub struct Args {
     /// Add significant effects one at a time, recalibrating on --train.
     #[arg(long, requires = "train")]
     pub ladder: bool,
-    /// Training recording for the ladder's recalibrations.
+    /// Training recording for the ladder's recalibrations and the refit check.
     #[arg(long)]
     pub train: Option<std::path::PathBuf>,
+    /// Also judge every candidate by refitting it (physics models): base and base + effect
+    /// calibrated on the first 70 % of --train with the same budget, compared on the rest by
+    /// a Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates at
+    /// --alpha; the held-out error on the test recording is reported beside.
+    #[arg(long, requires = "train")]
+    pub refit: bool,
     /// Ladder steps at most.
     #[arg(long, default_value_t = 4)]
     pub max_steps: usize,
@@ -203,6 +210,40 @@ fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
     s
 }
 
+fn render_refit(r: &RefitReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\nrefit check (base and base + effect calibrated on {} training rows, judged on the \
+         next {}: Diebold-Mariano with a HAC variance, Holm-corrected, alpha {})",
+        r.fit_rows, r.validation_rows, r.alpha
+    );
+    let _ = writeln!(
+        s,
+        "  {:<14} {:>8} {:>8} {:>9} {:>9}  {:<12} held-out test NRMSE (mean)",
+        "effect", "gain", "DM", "p", "p Holm", ""
+    );
+    let base = r
+        .base_test_nrmse
+        .map_or(f64::NAN, |v| v.iter().sum::<f64>() / 4.0);
+    for c in &r.candidates {
+        let t = c
+            .test_nrmse
+            .map_or(f64::NAN, |v| v.iter().sum::<f64>() / 4.0);
+        let _ = writeln!(
+            s,
+            "  {:<14} {:>7.1}% {:>8.2} {:>9.2e} {:>9.2e}  {:<12} {base:.3e} -> {t:.3e}",
+            c.effect,
+            100.0 * c.gain,
+            c.test.stat,
+            c.test.p,
+            c.p_holm,
+            if c.significant { "SIGNIFICANT" } else { "" },
+        );
+    }
+    s
+}
+
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let name = input_name(&args.input);
     let mpath = args.model.display().to_string();
@@ -274,15 +315,45 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             .map_err(|e| anyhow!("{name}: {e}"))?;
         (rep, Vec::new(), None)
     };
+    let refit = if args.refit {
+        let Model::Physics(pm) = &model else {
+            bail!("{mpath}: --refit needs a physics model (pam calibrate)");
+        };
+        let train_p = args.train.as_ref().expect("clap requires --train");
+        let tname = train_p.display().to_string();
+        let train = read_series(Some(train_p), None, &limits)?;
+        let effects = pm.effects();
+        let cands: Vec<&str> = pam::diagnose::candidates()
+            .filter(|c| !effects.iter().any(|e| e == c))
+            .collect();
+        let spin = crate::progress::spinner(quiet, "refitting every candidate");
+        let budget = pam::physics::CalibrateOptions {
+            horizon: pm.horizon,
+            ..Default::default()
+        };
+        let r = refit_check(pm, &train, Some(&table), &cands, args.alpha, &budget)
+            .map_err(|e| anyhow!("{tname}: {e}"))?;
+        spin.finish_and_clear();
+        Some(r)
+    } else {
+        None
+    };
     let out = match args.format.as_str() {
         "json" => {
             let mut v = serde_json::to_value(&rep)?;
             v["data"] = name.clone().into();
             v["model"] = mpath.clone().into();
             v["ladder"] = serde_json::to_value(&steps)?;
+            v["refit"] = serde_json::to_value(&refit)?;
             serde_json::to_string_pretty(&v)? + "\n"
         }
-        _ => render_text(&rep, &name, &steps),
+        _ => {
+            let mut t = render_text(&rep, &name, &steps);
+            if let Some(r) = &refit {
+                t += &render_refit(r);
+            }
+            t
+        }
     };
     if let Some(p) = &args.plot {
         let fig = crate::cmd::diagnose_plot::figure(&rep, &steps, &name);

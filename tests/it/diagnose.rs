@@ -499,3 +499,88 @@ fn bad_models_and_data_give_one_line_errors() {
     );
     assert!(!d.path("rep.txt").exists());
 }
+
+/// `--refit`: every candidate refitted on the training recording and tested on its
+/// validation split (Diebold-Mariano, Holm). A hidden friction is the one significant gain and
+/// its refit lowers the held-out error; with nothing hidden, no candidate is significant.
+#[test]
+fn the_refit_check_finds_a_hidden_friction_and_nothing_in_a_control() {
+    for (hidden, seed) in [("friction", "3"), ("", "3")] {
+        let d = Dir::new();
+        let with = if hidden.is_empty() {
+            "quantization,pressure_noise".to_string()
+        } else {
+            format!("quantization,pressure_noise,{hidden}")
+        };
+        let test_seed = (seed.parse::<u64>().unwrap() + 100).to_string();
+        for (name, s, secs) in [
+            ("train.parquet", seed, "40"),
+            ("test.parquet", &test_seed[..], "30"),
+        ] {
+            d.ok(&[
+                "-q",
+                "record",
+                "--preset",
+                "ideal",
+                "--with",
+                &with,
+                "--excite",
+                "random",
+                "--duration",
+                secs,
+                "--seed",
+                s,
+                "-o",
+                name,
+            ]);
+        }
+        d.ok(&[
+            "-q",
+            "calibrate",
+            "train.parquet",
+            "--preset",
+            "ideal",
+            "-o",
+            "m.json",
+        ]);
+        let out = d.ok(&[
+            "-q",
+            "diagnose",
+            "test.parquet",
+            "--model",
+            "m.json",
+            "--refit",
+            "--train",
+            "train.parquet",
+            "--format",
+            "json",
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let refit = &v["refit"];
+        let flagged: Vec<&str> = refit["candidates"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| c["significant"] == true)
+            .map(|c| c["effect"].as_str().unwrap())
+            .collect();
+        if hidden.is_empty() {
+            assert!(flagged.is_empty(), "control flagged {flagged:?}");
+        } else {
+            let first = &refit["candidates"][0];
+            assert_eq!(first["effect"], hidden, "{refit}");
+            assert_eq!(first["significant"], true);
+            assert!(first["gain"].as_f64().unwrap() > 0.5, "{first}");
+            let mean = |x: &serde_json::Value| {
+                x.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|y| y.as_f64().unwrap())
+                    .sum::<f64>()
+                    / 4.0
+            };
+            let (before, after) = (mean(&refit["base_test_nrmse"]), mean(&first["test_nrmse"]));
+            assert!(after < 0.8 * before, "held-out {before} -> {after}");
+        }
+    }
+}

@@ -27,6 +27,8 @@
 use serde::Serialize;
 
 use crate::data::{Table, N_JOINTS};
+pub mod refit;
+
 use crate::dynamics::{one_step_rows, DynamicsModel};
 use crate::physics::{
     calibrate, default_free_of, nrmse, rollout, rollout_mechanics, CalibrateOptions, FitReport,
