@@ -19,6 +19,10 @@
 # excitation and noise); pam's `viscous` is sim2's `viscous_extra`. SIM=perturbed records
 # from pam's plant with its arm drawn anew per seed (`--perturb-arm 0.3 --arm-seed s`, the
 # same arm for training and test), while the model starts from the nominal arm.
+#
+# METHOD=refit judges by `pam diagnose --refit` (each candidate refitted on the training
+# recording, Diebold-Mariano + Holm) instead of the signatures; CAL="..." adds flags to the
+# calibration (e.g. CAL="--staged --free arm.inertia,..." to learn the arm).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$root/results/confusion.md}")"
@@ -28,6 +32,8 @@ effects="delay hysteresis friction viscous slack thermal"
 cargo build --release --quiet --manifest-path "$root/Cargo.toml"
 pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}" # PAM=path: another binary
 sim="${SIM:-pam}"
+method="${METHOD:-signature}"
+cal="${CAL:-}"
 sim2="${CARGO_TARGET_DIR:-$root/target}/release/pam-sim2"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
@@ -35,7 +41,7 @@ trap 'rm -rf "$work"' EXIT
 # One case: EFFECT STRENGTH SEED -> a line "effect strength seed answer nrmse score..." in
 # $work/EFFECT-STRENGTH-SEED.txt.
 case_run() {
-  local e=$1 k=$2 s=$3 pam=$4 work=$5 sim=$6 sim2=$7
+  local e=$1 k=$2 s=$3 pam=$4 work=$5 sim=$6 sim2=$7 method=$8 cal=$9
   local t="$work/$e-$k-$s" with="quantization,pressure_noise" model=(--preset ideal)
   if [ "$sim" = sim2 ]; then
     local hidden=()
@@ -59,11 +65,29 @@ case_run() {
     "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration 40 --seed "$s" -o "$t-train.parquet"
     "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration 30 --seed $((s + 100)) -o "$t-test.parquet"
   fi
-  "$pam" -q calibrate "$t-train.parquet" "${model[@]}" -o "$t-model.json"
-  "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --format json > "$t-diag.json"
-  python3 - "$t-diag.json" "$e" "$k" "$s" > "$t.txt" <<'PY'
+  # A model without viscous damping cannot free it.
+  [ "$e" = viscous ] && { cal="${cal//viscous.damping,/}"; cal="${cal//,viscous.damping/}"; }
+  # shellcheck disable=SC2086 # CAL is a list of flags
+  "$pam" -q calibrate "$t-train.parquet" "${model[@]}" $cal -o "$t-model.json"
+  local refit=()
+  [ "$method" = refit ] && refit=(--refit --train "$t-train.parquet")
+  "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" "${refit[@]}" --format json > "$t-diag.json"
+  python3 - "$t-diag.json" "$e" "$k" "$s" "$method" > "$t.txt" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
+if sys.argv[5] == "refit":
+    # The refit check decides: its first significant candidate (sorted by gain), and the
+    # hidden effect's gain and test NRMSE ratio as its score and size.
+    cands = d["refit"]["candidates"]
+    flagged = [c for c in cands if c["significant"]]
+    ans = flagged[0]["effect"] if flagged else "none"
+    name = sys.argv[2] if sys.argv[2] != "none" else (cands[0]["effect"] if cands else "none")
+    hit = [c for c in cands if c["effect"] == name]
+    score = hit[0]["gain"] if hit else float("nan")
+    base = sum(d["refit"]["base_test_nrmse"]) / 4
+    size = (sum(hit[0]["test_nrmse"]) / 4 / base) if hit else float("nan")
+    print(sys.argv[2], sys.argv[3], sys.argv[4], ans, f"{score:.3f}", f"{size:.2f}", name)
+    sys.exit(0)
 flagged = [x for x in d["effects"] if x["significant"]]
 ans = flagged[0]["name"] if flagged else "none"
 # For a control, the strongest candidate's numbers (what a false alarm would have been).
@@ -88,12 +112,13 @@ export -f case_run
       for s in $seeds; do echo "$e $k $s"; done
     done
   done
-} | xargs -P 2 -L 1 bash -c 'case_run "$0" "$1" "$2" "'"$pam"'" "'"$work"'" "'"$sim"'" "'"$sim2"'"'
+} | xargs -P 2 -L 1 bash -c 'case_run "$0" "$1" "$2" "'"$pam"'" "'"$work"'" "'"$sim"'" "'"$sim2"'" "'"$method"'" "'"$cal"'"'
 
 cat "$work"/*.txt > "$work/all.rows"
-python3 - "$out" "$strengths" "$seeds" "$work/all.rows" "$sim" <<'PY'
+python3 - "$out" "$strengths" "$seeds" "$work/all.rows" "$sim" "$method" "$cal" <<'PY'
 import sys, collections
 out, strengths, seeds, sim = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[5]
+method, cal = sys.argv[6], sys.argv[7]
 rows = [l.split() for l in open(sys.argv[4]) if l.strip()]
 labels = ["delay", "hysteresis", "friction", "viscous", "slack", "thermal", "missing-state", "none"]
 order = ["none"] + labels[:6]
@@ -138,6 +163,12 @@ else:
         "(`none`: nothing flagged). Train 40 s (seed s), test 30 s (seed s + 100), `random`",
         "excitation, plant `ideal` + quantization + pressure_noise + the hidden effect; the model",
         "is calibrated with `--preset ideal` (for viscous: `--without viscous`).",
+        "",
+    ]
+if method == "refit" or cal:
+    intro[-1:] = [
+        f"Decided by: {'the refit check (`pam diagnose --refit`: each candidate refitted on the training recording, Diebold-Mariano + Holm; score = validation gain, size = held-out NRMSE ratio after/before)' if method == 'refit' else 'the signatures'}"
+        + (f"; calibration flags `{cal}`" if cal else "") + ".",
         "",
     ]
 lines = intro + [
