@@ -188,10 +188,16 @@ for e in order:
             + " | ".join(str(c[l]) if c[l] else "." for l in labels)
             + f" | {ok}/{len(got)} |"
         )
-lines += ["", f"Correct in {correct_total} of {total} cases.", "",
-          "Per case: hidden effect, strength, seed, first flagged, the hidden effect's score",
-          "(held-out explained fraction) and estimated size (times the default strength); for a",
-          "control, those of the strongest candidate.", "", "```"]
+if method == "refit":
+    caption = ["Per case: hidden effect, strength, seed, first flagged, the hidden effect's",
+               "validation gain of its refit (the fall of the validation error) and the ratio of",
+               "its held-out test NRMSE to the base's; for a control, those of the candidate with",
+               "the largest gain."]
+else:
+    caption = ["Per case: hidden effect, strength, seed, first flagged, the hidden effect's score",
+               "(held-out explained fraction) and estimated size (times the default strength); for a",
+               "control, those of the strongest candidate."]
+lines += ["", f"Correct in {correct_total} of {total} cases.", ""] + caption + ["", "```"]
 for e, k, s, ans, score, size, name in sorted(rows, key=lambda r: (order.index(r[0]), float(r[1]), int(r[2]))):
     lines.append(f"{e:11} {k:4} {s:3} -> {ans:14} {name:11} score {score:>7} size {size:>6}")
 lines.append("```")
