@@ -505,50 +505,15 @@ fn bad_models_and_data_give_one_line_errors() {
 /// its refit lowers the held-out error; with nothing hidden, no candidate is significant.
 #[test]
 fn the_refit_check_finds_a_hidden_friction_and_nothing_in_a_control() {
-    for (hidden, seed) in [("friction", "3"), ("", "3")] {
+    for hidden in ["friction", ""] {
         let d = Dir::new();
-        let with = if hidden.is_empty() {
-            "quantization,pressure_noise".to_string()
-        } else {
-            format!("quantization,pressure_noise,{hidden}")
-        };
-        let test_seed = (seed.parse::<u64>().unwrap() + 100).to_string();
-        for (name, s, secs) in [
-            ("train.parquet", seed, "40"),
-            ("test.parquet", &test_seed[..], "30"),
-        ] {
-            d.ok(&[
-                "-q",
-                "record",
-                "--preset",
-                "ideal",
-                "--with",
-                &with,
-                "--excite",
-                "random",
-                "--duration",
-                secs,
-                "--seed",
-                s,
-                "-o",
-                name,
-            ]);
-        }
-        d.ok(&[
-            "-q",
-            "calibrate",
-            "train.parquet",
-            "--preset",
-            "ideal",
-            "-o",
-            "m.json",
-        ]);
+        setup(&d, hidden, 3, &["--preset", "ideal"]);
         let out = d.ok(&[
             "-q",
             "diagnose",
             "test.parquet",
             "--model",
-            "m.json",
+            "model.json",
             "--refit",
             "--train",
             "train.parquet",
