@@ -8,6 +8,10 @@
 //!   10 inputs against scikit-learn's GaussianProcessRegressor, and mean + variance
 //!   prediction at 10 000 points (targets: fit >= 10x faster at an equal or higher log
 //!   marginal likelihood; prediction no slower). `PAM_GP_BENCH_N=100,500` picks the sizes.
+//! - the diagnosis on an arm the model does not know (issue 12): the default calibration of
+//!   2 min of 100 Hz data from a perturbed arm (target <= 60 s on 2 cores), and `pam
+//!   diagnose` with every candidate refitted on 60 s of training and 30 s of test data
+//!   (target <= 2 min). `cargo bench -- diagnosis` runs it alone.
 
 use std::time::Instant;
 
@@ -566,6 +570,84 @@ fn bench_bo() {
     }
 }
 
+/// A recording of `secs` at 100 Hz from the ideal arm drawn anew (`--perturb-arm 0.3
+/// --arm-seed 3`) with its sensors and braid hysteresis.
+fn perturbed_recording(secs: f64, seed: u64) -> pam::data::Table {
+    let mut cfg = PlantConfig::preset("ideal")
+        .unwrap()
+        .perturbed(0.3, 3)
+        .unwrap();
+    for e in ["quantization", "pressure_noise", "hysteresis"] {
+        cfg.set_enabled(e, true).unwrap();
+    }
+    let mut arm = SimArm::new(&cfg, seed);
+    let mut driver = Driver::OpenLoop(Excitation::new("random", secs, seed).unwrap());
+    let mut t = run(&mut arm, &mut driver, (secs * 100.0) as usize, |_| {});
+    t.push_provenance("bench");
+    t
+}
+
+fn bench_diagnosis() {
+    use pam::diagnose::refit::refit_check;
+    use pam::physics::{calibrate_staged, default_free, CalibrateOptions, PhysicsModel, Prepared};
+    let start_cfg = pam::physics::model_config(&PlantConfig::preset("ideal").unwrap());
+    let opts = CalibrateOptions::default();
+    let fit = |t: &pam::data::Table| {
+        let data = Prepared::from_table(t, 10.0).unwrap();
+        let mut free = default_free(&start_cfg);
+        let t0 = Instant::now();
+        let (cfg, rep) = calibrate_staged(&start_cfg, &data, &mut free, &opts, |_, _| {}).unwrap();
+        let s = t0.elapsed().as_secs_f64();
+        let mut m = PhysicsModel::new(&cfg, free, 10.0, opts.horizon);
+        m.fit = Some(rep);
+        (m, s)
+    };
+    let long = perturbed_recording(120.0, 1);
+    let (m, s) = fit(&long);
+    println!(
+        "calibrate_default: {} rows at 100 Hz, {} free parameters, staged, in {s:.1} s (target <= 60 s); 25-step NRMSE {:.2e}",
+        long.nrows(),
+        m.free.len(),
+        m.fit.as_ref().unwrap().nrmse_horizon.iter().sum::<f64>() / 4.0
+    );
+    let train = perturbed_recording(60.0, 1);
+    let test = perturbed_recording(30.0, 101);
+    let (m, s_cal) = fit(&train);
+    let cands: Vec<&str> = pam::diagnose::candidates()
+        .filter(|c| !m.effects().iter().any(|e| e == c))
+        .collect();
+    let t0 = Instant::now();
+    let model = pam::diagnose::Model::Physics(m.clone());
+    let screen = pam::diagnose::diagnose(
+        &model,
+        &test,
+        &pam::diagnose::Options::default(),
+        None,
+        "m.json",
+    )
+    .unwrap();
+    assert!(screen.rows > 0);
+    let r = refit_check(
+        &m,
+        &train,
+        Some(&test),
+        &cands,
+        0.01,
+        0.05,
+        &opts,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    let s = t0.elapsed().as_secs_f64();
+    println!(
+        "diagnose_refit: the screen and {} candidates refitted (60 s train, 30 s test, {} base fits) in {s:.1} s \
+         (target <= 120 s), after a {s_cal:.1} s calibration; flagged {:?}",
+        cands.len(),
+        r.base_fits,
+        r.significant().map(|c| c.effect.as_str()).collect::<Vec<_>>()
+    );
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test` runs benches only with --benches.
     if std::env::args().any(|a| a == "--list") {
@@ -587,5 +669,8 @@ fn main() {
     }
     if want("bo") {
         bench_bo();
+    }
+    if want("diagnosis") {
+        bench_diagnosis();
     }
 }

@@ -115,7 +115,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__calibrate)
-            opts="-o -q -h -V --plant --preset --with --without --perturb-arm --arm-seed --model --free --fix --horizon --cutoff --max-iter --no-robust --staged --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
+            opts="-o -q -h -V --plant --preset --with --without --perturb-arm --arm-seed --model --free --fix --horizon --cutoff --max-iter --no-robust --one-stage --prior-std --no-prior --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -166,6 +166,10 @@ _pam() {
                     return 0
                     ;;
                 --max-iter)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --prior-std)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -285,7 +289,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__diagnose)
-            opts="-m -o -q -h -V --model --horizon --format --output --plot --ladder --train --refit --max-steps --save-model --permutations --alpha --min-score --min-scale --seed --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
+            opts="-m -o -q -h -V --model --horizon --format --output --plot --ladder --train --no-refit --max-steps --save-model --permutations --alpha --min-gain --min-score --seed --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -339,11 +343,11 @@ _pam() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --min-score)
+                --min-gain)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --min-scale)
+                --min-score)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

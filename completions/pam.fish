@@ -45,7 +45,7 @@ complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in p
 realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r
-complete -c pam -n "__fish_pam_using_subcommand record" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l excite -d 'What drives the arm (see above)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l duration -d 'Length of the recording in seconds (default 60, or the reference\'s own length)' -r
@@ -107,7 +107,7 @@ complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in pl
 realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l without -d 'Switch effects off (comma-separated names)' -r
-complete -c pam -n "__fish_pam_using_subcommand plant" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'text (for people), toml (a plant file), json' -r -f -a "text\t''
 toml\t''
@@ -178,7 +178,7 @@ complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-i
 realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l without -d 'Switch effects off (comma-separated names)' -r
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l model -d 'Start from this physics model file (its effects and calibrated values); --with adds effects to it' -r -F
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l free -d 'Free parameters instead of the defaults: EFFECT.PARAM, EFFECT.PARAM[i], EFFECT.scale or arm.PARAM[i] (a per-joint parameter without index frees all of its elements)' -r
@@ -186,6 +186,7 @@ complete -c pam -n "__fish_pam_using_subcommand calibrate" -l fix -d 'Parameters
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l horizon -d 'Rows between re-anchoring to the measurement (1 = one-step error)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l cutoff -d 'Low-pass cut-off (Hz) of the angles the anchoring velocities come from' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-iter -d 'Levenberg-Marquardt iterations at most' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l prior-std -d 'The prior\'s standard deviation, relative to each parameter\'s starting value' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l format -d 'Report on stderr as text (default) or json on stdout' -r -f -a "text\t''
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s o -l output -d 'Model file to write (JSON); `-` or omitted writes stdout' -r -F
@@ -197,7 +198,8 @@ complete -c pam -n "__fish_pam_using_subcommand calibrate" -l pressure-range -d 
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l no-robust -d 'Plain least squares instead of Huber-weighted'
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l staged -d 'Calibrate in stages: the pneumatic parameters (delay, pressure_lag, crosstalk) on the pressure error first, then the mechanical ones on the angle error with the measured pressures, then all together (--max-iter per stage)'
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l one-stage -d 'Fit every free parameter at once on the angle error, without the pneumatic and mechanical stages'
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l no-prior -d 'No prior: plain (robust) least squares'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s V -l version -d 'Print version'
@@ -207,13 +209,13 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report f
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s o -l output -d 'Write the report here instead of stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write a plot: the ranked missing effects, measured against predicted per joint with worst windows shaded, the prediction error under each joint (and the ladder\'s error after each step); SVG, or PNG for a name ending in .png' -r -F
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the ladder\'s recalibrations and the refit check' -r -F
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the refits and the ladder (default: the recording the model was calibrated or fitted on, if it is still there)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Ladder steps at most' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Write the ladder\'s final model here' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l permutations -d 'Shifts of the null distribution per effect' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l alpha -d 'Significance level, in (0, 1)' -r
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-score -d 'Smallest held-out fraction of residual variance an effect must explain' -r
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-scale -d 'Smallest estimated size an effect must have to be flagged, in times its reference strength (the plant\'s default; for delay, 12 ms): weaker ones are listed, not flagged' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-gain -d 'Physics models: the smallest relative fall of the validation error worth adding an effect for; a candidate is significant when the Holm-corrected p-value of "it lowers the error by more than this" is at most --alpha' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-score -d 'GP models: smallest held-out fraction of residual variance an effect\'s signature must explain to be flagged' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l seed -d 'Seed of the null distributions' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
 mcap\t''
@@ -222,8 +224,8 @@ pq\t''"
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l ladder -d 'Add significant effects one at a time, recalibrating on --train'
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l refit -d 'Also judge every candidate by refitting it (physics models): base and base + effect calibrated on the first 70 % of --train with the same budget, compared on the rest by a Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates at --alpha; the held-out error on the test recording is reported beside'
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l ladder -d 'Add significant effects one at a time, refitting on the training recording'
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l no-refit -d 'The screen alone (fast): candidates ordered by their signatures, none decided'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s V -l version -d 'Print version'
@@ -233,7 +235,7 @@ complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l preset -d 'Built-in 
 realistic\t''"
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l without -d 'Switch effects off (comma-separated names)' -r
-complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l reference -d 'Reference to track: a name (hit, sine0.05, sine0.1, triangle, triangle-fast) or a file with t and q_ref_0..q_ref_3' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l duration -d 'Seconds tracked per trial (default: the reference\'s own duration, else 10)' -r

@@ -1,207 +1,220 @@
 #!/usr/bin/env bash
-# The diagnosis's confusion matrix on the simulated arm (issue 4): each candidate effect
-# hidden in the plant at several strengths, over several seeds, and a control with nothing
-# hidden. Every case records 40 s of training and 30 s of test data (`random` excitation,
-# plant `ideal` with encoder quantisation and pressure noise plus the hidden effect),
-# calibrates a model without the effect (`--preset ideal`), diagnoses it on the test data and
-# takes the first *flagged* effect as the answer ("none" if nothing is flagged).
+# The diagnosis's confusion matrix (issue 12): each candidate effect hidden in a simulated
+# arm at several strengths over several seeds, control recordings with nothing hidden, and
+# pairs of hidden effects for the ladder. Every case records training and test data (another
+# seed, the same robot), calibrates a model without the effect from the `ideal` preset's
+# nominal arm (`pam calibrate --preset ideal`: it learns the arm), diagnoses it on the test
+# data with every candidate refitted (`pam diagnose`), and records every flagged effect.
+# For a flagged case it runs the printed `add it:` command and measures the held-out
+# horizon NRMSE before and after; a pair runs `pam diagnose --ladder`.
 #
-#   scripts/confusion.sh [OUT.md] [STRENGTHS] [SEEDS]
-#   SIM=sim2 scripts/confusion.sh results/confusion-sim2.md "1 2"
-#   SIM=perturbed scripts/confusion.sh results/confusion-perturbed.md "1 2"
+#   scripts/confusion.sh [OUT.md]
+#   SIM=sim2 scripts/confusion.sh results/confusion-sim2.md
+#   SIM=sim2 RATE=50 CONTROLS=6 PAIRS= scripts/confusion.sh results/confusion-sim2-50hz.md
 #
-# Defaults: results/confusion.md, strengths "0.5 1 2 4", seeds "1 2 3" (the control runs on
-# twice as many seeds). Takes about 2-8 minutes on 2 cores. Needs python3 (for the JSON).
-#
-# SIM=sim2 records from `pam-sim2` instead, the second simulator written apart from pam's
-# plant (other equations for the arm and for every effect, its arm drawn per seed within
-# +-30 %): train with --seed s, test with --seed s+100 --arm-seed s (the same robot, other
-# excitation and noise); pam's `viscous` is sim2's `viscous_extra`. SIM=perturbed records
-# from pam's plant with its arm drawn anew per seed (`--perturb-arm 0.3 --arm-seed s`, the
-# same arm for training and test), while the model starts from the nominal arm.
-#
-# METHOD=refit judges by `pam diagnose --refit` (each candidate refitted on the training
-# recording, Diebold-Mariano + Holm) instead of the signatures; CAL="..." adds flags to the
-# calibration (e.g. CAL="--staged --free arm.inertia,..." to learn the arm).
+# SIM: `perturbed` (default: pam's plant with its arm drawn anew per seed, `--perturb-arm
+# 0.3 --arm-seed s`, the same robot for training and test), `pam` (pam's nominal arm) or
+# `sim2` (`pam-sim2`, the second simulator written apart from pam's plant: other equations
+# for the arm and every effect, its arm drawn per seed within +-30 %; train --seed s, test
+# --seed s+100 --arm-seed s; pam's `viscous` is its `viscous_extra`). RATE (sim2 only,
+# default 100 Hz), STRENGTHS (default "1 2", times the simulator's default), SEEDS ("1 2
+# 3"), CONTROLS (30 control recordings, seeds 1..N), PAIRS ("delay+hysteresis
+# friction+thermal", strength 1, seeds 1..2; empty for none), TRAIN/TEST seconds (60/30),
+# EFFECTS (all six), JOBS (2 in parallel). Needs python3 (for the JSON).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-out="$(realpath -m "${1:-$root/results/confusion.md}")"
-strengths="${2:-0.5 1 2 4}"
-seeds="${3:-1 2 3}"
-effects="delay hysteresis friction viscous slack thermal"
+out="$(realpath -m "${1:-$root/results/confusion-perturbed.md}")"
+sim="${SIM:-perturbed}"
+rate="${RATE:-100}"
+strengths="${STRENGTHS:-1 2}"
+seeds="${SEEDS:-1 2 3}"
+controls="${CONTROLS:-30}"
+pairs="${PAIRS-delay+hysteresis friction+thermal}"
+train_s="${TRAIN:-60}"
+test_s="${TEST:-30}"
+effects="${EFFECTS:-delay hysteresis friction viscous slack thermal}"
+jobs="${JOBS:-2}"
 cargo build --release --quiet --manifest-path "$root/Cargo.toml"
 pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}" # PAM=path: another binary
-sim="${SIM:-pam}"
-method="${METHOD:-signature}"
-cal="${CAL:-}"
-sim2="${CARGO_TARGET_DIR:-$root/target}/release/pam-sim2"
+sim2="${SIM2:-${CARGO_TARGET_DIR:-$root/target}/release/pam-sim2}" # SIM2=path: another binary
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+started=$(date +%s)
 
-# One case: EFFECT STRENGTH SEED -> a line "effect strength seed answer nrmse score..." in
-# $work/EFFECT-STRENGTH-SEED.txt.
+# One case: KIND EFFECTS STRENGTH SEED -> a JSON line in $work/KIND-EFFECTS-STRENGTH-SEED.row.
 case_run() {
-  local e=$1 k=$2 s=$3 pam=$4 work=$5 sim=$6 sim2=$7 method=$8 cal=$9
-  local t="$work/$e-$k-$s" with="quantization,pressure_noise" model=(--preset ideal)
+  local kind=$1 e=$2 k=$3 s=$4
+  local t="$work/$kind-$e-$k-$s" with="quantization,pressure_noise" model=(--preset ideal)
+  local hidden=() list
+  IFS=+ read -ra list <<< "$e"
+  for x in "${list[@]}"; do
+    [ "$x" = none ] && continue
+    if [ "$sim" = sim2 ]; then
+      if [ "$x" = viscous ]; then hidden+=(--hidden "viscous_extra=$k"); model+=(--without viscous)
+      else hidden+=(--hidden "$x=$k"); fi
+    else
+      # `ideal` has viscous damping: the hidden one is a model without it.
+      with="$with,$x=$k"
+      [ "$x" = viscous ] && model+=(--without viscous)
+    fi
+  done
   if [ "$sim" = sim2 ]; then
-    local hidden=()
-    case $e in
-      none) ;;
-      viscous) hidden=(--hidden "viscous_extra=$k"); model+=(--without viscous) ;;
-      *) hidden=(--hidden "$e=$k") ;;
-    esac
-    "$sim2" --seed "$s" --duration 40 "${hidden[@]}" -o "$t-train.csv"
-    "$sim2" --seed $((s + 100)) --arm-seed "$s" --duration 30 "${hidden[@]}" -o "$t-test.csv"
+    "$sim2" --seed "$s" --duration "$train_s" --rate "$rate" "${hidden[@]}" -o "$t-train.csv"
+    "$sim2" --seed $((s + 100)) --arm-seed "$s" --duration "$test_s" --rate "$rate" "${hidden[@]}" -o "$t-test.csv"
     "$pam" -q convert "$t-train.csv" -o "$t-train.parquet"
     "$pam" -q convert "$t-test.csv" -o "$t-test.parquet"
   else
-    case $e in
-      none) ;;
-      viscous) with="$with,viscous=$k"; model+=(--without viscous) ;; # `ideal` has viscous
-      *) with="$with,$e=$k" ;;
-    esac
     local arm=()
     [ "$sim" = perturbed ] && arm=(--perturb-arm 0.3 --arm-seed "$s")
-    "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration 40 --seed "$s" -o "$t-train.parquet"
-    "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration 30 --seed $((s + 100)) -o "$t-test.parquet"
+    "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration "$train_s" --seed "$s" -o "$t-train.parquet"
+    "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration "$test_s" --seed $((s + 100)) -o "$t-test.parquet"
   fi
-  # A model without viscous damping cannot free it.
-  [ "$e" = viscous ] && { cal="${cal//viscous.damping,/}"; cal="${cal//,viscous.damping/}"; }
-  # shellcheck disable=SC2086 # CAL is a list of flags
-  "$pam" -q calibrate "$t-train.parquet" "${model[@]}" $cal -o "$t-model.json"
-  local refit=()
-  [ "$method" = refit ] && refit=(--refit --train "$t-train.parquet")
-  "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" "${refit[@]}" --format json > "$t-diag.json"
-  python3 - "$t-diag.json" "$e" "$k" "$s" "$method" > "$t.txt" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1]))
-if sys.argv[5] == "refit":
-    # The refit check decides: its first significant candidate (sorted by gain), and the
-    # hidden effect's gain and test NRMSE ratio as its score and size.
-    cands = d["refit"]["candidates"]
-    flagged = [c for c in cands if c["significant"]]
-    ans = flagged[0]["effect"] if flagged else "none"
-    name = sys.argv[2] if sys.argv[2] != "none" else (cands[0]["effect"] if cands else "none")
-    hit = [c for c in cands if c["effect"] == name]
-    score = hit[0]["gain"] if hit else float("nan")
-    base = sum(d["refit"]["base_test_nrmse"]) / 4
-    size = (sum(hit[0]["test_nrmse"]) / 4 / base) if hit else float("nan")
-    print(sys.argv[2], sys.argv[3], sys.argv[4], ans, f"{score:.3f}", f"{size:.2f}", name)
-    sys.exit(0)
-flagged = [x for x in d["effects"] if x["significant"]]
-ans = flagged[0]["name"] if flagged else "none"
-# For a control, the strongest candidate's numbers (what a false alarm would have been).
-name = sys.argv[2] if sys.argv[2] != "none" else max(
-    (x for x in d["effects"] if x["name"] not in ("quantization", "missing-state")),
-    key=lambda x: x["score"])["name"]
-hidden = [x for x in d["effects"] if x["name"] == name]
-score = hidden[0]["score"] if hidden else float("nan")
-size = hidden[0]["estimate"].get("scale", float("nan")) if hidden else float("nan")
-print(sys.argv[2], sys.argv[3], sys.argv[4], ans, f"{score:.3f}", f"{size:.2f}", name)
+  local t0 t1 t2
+  t0=$(date +%s)
+  "$pam" -q calibrate "$t-train.parquet" "${model[@]}" -o "$t-model.json"
+  t1=$(date +%s)
+  if [ "$kind" = pair ]; then
+    "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --ladder --format json > "$t-diag.json"
+  else
+    "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --format json > "$t-diag.json"
+  fi
+  t2=$(date +%s)
+  # The printed command of the first flagged effect, run, and the new model diagnosed.
+  local cmd
+  cmd="$(python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); f=[x for x in d["effects"] if x["significant"]]; print(f[0]["command"] if f and f[0].get("command") else "")' "$t-diag.json")"
+  if [ -n "$cmd" ] && [ "$kind" = single ]; then
+    # shellcheck disable=SC2086 # the printed command is plain words
+    "$pam" -q ${cmd#pam } 2> /dev/null || true
+    local added="${cmd##* -o }"
+    [ -f "$added" ] && "$pam" -q diagnose "$t-test.parquet" --model "$added" --no-refit --format json > "$t-after.json" || true
+  fi
+  python3 - "$t" "$kind" "$e" "$k" "$s" $((t1 - t0)) $((t2 - t1)) > "$t.row" <<'PY'
+import json, os, sys
+t, kind, e, k, s, tcal, tdiag = sys.argv[1:]
+d = json.load(open(t + "-diag.json"))
+mean = lambda v: sum(v) / len(v)
+r = d.get("refit") or {"candidates": []}
+# Flagged: the effect the report names (its `significant`), then any other candidate
+# significant alone ("also alone", which the ladder would test after the first).
+named = [x["name"] for x in d["effects"] if x["significant"]]
+flagged = named + [x["effect"] for x in r["candidates"] if x["significant"] and x["effect"] not in named]
+row = dict(kind=kind, effect=e, strength=float(k), seed=int(s), flagged=flagged,
+           first=flagged[0] if flagged else "none", calibrate_s=int(tcal), diagnose_s=int(tdiag),
+           before=mean(d["nrmse_horizon"]), misfit=d.get("base_misfit"),
+           p_raw={x["effect"]: x["test"]["p"] for x in r["candidates"]},
+           p_holm={x["effect"]: x["p_holm"] for x in r["candidates"]},
+           gain={x["effect"]: x["gain"] for x in r["candidates"]})
+if os.path.exists(t + "-after.json"):
+    row["after"] = mean(json.load(open(t + "-after.json"))["nrmse_horizon"])
+if kind == "pair":
+    row["added"] = [st["added"] for st in d["ladder"] if st.get("added")]
+    row["ladder"] = [st["mean_nrmse"] for st in d["ladder"]]
+print(json.dumps(row))
 PY
 }
 export -f case_run
+export pam sim2 work sim rate train_s test_s
 
 {
-  for s in $seeds; do
-    echo "none 0 $s"
-    echo "none 0 $((s + 10))"
-  done
+  for s in $(seq 1 "$controls"); do echo "control none 0 $s"; done
   for e in $effects; do
     for k in $strengths; do
-      for s in $seeds; do echo "$e $k $s"; done
+      for s in $seeds; do echo "single $e $k $s"; done
     done
   done
-} | xargs -P 2 -L 1 bash -c 'case_run "$0" "$1" "$2" "'"$pam"'" "'"$work"'" "'"$sim"'" "'"$sim2"'" "'"$method"'" "'"$cal"'"'
+  for p in $pairs; do
+    for s in 1 2; do echo "pair $p 1 $s"; done
+  done
+} | xargs -P "$jobs" -L 1 bash -c 'case_run "$0" "$1" "$2" "$3"'
 
-cat "$work"/*.txt > "$work/all.rows"
-python3 - "$out" "$strengths" "$seeds" "$work/all.rows" "$sim" "$method" "$cal" <<'PY'
-import sys, collections
-out, strengths, seeds, sim = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[5]
-method, cal = sys.argv[6], sys.argv[7]
-rows = [l.split() for l in open(sys.argv[4]) if l.strip()]
-labels = ["delay", "hysteresis", "friction", "viscous", "slack", "thermal", "missing-state", "none"]
-order = ["none"] + labels[:6]
-cases = collections.defaultdict(list)
-for e, k, s, ans, score, size, name in rows:
-    cases[(e, k)].append((int(s), ans, score, size))
-def strength_key(k):
-    return float(k)
-if sim == "perturbed":
-    intro = [
-        "# Confusion matrix of `pam diagnose` on pam's arm with its arm parameters drawn anew",
-        "",
-        f"Made by `SIM=perturbed scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`;",
-        "the control on twice as many seeds). As `confusion.md`, but each seed is another robot:",
-        "every arm parameter a lab cannot read off a datasheet drawn within +-30 %",
-        "(`--perturb-arm 0.3 --arm-seed s`, the same robot for training and test), while the model",
-        "is calibrated from the `ideal` preset's nominal arm (`--preset ideal`; for viscous:",
-        "`--without viscous`).",
-        "",
-    ]
-elif sim == "sim2":
-    intro = [
-        "# Confusion matrix of `pam diagnose` on the second simulator (`pam-sim2`)",
-        "",
-        f"Made by `SIM=sim2 scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`; the",
-        "control on twice as many seeds). `pam-sim2` is written apart from pam's plant: other",
-        "equations for the arm and for every effect, its arm drawn per seed within +-30 % of the",
-        "nominal one, encoder quantisation and pressure noise on. Each row is one hidden effect",
-        "at one strength (times sim2's own default); each column counts the cases whose first",
-        "*flagged* effect was that one (`none`: nothing flagged). Train 40 s (seed s), test 30 s",
-        "(seed s + 100, the same arm), sim2's own excitation; the model is calibrated with",
-        "`--preset ideal` (for viscous, sim2's `viscous_extra`: `--without viscous`).",
-        "",
-    ]
-else:
-    intro = [
-        "# Confusion matrix of `pam diagnose` on the simulated arm",
-        "",
-        f"Made by `scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`; the control on",
-        "twice as many seeds). Each row is one hidden effect at one strength (times the plant's",
-        "default); each column counts the cases whose first *flagged* effect was that one",
-        "(`none`: nothing flagged). Train 40 s (seed s), test 30 s (seed s + 100), `random`",
-        "excitation, plant `ideal` + quantization + pressure_noise + the hidden effect; the model",
-        "is calibrated with `--preset ideal` (for viscous: `--without viscous`).",
-        "",
-    ]
-if method == "refit" or cal:
-    intro[-1:] = [
-        f"Decided by: {'the refit check (`pam diagnose --refit`: each candidate refitted on the training recording, Diebold-Mariano + Holm; score = validation gain, size = held-out NRMSE ratio after/before)' if method == 'refit' else 'the signatures'}"
-        + (f"; calibration flags `{cal}`" if cal else "") + ".",
-        "",
-    ]
-lines = intro + [
-    "| hidden | strength | " + " | ".join(labels) + " | correct |",
-    "| --- | --- | " + " | ".join("---" for _ in labels) + " | --- |",
-]
-total = correct_total = 0
+cat "$work"/*.row > "$work/all.rows"
+python3 - "$out" "$work/all.rows" "$sim" "$rate" "$strengths" "$seeds" "$controls" "$train_s" "$test_s" $(( $(date +%s) - started )) <<'PY'
+import json, math, sys, collections
+out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, wall = sys.argv[1:]
+rows = [json.loads(l) for l in open(rows_f)]
+labels = ["delay", "hysteresis", "friction", "viscous", "slack", "thermal", "none"]
+what = {
+    "perturbed": "pam's plant with its arm drawn anew per seed (every parameter a lab cannot "
+                 "read off a datasheet within +-30 %, `--perturb-arm 0.3 --arm-seed s`, the same "
+                 "robot for training and test)",
+    "pam": "pam's plant with its nominal arm",
+    "sim2": f"`pam-sim2` at {rate} Hz, the second simulator written apart from pam's plant "
+            "(other equations for the arm and every effect, its arm drawn per seed within "
+            "+-30 %, encoder quantisation and pressure noise on)",
+}[sim]
+env = f"SIM={sim}" + (f" RATE={rate}" if sim == "sim2" and rate != "100" else "")
+L = [f"# Confusion matrix of `pam diagnose` on {sim}" + (f" at {rate} Hz" if sim == "sim2" else ""),
+     "",
+     f"Made by `{env} scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`, "
+     f"{controls} controls; {int(wall) // 60} min on this machine). Data: {what}. Each case records "
+     f"{train_s} s of training and {test_s} s of test data (seed s + 100), calibrates a model "
+     "without the hidden effect from the `ideal` preset's nominal arm (`pam calibrate "
+     "--preset ideal`, which learns the arm; for viscous: `--without viscous`) and runs "
+     "`pam diagnose` on the test data: every candidate refitted on the training recording "
+     "(70 % fit, 30 % validation), Diebold-Mariano with a HAC variance, Holm-corrected at "
+     "alpha 0.01.",
+     ""]
+single = [r for r in rows if r["kind"] == "single"]
+ctrl = [r for r in rows if r["kind"] == "control"]
+pairs = [r for r in rows if r["kind"] == "pair"]
+def binom_ci(k, n):
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = k / n
+    h = 1.96 * math.sqrt(max(p * (1 - p), 1e-12) / n)
+    return (max(0.0, p - h), min(1.0, p + h))
+# Acceptance figures.
+hits = [r for r in single if r["first"] == r["effect"]]
+gains = [r for r in hits if "after" in r]
+good = [r for r in gains if r["after"] <= 0.8 * r["before"]]
+fa = [r for r in ctrl if r["flagged"]]
+praw = [p for r in ctrl for p in r["p_raw"].values()]
+below = sum(1 for p in praw if p < 0.05)
+lo, hi = binom_ci(below, len(praw))
+L += ["## Acceptance", "",
+      "| check | target | measured |", "| --- | --- | --- |",
+      f"| single effect flagged first | >= 90 % | {len(hits)}/{len(single)} ({100 * len(hits) / max(1, len(single)):.0f} %) |",
+      f"| printed command lowers the held-out {''}horizon NRMSE by >= 20 % | every hit | {len(good)}/{len(hits)} |",
+      f"| controls with any effect flagged | <= 5 % | {len(fa)}/{len(ctrl)} ({100 * len(fa) / max(1, len(ctrl)):.0f} %) |",
+      f"| raw p < 0.05 under the null (controls x candidates) | 5 % | {below}/{len(praw)} ({100 * below / max(1, len(praw)):.1f} %, 95 % interval {100 * lo:.1f}-{100 * hi:.1f} %) |"]
+if pairs:
+    both = [r for r in pairs if set(r["added"][:2]) == set(r["effect"].split("+"))]
+    L.append(f"| two hidden effects: the ladder adds both first | every pair | {len(both)}/{len(pairs)} |")
+L += ["", "## First flagged effect", "",
+      "| hidden | strength | " + " | ".join(labels) + " | correct | any flagged (also) |",
+      "| --- | --- | " + " | ".join("---" for _ in labels) + " | --- | --- |"]
+groups = collections.defaultdict(list)
+for r in ctrl + single:
+    groups[(r["effect"], r["strength"])].append(r)
+order = ["none"] + labels[:-1]
 for e in order:
-    for k in sorted({k for (ee, k) in cases if ee == e}, key=strength_key):
-        got = cases[(e, k)]
-        c = collections.Counter(a for _, a, _, _ in got)
-        ok = c[e]
-        total += len(got)
-        correct_total += ok
-        lines.append(
-            f"| {e} | {k if e != 'none' else '-'} | "
-            + " | ".join(str(c[l]) if c[l] else "." for l in labels)
-            + f" | {ok}/{len(got)} |"
-        )
-if method == "refit":
-    caption = ["Per case: hidden effect, strength, seed, first flagged, the hidden effect's",
-               "validation gain of its refit (the fall of the validation error) and the ratio of",
-               "its held-out test NRMSE to the base's; for a control, those of the candidate with",
-               "the largest gain."]
-else:
-    caption = ["Per case: hidden effect, strength, seed, first flagged, the hidden effect's score",
-               "(held-out explained fraction) and estimated size (times the default strength); for a",
-               "control, those of the strongest candidate."]
-lines += ["", f"Correct in {correct_total} of {total} cases.", ""] + caption + ["", "```"]
-for e, k, s, ans, score, size, name in sorted(rows, key=lambda r: (order.index(r[0]), float(r[1]), int(r[2]))):
-    lines.append(f"{e:11} {k:4} {s:3} -> {ans:14} {name:11} score {score:>7} size {size:>6}")
-lines.append("```")
-open(out, "w").write("\n".join(lines) + "\n")
-print("\n".join(lines[len(intro):len(intro) + 2 + sum(1 for _ in cases)]))
+    for k in sorted(s for (ee, s) in groups if ee == e):
+        g = groups[(e, k)]
+        c = collections.Counter(r["first"] for r in g)
+        also = collections.Counter(x for r in g for x in r["flagged"][1:])
+        L.append(f"| {e} | {k if e != 'none' else '-'} | "
+                 + " | ".join(str(c[l]) if c[l] else "." for l in labels)
+                 + f" | {c[e]}/{len(g)} | {', '.join(f'{x} {n}' for x, n in also.items()) or '-'} |")
+L += ["", f"Base misfit reported in {sum(1 for r in rows if r.get('misfit'))} of {len(rows)} cases.", ""]
+if pairs:
+    L += ["## Pairs (the ladder)", "", "```"]
+    for r in pairs:
+        L.append(f"{r['effect']:18} seed {r['seed']}: added {' -> '.join(r['added']) or 'nothing'}; "
+                 f"held-out NRMSE {' -> '.join(f'{x:.2e}' for x in r['ladder'])}")
+    L += ["```", ""]
+L += ["## Every case", "",
+      "Hidden effect, strength, seed, every flagged effect (by gain), the hidden effect's "
+      "validation gain and Holm p (for a control: the candidate with the smallest raw p), "
+      "the held-out horizon NRMSE before and after the printed command, and the seconds "
+      "spent calibrating and diagnosing.", "", "```"]
+for r in sorted(single + ctrl, key=lambda r: (order.index(r["effect"]), r["strength"], r["seed"])):
+    name = r["effect"] if r["effect"] != "none" else (min(r["p_raw"], key=r["p_raw"].get) if r["p_raw"] else "-")
+    after = f"{r['after']:.2e}" if "after" in r else "-"
+    L.append(f"{r['effect']:10} {r['strength']:4} {r['seed']:3} -> {','.join(r['flagged']) or 'none':22} "
+             f"{name:10} gain {r['gain'].get(name, float('nan')):7.3f} p {r['p_holm'].get(name, float('nan')):8.1e} "
+             f"NRMSE {r['before']:.2e} -> {after:8}  {r['calibrate_s']:3d}+{r['diagnose_s']:3d} s")
+L.append("```")
+open(out, "w").write("\n".join(L) + "\n")
+print("\n".join(L[:30]))
 PY
 echo "wrote $out"

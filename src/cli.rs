@@ -187,7 +187,8 @@ pub struct PlantArgs {
     pub without: Vec<String>,
     /// Another robot of the same design: multiply each arm parameter a lab cannot read off a
     /// datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit,
-    /// rubber stiffness, force-velocity, damping, gravity) by its own factor drawn in
+    /// the force law's epsilon and rubber stiffness, force-velocity, damping, gravity: what
+    /// `pam calibrate` learns by default) by its own factor drawn in
     /// [1 - F, 1 + F], e.g. 0.3 for +-30 %.
     #[arg(long, value_name = "F", default_value_t = 0.0, value_parser = fraction)]
     pub perturb_arm: f64,

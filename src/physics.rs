@@ -429,12 +429,19 @@ pub fn default_free_of(cfg: &PlantConfig, effect: &str) -> Vec<FreeParam> {
         .collect()
 }
 
-/// Default free parameters of every enabled effect, in the effect table's order.
+/// Default free parameters of a model: what a lab cannot read off a datasheet
+/// ([`crate::plant::config::ARM_UNKNOWN`]: inertia, lever arms, rest contraction) and the
+/// `default_free` of every enabled effect, in the effect table's order.
 pub fn default_free(cfg: &PlantConfig) -> Vec<FreeParam> {
-    EFFECTS
+    crate::plant::config::ARM_UNKNOWN
         .iter()
-        .filter(|e| cfg.enabled(e.name))
-        .flat_map(|e| default_free_of(cfg, e.name))
+        .flat_map(|n| parse_free(cfg, n).expect("the arm's list is valid"))
+        .chain(
+            EFFECTS
+                .iter()
+                .filter(|e| cfg.enabled(e.name))
+                .flat_map(|e| default_free_of(cfg, e.name)),
+        )
         .collect()
 }
 
@@ -446,7 +453,14 @@ pub struct CalibrateOptions {
     pub max_iter: usize,
     /// Huber weights on the residuals (robust to outliers).
     pub robust: bool,
+    /// Weak Gaussian prior on every free parameter around its starting value, with this
+    /// standard deviation relative to the value (0.5: 50 %); `None`: no prior.
+    #[serde(default)]
+    pub prior: Option<f64>,
 }
+
+/// The prior's default relative standard deviation (`CalibrateOptions::prior`).
+pub const PRIOR_STD: f64 = 0.5;
 
 impl Default for CalibrateOptions {
     fn default() -> Self {
@@ -454,6 +468,7 @@ impl Default for CalibrateOptions {
             horizon: 25,
             max_iter: 40,
             robust: true,
+            prior: Some(PRIOR_STD),
         }
     }
 }
@@ -738,9 +753,25 @@ fn levenberg_marquardt(
 ) -> Result<Lm, String> {
     let np = free.len();
     let typ: Vec<f64> = free.iter().map(|f| f.typical()).collect();
-    let mut u = u0;
     let mut sims = 1;
-    let mut r = eval(&u).ok_or("the starting parameters are not a valid plant")?;
+    let r0 = eval(&u0).ok_or("the starting parameters are not a valid plant")?;
+    // The weak prior (MAP with the noise variance taken from the start): one residual per
+    // parameter, s0 (u_k - m_k) / (sigma typ_k), with m the start and s0 the residuals' RMS
+    // there, so a parameter one prior sigma from its start costs as much as one average
+    // residual. It decides only directions the data leave flat.
+    let s0 = (r0.iter().map(|x| x * x).sum::<f64>() / r0.len().max(1) as f64)
+        .sqrt()
+        .max(1e-9);
+    let centre = u0.clone();
+    let prior = |u: &[f64], mut r: Vec<f64>| -> Vec<f64> {
+        if let Some(sig) = opts.prior {
+            r.extend((0..np).map(|k| s0 * (u[k] - centre[k]) / (sig * typ[k])));
+        }
+        r
+    };
+    let eval = |u: &[f64]| eval(u).map(|r| prior(u, r));
+    let mut u = u0;
+    let mut r = prior(&u, r0);
     let mut w = if opts.robust {
         huber_weights(&r)
     } else {
@@ -906,6 +937,7 @@ pub fn calibrate_staged(
     opts: &CalibrateOptions,
     mut progress: impl FnMut(usize, f64),
 ) -> Result<(PlantConfig, FitReport), String> {
+    enough_data(data, free.len(), opts.horizon)?;
     let mut base = model_config(base);
     let h = opts.horizon.max(1);
     let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
@@ -948,6 +980,27 @@ pub fn calibrate_staged(
     Ok((cfg, rep))
 }
 
+/// Enough data for `np` free parameters and the horizon, or no model at all: the number of
+/// predicted rows.
+fn enough_data(data: &Prepared, np: usize, horizon: usize) -> Result<usize, String> {
+    let rows = data.segments.iter().map(|(s, e)| e - s - 1).sum::<usize>();
+    let need = (MIN_ROWS_PER_PARAM * np).max(2 * MIN_ROWS_PER_PARAM);
+    if rows < need {
+        return Err(format!(
+            "too few rows to calibrate: {rows} predicted rows for {np} free parameters (need at \
+             least {need}: a longer recording, or fewer --free)"
+        ));
+    }
+    let longest = data.segments.iter().map(|(s, e)| e - s).max().unwrap_or(0);
+    if longest <= horizon {
+        return Err(format!(
+            "the longest contiguous stretch has {longest} rows, not more than --horizon \
+             {horizon}: a shorter --horizon, or a recording without gaps"
+        ));
+    }
+    Ok(rows)
+}
+
 /// Writes every parameter's value into `cfg`.
 fn set_all(cfg: &mut PlantConfig, free: &[FreeParam]) {
     for f in free {
@@ -979,23 +1032,7 @@ pub fn calibrate(
         c.validate().ok()?;
         Some(residuals(data, &rollout(&c, data, h), &ranges))
     };
-    // Enough data for the free parameters and the horizon, or no model at all.
-    let rows = data.segments.iter().map(|(s, e)| e - s - 1).sum::<usize>();
-    let need = (MIN_ROWS_PER_PARAM * np).max(2 * MIN_ROWS_PER_PARAM);
-    if rows < need {
-        return Err(format!(
-            "too few rows to calibrate: {rows} predicted rows for {np} free parameters (need at \
-             least {need}: a longer recording, or fewer --free)"
-        ));
-    }
-    let longest = data.segments.iter().map(|(s, e)| e - s).max().unwrap_or(0);
-    if longest <= opts.horizon {
-        return Err(format!(
-            "the longest contiguous stretch has {longest} rows, not more than --horizon {}: \
-             a shorter --horizon, or a recording without gaps",
-            opts.horizon
-        ));
-    }
+    let rows = enough_data(data, np, opts.horizon)?;
     let Lm {
         u,
         r,

@@ -4,7 +4,8 @@
 //! ```text
 //! pam calibrate DATA (--preset P | --plant FILE | --model M) [--with E,..] [--without E,..]
 //!               [--free P,..] [--fix P,..] [--horizon 25] [--cutoff 10] [--max-iter 40]
-//!               [--no-robust] [--format text|json] -o model.json
+//!               [--no-robust] [--one-stage] [--prior-std 0.5 | --no-prior]
+//!               [--format text|json] -o model.json
 //! ```
 
 use std::fmt::Write as _;
@@ -23,13 +24,24 @@ use pam::physics::{
 ///
 /// The model is the simulated arm's own physics with the effects you choose (a preset or
 /// plant file with --with/--without, or a previous model file with --model, e.g. to add one
-/// effect). Its free parameters (by default those of every enabled effect: pressure_lag.scale,
-/// viscous.damping[0..3], gravity.mgl[0..3], ...; see --free) are fitted by robust
-/// Levenberg-Marquardt to the angle prediction error: the model is anchored to the measured
+/// effect). By default it learns what a lab cannot read off a datasheet: the inertia, lever
+/// arm and rest contraction of every joint and muscle, each muscle's pressure-lag time
+/// constant and the valve's flow limit, the force law's epsilon and rubber stiffness,
+/// force-velocity's v_max, viscous damping and gravity per joint, and the parameters of every
+/// extra effect switched on (see `pam plant` for each effect's list, --free to choose).
+///
+/// The fit is robust Levenberg-Marquardt on the prediction error, in three stages: the
+/// pneumatic parameters (delay, pressure_lag, crosstalk) on the pressure error, from `p`
+/// against `p_des` alone; the mechanical ones on the angle error with the measured pressures
+/// driving the arm; then all of them on the angle error. The model is anchored to the measured
 /// state (filtered angles and velocities, measured pressures) every --horizon rows and steps
-/// with the recorded commands; --horizon 1 fits the one-step error. Each parameter is
-/// reported with one standard deviation (Gauss-Newton covariance, inflated for autocorrelated
-/// residuals) and the model file records the fit reached (NRMSE one-step and at the horizon).
+/// with the recorded commands; --horizon 1 fits the one-step error. Every free parameter has a
+/// weak Gaussian prior around its starting value (standard deviation --prior-std of the value,
+/// weighted as one average residual), which settles only what the data leave undetermined.
+/// Each parameter is reported with one standard deviation (Gauss-Newton covariance with the
+/// prior, inflated for autocorrelated residuals) and the model file records the fit reached
+/// (NRMSE one-step and at the horizon).
+///
 /// Works on any recording in the time-series contract, not only the simulator's: the model
 /// steps once per row, at the recording's own rate (any uniform rate from 20 to 1000 Hz;
 /// steps may jitter by 10 % of the median period, a step above 1.5 periods starts a new
@@ -68,11 +80,16 @@ pub struct Args {
     /// Plain least squares instead of Huber-weighted.
     #[arg(long)]
     pub no_robust: bool,
-    /// Calibrate in stages: the pneumatic parameters (delay, pressure_lag, crosstalk) on the
-    /// pressure error first, then the mechanical ones on the angle error with the measured
-    /// pressures, then all together (--max-iter per stage).
+    /// Fit every free parameter at once on the angle error, without the pneumatic and
+    /// mechanical stages.
     #[arg(long)]
-    pub staged: bool,
+    pub one_stage: bool,
+    /// The prior's standard deviation, relative to each parameter's starting value.
+    #[arg(long, value_name = "F", default_value_t = pam::physics::PRIOR_STD, value_parser = crate::cli::positive)]
+    pub prior_std: f64,
+    /// No prior: plain (robust) least squares.
+    #[arg(long, conflicts_with = "prior_std")]
+    pub no_prior: bool,
     /// Report on stderr as text (default) or json on stdout.
     #[arg(long, default_value = "text", value_parser = ["text", "json"])]
     pub format: String,
@@ -174,19 +191,34 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         &args.limits.limits(),
     )?;
     let data = Prepared::from_table(&table, cutoff).map_err(|e| anyhow!("{name}: {e}"))?;
+    // An effect added to a calibrated model starts where it predicts better: at its default
+    // strength or weak (as `pam diagnose` refits it).
+    let mut cfg = cfg;
+    if args.model.is_some() {
+        for item in &args.plant.with {
+            // A strength given as EFFECT=S is the user's start.
+            if !item.contains('=') {
+                cfg = pam::diagnose::refit::better_start(&cfg, item, &data, horizon);
+            }
+        }
+        for f in &mut free {
+            f.value = pam::physics::get_param(&cfg, f);
+        }
+    }
     let opts = CalibrateOptions {
         horizon,
         max_iter: args.max_iter,
         robust: !args.no_robust,
+        prior: (!args.no_prior).then_some(args.prior_std),
     };
     let bar = crate::progress::spinner(quiet, "calibrating");
     let show = |it: usize, cost: f64| {
         bar.set_message(format!("calibrating: iteration {it}, cost {cost:.4e}"));
     };
-    let (fitted, report) = if args.staged {
-        calibrate_staged(&cfg, &data, &mut free, &opts, show)
-    } else {
+    let (fitted, report) = if args.one_stage {
         calibrate(&cfg, &data, &mut free, &opts, show)
+    } else {
+        calibrate_staged(&cfg, &data, &mut free, &opts, show)
     }
     .map_err(|e| anyhow!("{name}: {e}"))?;
     bar.finish_and_clear();

@@ -3,19 +3,19 @@
 //!
 //! ```text
 //! pam diagnose DATA --model M [--horizon 25] [--format text|json] [-o REPORT] [--plot F.svg|F.png]
-//!              [--ladder --train TRAIN [--max-steps 4] [--save-model OUT.json]]
-//!              [--permutations 199] [--alpha 0.01] [--min-score 0.05] [--min-scale 0.25] [--seed 0]
+//!              [--train TRAIN] [--no-refit] [--ladder [--max-steps 4] [--save-model OUT.json]]
+//!              [--alpha 0.01] [--min-gain 0.05] [--permutations 199] [--min-score 0.05] [--seed 0]
 //! ```
 
 use std::fmt::Write as _;
 
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, Context};
 
 use crate::cli::LimitArgs;
 use crate::cmd::calibrate::fmt4;
 use crate::cmd::{check_outputs, input_name};
 use pam::data::{read_series, write_file, Format};
-use pam::diagnose::refit::{refit_check, RefitReport};
+use pam::diagnose::refit::{decide, refit_check, undecided, RefitReport};
 use pam::diagnose::{diagnose, ladder, LadderStep, Model, Options, Report};
 
 /// Diagnose a model on held-out data: where it fails and which physical effect is missing.
@@ -24,15 +24,26 @@ use pam::diagnose::{diagnose, ladder, LadderStep, Model, Options, Report};
 /// the NRMSE (one-step, anchored every --horizon rows, free run), the error by regime (speed,
 /// direction, rising/falling pressure, near-zero velocity, angle, co-contraction, elapsed
 /// time, cumulative pneumatic work, excitation segment), the worst one-second windows, a
-/// check of what the excitation can reveal, and the candidate effects (delay, hysteresis,
-/// friction, viscous, slack, thermal, missing-state, quantization) ranked by evidence: the
-/// held-out fraction of the one-step residual's variance that the effect's signature
-/// explains, with a p-value against a circular-shift null, an estimate of its size (in times
-/// the plant's default strength; a delay also in ms) and the command that adds it. An effect
-/// is flagged SIGNIFICANT when p <= --alpha, it explains at least --min-score and its size is
-/// at least --min-scale. --ladder then adds the significant effects one at a time
-/// (recalibrating on --train), printing the held-out error after each step, and stops when
-/// the fall is no longer significant.
+/// check of what the excitation can reveal, and which effect is missing.
+///
+/// For a physics model each candidate effect (delay, hysteresis, slack, viscous, friction,
+/// thermal) is judged by refitting it: the base model and base + effect (its shape
+/// parameters free) are calibrated on the first 70 % of the training recording (--train, by
+/// default the one the model was calibrated on) with the same budget, from the same
+/// converged base fit, and their horizon errors compared on the remaining 30 % by a
+/// Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates. An effect is
+/// SIGNIFICANT when the corrected p-value of "it lowers the validation error by more than
+/// --min-gain" is at most --alpha; its fitted parameters are its
+/// size, with a 95 % interval. The test recording only reports. When nothing is significant
+/// but the residual is still structured, the report says the base model misfits and what
+/// would help. A fast screen (the held-out variance of the residual each effect's signature
+/// explains, against a circular-shift null) orders the candidates and is shown beside; it
+/// decides nothing for a physics model, and --no-refit shows the screen alone. For a GP the
+/// screen decides (p <= --alpha, explained fraction >= --min-score).
+///
+/// --ladder adds effects one at a time by forward selection on the training recording
+/// (physics: the refit check at each step; GP: refitted with the features that carry it),
+/// printing the held-out error after each step, and stops when nothing significant is left.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:
   pam diagnose test.parquet --model model.json --plot diagnosis.svg
@@ -58,18 +69,16 @@ pub struct Args {
     /// error after each step); SVG, or PNG for a name ending in .png.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<std::path::PathBuf>,
-    /// Add significant effects one at a time, recalibrating on --train.
-    #[arg(long, requires = "train")]
+    /// Add significant effects one at a time, refitting on the training recording.
+    #[arg(long)]
     pub ladder: bool,
-    /// Training recording for the ladder's recalibrations and the refit check.
+    /// Training recording for the refits and the ladder (default: the recording the model
+    /// was calibrated or fitted on, if it is still there).
     #[arg(long)]
     pub train: Option<std::path::PathBuf>,
-    /// Also judge every candidate by refitting it (physics models): base and base + effect
-    /// calibrated on the first 70 % of --train with the same budget, compared on the rest by
-    /// a Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates at
-    /// --alpha; the held-out error on the test recording is reported beside.
-    #[arg(long, requires = "train")]
-    pub refit: bool,
+    /// The screen alone (fast): candidates ordered by their signatures, none decided.
+    #[arg(long, conflicts_with = "ladder")]
+    pub no_refit: bool,
     /// Ladder steps at most.
     #[arg(long, default_value_t = 4)]
     pub max_steps: usize,
@@ -82,13 +91,15 @@ pub struct Args {
     /// Significance level, in (0, 1).
     #[arg(long, default_value_t = 0.01, value_parser = crate::cli::probability)]
     pub alpha: f64,
-    /// Smallest held-out fraction of residual variance an effect must explain.
+    /// Physics models: the smallest relative fall of the validation error worth adding an
+    /// effect for; a candidate is significant when the Holm-corrected p-value of "it lowers
+    /// the error by more than this" is at most --alpha.
+    #[arg(long, default_value_t = 0.05, value_parser = crate::cli::probability)]
+    pub min_gain: f64,
+    /// GP models: smallest held-out fraction of residual variance an effect's signature
+    /// must explain to be flagged.
     #[arg(long, default_value_t = 0.05)]
     pub min_score: f64,
-    /// Smallest estimated size an effect must have to be flagged, in times its reference
-    /// strength (the plant's default; for delay, 12 ms): weaker ones are listed, not flagged.
-    #[arg(long, default_value_t = 0.25)]
-    pub min_scale: f64,
     /// Seed of the null distributions.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -99,7 +110,12 @@ pub struct Args {
     pub limits: LimitArgs,
 }
 
-fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
+fn render_text(
+    rep: &Report,
+    refit: Option<&RefitReport>,
+    name: &str,
+    ladder: &[LadderStep],
+) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -132,32 +148,12 @@ fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
         e.max_speed.iter().copied().fold(0.0, f64::max),
         e.max_command_step
     );
-    let _ = writeln!(s, "\nwhich effect is missing (evidence: held-out variance explained, p against a circular-shift null)");
-    for (k, ef) in rep.effects.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "  {}. {:<14} score {:>6.3}  p {:<6} {}{}",
-            k + 1,
-            ef.name,
-            ef.score,
-            ef.p_value.map_or("-".into(), |p| format!("{p:.3}")),
-            if ef.significant { "SIGNIFICANT " } else { "" },
-            ef.size_text()
-        );
-        if let Some(n) = &ef.note {
-            if !ef.significant && ef.p_value.is_some() && ef.name == "missing-state" {
-                continue;
-            }
-            let _ = writeln!(s, "       {n}");
-        }
-        if ef.significant {
-            if let Some(c) = &ef.command {
-                let _ = writeln!(s, "       add it: {c}");
-            }
-        }
+    match refit {
+        Some(r) => s += &render_refit(rep, r),
+        None => s += &render_screen(rep),
     }
-    if rep.significant().is_empty() {
-        let _ = writeln!(s, "  nothing significant is missing");
+    if let Some(m) = &rep.base_misfit {
+        let _ = writeln!(s, "\nbase misfit: {m}");
     }
     let _ = writeln!(
         s,
@@ -202,7 +198,7 @@ fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
                     .as_deref()
                     .map_or("start".to_string(), |a| format!("+ {a}")),
                 st.mean_nrmse,
-                st.p_value.map_or(String::new(), |p| format!("p {p:.3}  ")),
+                st.p_value.map_or(String::new(), |p| format!("p {p:.1e}  ")),
                 if st.accepted { "" } else { "rejected" }
             );
         }
@@ -210,36 +206,138 @@ fn render_text(rep: &Report, name: &str, ladder: &[LadderStep]) -> String {
     s
 }
 
-fn render_refit(r: &RefitReport) -> String {
+/// The screen: every effect's signature evidence (it decides for a GP model only).
+fn render_screen(rep: &Report) -> String {
+    let mut s = String::new();
+    let decides = rep.decided_by == "screen";
+    let _ = writeln!(
+        s,
+        "\n{} (evidence: held-out variance explained, p against a circular-shift null)",
+        if decides {
+            "which effect is missing"
+        } else {
+            "screen only: it orders the candidates and decides nothing (give --train, or drop \
+             --no-refit, to refit each one)"
+        }
+    );
+    for (k, ef) in rep.effects.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  {}. {:<14} score {:>6.3}  p {:<6} {}{}",
+            k + 1,
+            ef.name,
+            ef.score,
+            ef.p_value.map_or("-".into(), |p| format!("{p:.3}")),
+            if ef.significant { "SIGNIFICANT " } else { "" },
+            ef.size_text()
+        );
+        if let Some(n) = &ef.note {
+            if !ef.significant && ef.p_value.is_some() && ef.name == "missing-state" {
+                continue;
+            }
+            let _ = writeln!(s, "       {n}");
+        }
+        if ef.significant {
+            if let Some(c) = &ef.command {
+                let _ = writeln!(s, "       add it: {c}");
+            }
+        }
+    }
+    if decides && rep.significant().is_empty() {
+        let _ = writeln!(s, "  nothing significant is missing");
+    }
+    s
+}
+
+/// The decision of a physics model: every candidate refitted, then the screen beside it.
+fn render_refit(rep: &Report, r: &RefitReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "\nrefit check (base and base + effect calibrated on {} training rows, judged on the \
-         next {}: Diebold-Mariano with a HAC variance, Holm-corrected, alpha {})",
-        r.fit_rows, r.validation_rows, r.alpha
+        "\nwhich effect is missing (each candidate refitted on {} training rows and judged on \
+         the next {}: does it lower the error by more than {:.0} %? Diebold-Mariano with a HAC \
+         variance, Holm-corrected, alpha {})",
+        r.fit_rows,
+        r.validation_rows,
+        100.0 * r.min_gain,
+        r.alpha
     );
+    let mean = |v: &Option<[f64; 4]>| v.map_or(f64::NAN, |v| v.iter().sum::<f64>() / 4.0);
+    let base = mean(&r.base_test_nrmse);
     let _ = writeln!(
         s,
-        "  {:<14} {:>8} {:>8} {:>9} {:>9}  {:<12} held-out test NRMSE (mean)",
-        "effect", "gain", "DM", "p", "p Holm", ""
+        "  {:<17} {:>7} {:>9}  {:<12} {:<10} size (95 % interval)",
+        "effect", "gain", "p Holm", "", "test NRMSE"
     );
-    let base = r
-        .base_test_nrmse
-        .map_or(f64::NAN, |v| v.iter().sum::<f64>() / 4.0);
-    for c in &r.candidates {
-        let t = c
-            .test_nrmse
-            .map_or(f64::NAN, |v| v.iter().sum::<f64>() / 4.0);
+    for (k, c) in r.candidates.iter().enumerate() {
         let _ = writeln!(
             s,
-            "  {:<14} {:>7.1}% {:>8.2} {:>9.2e} {:>9.2e}  {:<12} {base:.3e} -> {t:.3e}",
+            "  {}. {:<14} {:>6.1}% {:>9.2e}  {:<12} {:<10.3e} {}",
+            k + 1,
             c.effect,
             100.0 * c.gain,
-            c.test.stat,
-            c.test.p,
             c.p_holm,
-            if c.significant { "SIGNIFICANT" } else { "" },
+            match (c.significant, k) {
+                (true, 0) => "SIGNIFICANT",
+                (true, _) => "also alone",
+                _ => "",
+            },
+            mean(&c.test_nrmse),
+            c.params
+                .iter()
+                .map(|f| f.text())
+                .collect::<Vec<_>>()
+                .join(", ")
         );
+        if c.significant && k == 0 {
+            if let Some(cmd) = rep
+                .effects
+                .iter()
+                .find(|e| e.name == c.effect)
+                .and_then(|e| e.command.as_ref())
+            {
+                let _ = writeln!(s, "       add it: {cmd}");
+            }
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  base (refitted with the same budget): test {}-step NRMSE {base:.3e}{}",
+        rep.horizon,
+        if r.base_converged {
+            String::new()
+        } else {
+            format!(" (not converged after {} fits)", r.base_fits)
+        }
+    );
+    if r.significant().nth(1).is_some() {
+        let _ = writeln!(
+            s,
+            "  also alone: significant on its own too, perhaps the same misfit seen through \
+             another effect; diagnose again after adding {} (or use --ladder) to tell",
+            r.candidates[0].effect
+        );
+    }
+    if r.significant().next().is_none() {
+        let _ = writeln!(s, "  nothing significant is missing");
+    }
+    let screen: Vec<String> = rep
+        .effects
+        .iter()
+        .filter_map(|e| {
+            let (score, p) = e.screen.unwrap_or((e.score, e.p_value));
+            p.map(|p| format!("{} {score:.3} (p {p:.3})", e.name))
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "  screen (signature variance explained; orders, does not decide): {}",
+        screen.join(", ")
+    );
+    if let Some(q) = rep.effects.iter().find(|e| e.name == "quantization") {
+        if let Some(n) = &q.note {
+            let _ = writeln!(s, "  {n}");
+        }
     }
     s
 }
@@ -276,68 +374,135 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         permutations: args.permutations as usize,
         alpha: args.alpha,
         min_score: args.min_score,
-        min_scale: args.min_scale,
         seed: args.seed,
         ..Options::default()
     };
     let table = read_series(args.input.as_deref(), args.input_format, &limits)?;
-    let train_path = match (&args.train, &model) {
-        (Some(p), _) => Some(p.display().to_string()),
-        (None, Model::Physics(m)) => m.data.clone(),
-        (None, Model::Gp(m)) => m.provenance.get("training_data").cloned(),
+    // The training recording: --train, else the model's own if it is still there.
+    let recorded = match &model {
+        Model::Physics(m) => m.data.clone(),
+        Model::Gp(m) => m.provenance.get("training_data").cloned(),
     };
-    let (rep, steps, final_model) = if args.ladder {
-        let train_p = args.train.as_ref().expect("clap requires --train");
-        let tname = train_p.display().to_string();
-        let train = read_series(Some(train_p), None, &limits)?;
-        let (steps, fin, reports) = ladder(
-            &model,
-            &train,
-            &table,
-            &opts,
-            &tname,
-            &mpath,
-            args.max_steps,
-            |m| {
-                if !quiet {
-                    eprintln!("{m}");
-                }
-            },
-        )
-        .map_err(|e| anyhow!("{name}: {e}"))?;
-        let first = reports
-            .into_iter()
-            .next()
-            .ok_or_else(|| anyhow!("{name}: the ladder made no diagnosis"))?;
-        (first, steps, Some(fin))
-    } else {
-        let rep = diagnose(&model, &table, &opts, train_path.as_deref(), &mpath)
-            .map_err(|e| anyhow!("{name}: {e}"))?;
-        (rep, Vec::new(), None)
+    let train_path: Option<std::path::PathBuf> = args.train.clone().or_else(|| {
+        recorded
+            .as_ref()
+            .map(std::path::PathBuf::from)
+            .filter(|p| p.is_file())
+    });
+    let train_name = train_path.as_ref().map(|p| p.display().to_string());
+    let read_train = || -> anyhow::Result<pam::data::Table> {
+        let p = train_path.as_ref().ok_or_else(|| {
+            anyhow!(
+                "{mpath}: no training recording to refit on{}: give --train",
+                recorded.as_ref().map_or(String::new(), |r| format!(
+                    " (the model's {r} is not there)"
+                ))
+            )
+        })?;
+        read_series(Some(p), None, &limits)
     };
-    let refit = if args.refit {
-        let Model::Physics(pm) = &model else {
-            bail!("{mpath}: --refit needs a physics model (pam calibrate)");
-        };
-        let train_p = args.train.as_ref().expect("clap requires --train");
-        let tname = train_p.display().to_string();
-        let train = read_series(Some(train_p), None, &limits)?;
-        let effects = pm.effects();
-        let cands: Vec<&str> = pam::diagnose::candidates()
-            .filter(|c| !effects.iter().any(|e| e == c))
-            .collect();
-        let spin = crate::progress::spinner(quiet, "refitting every candidate");
-        let budget = pam::physics::CalibrateOptions {
+    let budget = match &model {
+        Model::Physics(pm) => pam::physics::CalibrateOptions {
             horizon: pm.horizon,
             ..Default::default()
-        };
-        let r = refit_check(pm, &train, Some(&table), &cands, args.alpha, &budget)
-            .map_err(|e| anyhow!("{tname}: {e}"))?;
-        spin.finish_and_clear();
-        Some(r)
-    } else {
-        None
+        },
+        Model::Gp(_) => Default::default(),
     };
+    let bar = std::cell::RefCell::new(None::<indicatif::ProgressBar>);
+    let mut progress = |done: usize, total: usize, what: &str| {
+        let mut b = bar.borrow_mut();
+        let pb = b.get_or_insert_with(|| crate::progress::bar(total as u64, quiet, "refitting"));
+        pb.set_length(total as u64);
+        pb.set_position(done as u64);
+        pb.set_message(format!("refitting {what}"));
+    };
+    let mut log = |m: &str| {
+        if !quiet {
+            match bar.borrow().as_ref() {
+                Some(pb) => pb.suspend(|| eprintln!("{m}")),
+                None => eprintln!("{m}"),
+            }
+        }
+    };
+    let mut refit: Option<RefitReport> = None;
+    let (rep, steps, final_model) = match (&model, args.ladder) {
+        (Model::Physics(pm), true) => {
+            let train = read_train()?;
+            let tname = train_name.clone().unwrap_or_default();
+            let mut rep = diagnose(&model, &table, &opts, train_name.as_deref(), &mpath)
+                .map_err(|e| anyhow!("{name}: {e}"))?;
+            let (steps, fin, checks) = pam::diagnose::refit::ladder(
+                pm,
+                &train,
+                &table,
+                args.alpha,
+                args.min_gain,
+                &budget,
+                args.max_steps,
+                &mut progress,
+                &mut log,
+            )
+            .map_err(|e| anyhow!("{tname}: {e}"))?;
+            if let Some(first) = checks.into_iter().next() {
+                decide(&mut rep, &first);
+                refit = Some(first);
+            }
+            (rep, steps, Some(Model::Physics(fin)))
+        }
+        (Model::Gp(_), true) => {
+            let train = read_train()?;
+            let tname = train_name.clone().unwrap_or_default();
+            let (steps, fin, reports) = ladder(
+                &model,
+                &train,
+                &table,
+                &opts,
+                &tname,
+                &mpath,
+                args.max_steps,
+                |m| log(m),
+            )
+            .map_err(|e| anyhow!("{name}: {e}"))?;
+            let first = reports
+                .into_iter()
+                .next()
+                .ok_or_else(|| anyhow!("{name}: the ladder made no diagnosis"))?;
+            (first, steps, Some(fin))
+        }
+        (_, false) => {
+            let mut rep = diagnose(&model, &table, &opts, train_name.as_deref(), &mpath)
+                .map_err(|e| anyhow!("{name}: {e}"))?;
+            if let Model::Physics(pm) = &model {
+                if args.no_refit {
+                    undecided(&mut rep);
+                } else {
+                    let train = read_train()?;
+                    let tname = train_name.clone().unwrap_or_default();
+                    let effects = pm.effects();
+                    let cands: Vec<&str> = pam::diagnose::candidates()
+                        .filter(|c| !effects.iter().any(|e| e == c))
+                        .collect();
+                    let r = refit_check(
+                        pm,
+                        &train,
+                        Some(&table),
+                        &cands,
+                        args.alpha,
+                        args.min_gain,
+                        &budget,
+                        &mut progress,
+                    )
+                    .map_err(|e| anyhow!("{tname}: {e}"))?;
+                    decide(&mut rep, &r);
+                    refit = Some(r);
+                }
+            }
+            (rep, Vec::new(), None)
+        }
+    };
+    if let Some(pb) = bar.borrow().as_ref() {
+        pb.finish_and_clear();
+    }
     let out = match args.format.as_str() {
         "json" => {
             let mut v = serde_json::to_value(&rep)?;
@@ -347,13 +512,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             v["refit"] = serde_json::to_value(&refit)?;
             serde_json::to_string_pretty(&v)? + "\n"
         }
-        _ => {
-            let mut t = render_text(&rep, &name, &steps);
-            if let Some(r) = &refit {
-                t += &render_refit(r);
-            }
-            t
-        }
+        _ => render_text(&rep, refit.as_ref(), &name, &steps),
     };
     if let Some(p) = &args.plot {
         let fig = crate::cmd::diagnose_plot::figure(&rep, &steps, &name);

@@ -14,8 +14,13 @@ const ERROR_PANEL_HEIGHT: f64 = 150.0;
 
 /// The flagged effects with their rank in the report, or "nothing flagged".
 fn effects_panel(rep: &Report) -> Panel {
+    let refit = rep.decided_by == "refit";
     let mut p = Panel::new(
-        "missing effects, ranked by evidence (p against a circular-shift null)",
+        if refit {
+            "missing effects, each judged by refitting it (p: Holm-corrected Diebold-Mariano)"
+        } else {
+            "missing effects, ranked by evidence (p against a circular-shift null)"
+        },
         "",
         "",
     );
@@ -47,7 +52,11 @@ fn effects_panel(rep: &Report) -> Panel {
             "effect",
             "p",
             "size",
-            "score (held-out variance explained)",
+            if refit {
+                "gain (fall of the validation error)"
+            } else {
+                "score (held-out variance explained)"
+            },
         ]
         .map(String::from)
         .to_vec();

@@ -133,6 +133,10 @@ pub struct Effect {
     pub note: Option<String>,
     /// The command that adds it.
     pub command: Option<String>,
+    /// The screen's score and p when a refit decided (`score` and `p_value` are then the
+    /// refit's gain and Holm-corrected p).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub screen: Option<(f64, Option<f64>)>,
 }
 
 impl Effect {
@@ -201,6 +205,12 @@ pub struct Report {
     pub resolution: [f64; N_JOINTS],
     /// The one-step NRMSE the encoder's rounding alone gives (resolution / sqrt(12) / range).
     pub noise_floor_nrmse: [f64; N_JOINTS],
+    /// What decided `significant`: `refit` (each candidate refitted, `refit::decide`),
+    /// `screen` (a GP model's signatures) or `none` (a physics model without a training
+    /// recording: the screen orders, it does not decide).
+    pub decided_by: String,
+    /// The base model does not fit, and what would help (never reported as an effect).
+    pub base_misfit: Option<String>,
     #[serde(skip)]
     pub series: Series,
 }
@@ -1060,6 +1070,7 @@ pub fn diagnose(
                 estimate: Default::default(),
                 note: Some(format!("not testable: {why}")),
                 command: None,
+                screen: None,
             });
             continue;
         }
@@ -1154,6 +1165,7 @@ pub fn diagnose(
             estimate,
             note: None,
             command: Some(command(e)),
+            screen: None,
         });
         if significant && ch == Channels::Mechanics {
             families.push(family);
@@ -1210,6 +1222,7 @@ pub fn diagnose(
                 Model::Gp(_) => Some(command("missing-state")),
                 Model::Physics(_) => None,
             },
+            screen: None,
         });
     }
     // Quantisation: the encoder floor.
@@ -1246,6 +1259,7 @@ pub fn diagnose(
                 }
             )),
             command: None,
+            screen: None,
         });
     }
     effects.sort_by(|a, b| {
@@ -1269,6 +1283,8 @@ pub fn diagnose(
         worst_windows: worst_windows(&data, &err_h, (1.0 / dt).round() as usize),
         resolution: res,
         noise_floor_nrmse: floor,
+        decided_by: if physics { "none" } else { "screen" }.into(),
+        base_misfit: None,
         series,
     })
 }
@@ -1277,7 +1293,7 @@ pub fn diagnose(
 /// lagged angles for a missing state.
 pub fn gp_terms(effect: &str) -> &'static str {
     match effect_spec(effect).map(|e| e.diagnosis) {
-        Some(Diagnosis::Candidate { gp_terms }) => gp_terms,
+        Some(Diagnosis::Candidate { gp_terms, .. }) => gp_terms,
         _ => "q[t-1..t-3]",
     }
 }
@@ -1720,13 +1736,19 @@ mod tests {
                 assert!(parse_free(&cfg, name).is_ok(), "{name}");
             }
             match e.diagnosis {
-                Diagnosis::Candidate { gp_terms } => {
+                Diagnosis::Candidate { gp_terms, strength } => {
                     seen += 1;
                     assert!(
                         !e.default_free.is_empty(),
                         "{}: nothing to calibrate",
                         e.name
                     );
+                    // Its size is set by parameters the refit frees.
+                    assert!(!strength.is_empty(), "{}", e.name);
+                    for p in strength {
+                        let full = format!("{}.{p}", e.name);
+                        assert!(e.default_free.contains(&full.as_str()), "{full}");
+                    }
                     FeatureSpec::parse(&format!("s4,{gp_terms}"))
                         .unwrap_or_else(|err| panic!("{}: {gp_terms}: {err}", e.name));
                 }

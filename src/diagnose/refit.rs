@@ -3,21 +3,81 @@
 //! validation part; the base model and base + each candidate are calibrated on the fitting
 //! part with the same budget, from the same start (the base's own fit, so that no candidate
 //! wins by finishing the base's fit); their horizon errors are compared on the validation
-//! part by a Diebold-Mariano test with a HAC variance (`stats`), corrected for testing
-//! several candidates by Holm. A held-out test recording, when given, only reports.
+//! part by a Diebold-Mariano test with a HAC variance (`stats`) of the hypothesis that the
+//! candidate lowers the error by more than a relevant fraction (`min_gain`), corrected for
+//! testing several candidates by Holm. A held-out test recording, when given, only reports.
 
 use serde::Serialize;
 
-use super::enable;
+use super::{enable, LadderStep, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::physics::{
-    calibrate, default_free_of, nrmse, rollout, CalibrateOptions, PhysicsModel, Prepared, Rollout,
+    calibrate, default_free_of, nrmse, rollout, CalibrateOptions, FitReport, FreeParam,
+    PhysicsModel, Prepared, Rollout,
 };
+use crate::plant::config::{effect_spec, Diagnosis};
 use crate::plant::PlantConfig;
 use crate::stats::{diebold_mariano, holm, DmTest};
 
 /// Fraction of the training rows the models are fitted on; the rest validates.
 pub const FIT_FRACTION: f64 = 0.7;
+
+/// Base fits at most until the base is converged (a refit of it from its own result gains
+/// less than [`BASE_TOL`] on the fitting part).
+pub const MAX_BASE_FITS: usize = 4;
+/// Relative fall of the fitting part's horizon NRMSE below which the base counts as
+/// converged.
+pub const BASE_TOL: f64 = 0.01;
+
+/// A fitted parameter of a candidate: its size in physical units, with one standard
+/// deviation.
+#[derive(Debug, Clone, Serialize)]
+pub struct Fitted {
+    pub name: String,
+    pub value: f64,
+    pub std: Option<f64>,
+    pub unit: String,
+}
+
+impl Fitted {
+    fn of(f: &FreeParam) -> Fitted {
+        Fitted {
+            name: f.name(),
+            value: f.value,
+            std: f.std,
+            unit: f.unit.clone(),
+        }
+    }
+
+    /// `name value ± 2 std unit` (a 95 % interval), three significant digits.
+    pub fn text(&self) -> String {
+        let unit = if self.unit == "1" { "" } else { &self.unit };
+        match self.std {
+            Some(s) => format!(
+                "{} {} ± {} {unit}",
+                self.name,
+                sig3(self.value),
+                sig3(2.0 * s)
+            ),
+            None => format!("{} {} {unit}", self.name, sig3(self.value)),
+        }
+        .trim_end()
+        .to_string()
+    }
+}
+
+/// `x` with three significant digits (plain where that is short, else scientific).
+pub fn sig3(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if (-3..5).contains(&mag) {
+        format!("{x:.*}", (2 - mag).max(0) as usize)
+    } else {
+        format!("{x:.2e}")
+    }
+}
 
 /// One candidate's refit.
 #[derive(Debug, Clone, Serialize)]
@@ -27,10 +87,15 @@ pub struct Refit {
     pub nrmse: [f64; N_JOINTS],
     /// Relative fall of the validation mean squared error against the base (0.2: 20 %).
     pub gain: f64,
+    /// Diebold-Mariano test that the candidate lowers the validation error at all.
     pub test: DmTest,
-    /// The Diebold-Mariano p-value after Holm's correction over the candidates.
+    /// Diebold-Mariano test that it lowers it by more than `min_gain`: the decision's.
+    pub test_relevant: DmTest,
+    /// `test_relevant`'s p-value after Holm's correction over the candidates.
     pub p_holm: f64,
     pub significant: bool,
+    /// The effect's own fitted parameters (its size and shape).
+    pub params: Vec<Fitted>,
     /// Held-out test NRMSE per joint (when a test recording is given).
     pub test_nrmse: Option<[f64; N_JOINTS]>,
 }
@@ -41,10 +106,24 @@ pub struct RefitReport {
     pub fit_rows: usize,
     pub validation_rows: usize,
     pub alpha: f64,
+    /// The smallest relative fall of the validation error a candidate must beat.
+    pub min_gain: f64,
+    /// Fits of the base until it was converged, and whether it was.
+    pub base_fits: usize,
+    pub base_converged: bool,
     /// The base refitted with the candidates' budget: validation and test NRMSE.
     pub base_nrmse: [f64; N_JOINTS],
     pub base_test_nrmse: Option<[f64; N_JOINTS]>,
+    /// Base parameters at a bound of their range or not determined by the data (their
+    /// uncertainty as wide as the prior's): what a better fit would need.
+    pub base_weak: Vec<String>,
     pub candidates: Vec<Refit>,
+}
+
+impl RefitReport {
+    pub fn significant(&self) -> impl Iterator<Item = &Refit> {
+        self.candidates.iter().filter(|c| c.significant)
+    }
 }
 
 /// Per row, the mean over joints of the squared range-normalised horizon error (NaN where
@@ -64,6 +143,9 @@ fn row_losses(data: &Prepared, r: &Rollout) -> Vec<f64> {
         .collect()
 }
 
+/// A fit: the configuration, its free parameters with values and uncertainties, the report.
+type Fit = (PlantConfig, Vec<FreeParam>, FitReport);
+
 /// Calibrates `cfg` on `data` with `budget`: the model's free parameters (at `cfg`'s values)
 /// and, with `extra`, that effect switched on with its default free parameters.
 fn fit(
@@ -72,7 +154,7 @@ fn fit(
     extra: Option<&str>,
     data: &Prepared,
     budget: &CalibrateOptions,
-) -> Result<PlantConfig, String> {
+) -> Result<Fit, String> {
     let mut cfg = cfg.clone();
     let mut free: Vec<_> = model
         .free
@@ -86,19 +168,99 @@ fn fit(
     if let Some(e) = extra {
         enable(&mut cfg, e);
         free.extend(default_free_of(&cfg, e));
+        cfg = better_start(&cfg, e, data, budget.horizon);
+        for f in &mut free {
+            f.value = crate::physics::get_param(&cfg, f);
+        }
     }
-    calibrate(&cfg, data, &mut free, budget, |_, _| {}).map(|(c, _)| c)
+    calibrate(&cfg, data, &mut free, budget, |_, _| {}).map(|(c, r)| (c, free, r))
+}
+
+/// Where to calibrate a model with effect `e` switched on (in `cfg`) from: the effect at its
+/// default strength or at [`WEAK_START`] of it (close to the base, which the effect nests),
+/// whichever predicts `data` better at `horizon` by one rollout each, so that a strength far
+/// from the data's cannot strand the fit where it starts.
+pub fn better_start(cfg: &PlantConfig, e: &str, data: &Prepared, horizon: usize) -> PlantConfig {
+    let weak = weak_start(cfg, e);
+    let h = Some(horizon.max(1));
+    let cost = |c: &PlantConfig| mean4(&nrmse(data, &rollout(c, data, h)));
+    if cost(&weak) < cost(cfg) {
+        weak
+    } else {
+        cfg.clone()
+    }
+}
+
+/// Part of the weak start: the effect's strength parameters at [`WEAK_START`] of their
+/// values.
+pub const WEAK_START: f64 = 0.2;
+
+/// `cfg` with the strength parameters of effect `e` (its registry's `strength`) at
+/// [`WEAK_START`] of their values.
+fn weak_start(cfg: &PlantConfig, e: &str) -> PlantConfig {
+    let mut c = cfg.clone();
+    if let Some(Diagnosis::Candidate { strength, .. }) = effect_spec(e).map(|s| s.diagnosis) {
+        if let Some(eff) = c.effects.get_mut(e) {
+            for p in strength {
+                if let Some(v) = eff.params.get_mut(*p) {
+                    v.iter_mut().for_each(|x| *x *= WEAK_START);
+                }
+            }
+        }
+    }
+    c
+}
+
+fn mean4(v: &[f64; N_JOINTS]) -> f64 {
+    v.iter().sum::<f64>() / N_JOINTS as f64
+}
+
+/// Base parameters a better fit needs: at a bound of their range, or as uncertain as their
+/// prior (the data do not determine them).
+fn weak_parameters(free: &[FreeParam], prior: Option<f64>) -> Vec<String> {
+    let mut out = Vec::new();
+    for f in free {
+        let span = (f.max - f.min).abs();
+        if span.is_finite() && span > 0.0 {
+            let at = |b: f64| (f.value - b).abs() <= 1e-6 * span;
+            if at(f.min) || at(f.max) {
+                out.push(format!(
+                    "{} at its {} bound {}",
+                    f.name(),
+                    if at(f.min) { "lower" } else { "upper" },
+                    if at(f.min) { f.min } else { f.max }
+                ));
+                continue;
+            }
+        }
+        if let (Some(s), Some(sig)) = (f.std, prior) {
+            if s >= 0.8 * sig * f.value.abs() && f.value != 0.0 {
+                out.push(format!(
+                    "{} undetermined ({:.3} ± {:.2} {})",
+                    f.name(),
+                    f.value,
+                    2.0 * s,
+                    f.unit
+                ));
+            }
+        }
+    }
+    out
 }
 
 /// Refits `candidates` (effects the model lacks) on `train` and tests each against the base
 /// on its validation split; `test`, if given, reports every model's held-out NRMSE.
+/// `progress(done, total, what)` is called before each fit.
+#[allow(clippy::too_many_arguments)]
 pub fn refit_check(
     model: &PhysicsModel,
     train: &Table,
     test: Option<&Table>,
     candidates: &[&str],
     alpha: f64,
+    min_gain: f64,
     budget: &CalibrateOptions,
+    progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<RefitReport, String> {
     let n = train.nrows();
     let cut = (n as f64 * FIT_FRACTION).round() as usize;
@@ -108,50 +270,111 @@ pub fn refit_check(
     );
     let fit_d = Prepared::from_table(&fit_t, model.cutoff_hz)
         .map_err(|e| format!("its first {:.0} %: {e}", FIT_FRACTION * 100.0))?;
-    let val_d = Prepared::from_table(&val_t, model.cutoff_hz)
+    // The validation part is predicted within the whole recording, so that the unobserved
+    // states (temperatures, braid states, slack) arrive there as they are, not reset.
+    Prepared::from_table(&val_t, model.cutoff_hz)
         .map_err(|e| format!("its last {:.0} %: {e}", (1.0 - FIT_FRACTION) * 100.0))?;
+    let all_d = Prepared::from_table(train, model.cutoff_hz)?;
     let test_d = test
         .map(|t| Prepared::from_table(t, model.cutoff_hz))
         .transpose()?;
     let h = model.horizon.max(1);
-    // The start every model shares: the base fitted on the fitting part.
-    let start = fit(&model.config()?, model, None, &fit_d, budget)?;
-    let evaluate = |c: &PlantConfig| {
-        let r = rollout(c, &val_d, Some(h));
-        let t = test_d.as_ref().map(|d| nrmse(d, &rollout(c, d, Some(h))));
-        (nrmse(&val_d, &r), row_losses(&val_d, &r), t)
+    let total = candidates.len() + 2;
+    // The base fitted on the fitting part, then refitted from its own result until a refit
+    // gains less than BASE_TOL: the start every model shares. The last refit, with the
+    // candidates' budget from that start, is the reference.
+    progress(0, total, "base");
+    let mut start = fit(&model.config()?, model, None, &fit_d, budget)?;
+    let mut fits = 1;
+    let (base, converged) = loop {
+        progress(fits.min(total - 1), total, "base (refit)");
+        let next = fit(&start.0, model, None, &fit_d, budget)?;
+        fits += 1;
+        let gain = 1.0 - mean4(&next.2.nrmse_horizon) / mean4(&start.2.nrmse_horizon);
+        if gain < BASE_TOL {
+            break (next, true);
+        }
+        if fits >= MAX_BASE_FITS {
+            break (next, false);
+        }
+        start = next;
     };
-    let base = fit(&start, model, None, &fit_d, budget)?;
-    let (base_nrmse, base_loss, base_test) = evaluate(&base);
+    let evaluate = |c: &PlantConfig| {
+        let r = rollout(c, &all_d, Some(h));
+        let t = test_d.as_ref().map(|d| nrmse(d, &rollout(c, d, Some(h))));
+        (
+            nrmse_from(&all_d, &r, cut),
+            row_losses(&all_d, &r)[cut..].to_vec(),
+            t,
+        )
+    };
+    let (base_nrmse, base_loss, base_test) = evaluate(&base.0);
     let base_mse: f64 = mean_finite(&base_loss);
     let mut out = Vec::new();
-    for &e in candidates {
-        let cand = fit(&start, model, Some(e), &fit_d, budget)?;
-        let (v, loss, t) = evaluate(&cand);
+    for (k, &e) in candidates.iter().enumerate() {
+        progress(2 + k, total, e);
+        let (cfg, free, _) = fit(&start.0, model, Some(e), &fit_d, budget)?;
+        let (v, loss, t) = evaluate(&cfg);
         let d: Vec<f64> = base_loss.iter().zip(&loss).map(|(a, b)| a - b).collect();
+        // Relevance: the candidate's loss against the base's less `min_gain` of it.
+        let dr: Vec<f64> = base_loss
+            .iter()
+            .zip(&loss)
+            .map(|(a, b)| a * (1.0 - min_gain) - b)
+            .collect();
         out.push(Refit {
             effect: e.to_string(),
             nrmse: v,
             gain: 1.0 - mean_finite(&loss) / base_mse,
             test: diebold_mariano(&d, h),
+            test_relevant: diebold_mariano(&dr, h),
             p_holm: 1.0,
             significant: false,
+            params: free
+                .iter()
+                .filter(|f| f.effect == e)
+                .map(Fitted::of)
+                .collect(),
             test_nrmse: t,
         });
     }
-    let adjusted = holm(&out.iter().map(|r| r.test.p).collect::<Vec<_>>());
+    progress(total, total, "done");
+    let adjusted = holm(&out.iter().map(|r| r.test_relevant.p).collect::<Vec<_>>());
     for (r, p) in out.iter_mut().zip(adjusted) {
         r.p_holm = p;
-        r.significant = p <= alpha && r.gain > 0.0;
+        r.significant = p <= alpha && r.gain > min_gain;
     }
-    out.sort_by(|a, b| b.gain.total_cmp(&a.gain));
+    out.sort_by(|a, b| {
+        b.significant
+            .cmp(&a.significant)
+            .then(b.gain.total_cmp(&a.gain))
+    });
     Ok(RefitReport {
         fit_rows: fit_d.n,
-        validation_rows: val_d.n,
+        validation_rows: n - cut,
         alpha,
+        min_gain,
+        base_fits: fits,
+        base_converged: converged,
         base_nrmse,
         base_test_nrmse: base_test,
+        base_weak: weak_parameters(&base.1, budget.prior),
         candidates: out,
+    })
+}
+
+/// NRMSE per joint of a rollout on the rows from `from` on (ranges of the whole data).
+fn nrmse_from(data: &Prepared, r: &Rollout, from: usize) -> [f64; N_JOINTS] {
+    std::array::from_fn(|j| {
+        let (mut s, mut k) = (0.0, 0usize);
+        for i in from..data.n {
+            let e = data.q[i][j] - r.q[i][j];
+            if r.valid[i] && e.is_finite() {
+                s += e * e;
+                k += 1;
+            }
+        }
+        (s / k.max(1) as f64).sqrt() / data.range_of_joint(j)
     })
 }
 
@@ -165,4 +388,209 @@ fn mean_finite(v: &[f64]) -> f64 {
     } else {
         s / k as f64
     }
+}
+
+/// What the refit decides, written into the screen's report: a candidate is significant
+/// exactly when its refit is (the screen only ordered them); significant ones come first,
+/// by their gain. When nothing is significant but the residual is still structured (the
+/// screen's missing-state) or the base fit did not converge, the report says the base
+/// misfits, and which parameters or data would help, instead of naming an effect.
+pub fn decide(rep: &mut Report, refit: &RefitReport) {
+    // The missing effect is the significant candidate with the largest gain; another that
+    // is significant alone may be the same misfit seen through another effect, which only a
+    // refit with the first added can tell (the ladder does that), so it is not flagged here.
+    let first = refit.significant().next().map(|c| c.effect.clone());
+    let gain = |name: &str| {
+        refit
+            .candidates
+            .iter()
+            .find(|c| c.effect == name && first.as_deref() == Some(name))
+            .map(|c| c.gain)
+    };
+    let structured = rep
+        .effects
+        .iter()
+        .find(|e| e.name == "missing-state" && e.significant)
+        .map(|e| e.score);
+    // A refitted candidate's score is its validation gain, its p the decision's, its size
+    // the fitted parameters; the screen's numbers move to its note.
+    for e in &mut rep.effects {
+        e.significant = gain(&e.name).is_some();
+        if let Some(c) = refit.candidates.iter().find(|c| c.effect == e.name) {
+            let also = c.significant && !e.significant;
+            e.note = Some(format!(
+                "{}screen: signature explains {:.3} (p {})",
+                if also {
+                    format!(
+                        "also significant alone: diagnose again after adding {} (or use \
+                         --ladder) to see whether it is still missing; ",
+                        first.as_deref().unwrap_or("-")
+                    )
+                } else {
+                    String::new()
+                },
+                e.score,
+                e.p_value.map_or("-".into(), |p| format!("{p:.3}"))
+            ));
+            e.estimate = c.params.iter().map(|f| (f.name.clone(), f.value)).collect();
+            e.screen = Some((e.score, e.p_value));
+            e.score = c.gain;
+            e.p_value = Some(c.p_holm);
+        } else if e.name == "missing-state" {
+            e.significant = false;
+        }
+    }
+    // Significant ones first, then the other refitted candidates, each by gain, then what
+    // was not refitted, in the screen's order (a stable sort).
+    let refitted = |name: &str| refit.candidates.iter().any(|c| c.effect == name);
+    rep.effects.sort_by(|a, b| {
+        let key = |e: &super::Effect| (e.significant, refitted(&e.name));
+        let (ka, kb) = (key(a), key(b));
+        kb.cmp(&ka).then(if ka.1 && kb.1 {
+            b.score.total_cmp(&a.score)
+        } else {
+            std::cmp::Ordering::Equal
+        })
+    });
+    rep.decided_by = "refit".into();
+    let none = refit.significant().next().is_none();
+    let mut why = Vec::new();
+    if !refit.base_converged {
+        why.push(format!(
+            "the base fit still improved after {} refits",
+            refit.base_fits
+        ));
+    }
+    if let (true, Some(score)) = (none, structured) {
+        why.push(format!(
+            "the residual is structured (its own past predicts {:.0} % of it on held-out \
+             blocks) and no candidate effect explains it",
+            100.0 * score
+        ));
+    }
+    rep.base_misfit = (!why.is_empty()).then(|| {
+        let mut s = format!(
+            "the base model does not fit these data: {}.",
+            why.join("; ")
+        );
+        s += " What would help: ";
+        let mut help = Vec::new();
+        if !refit.base_weak.is_empty() {
+            help.push(format!(
+                "parameters the data leave at a bound or undetermined ({}): free, widen or \
+                 fix them at measured values",
+                refit.base_weak.join(", ")
+            ));
+        }
+        help.push(
+            "a longer or richer recording (velocity reversals on every joint, large and \
+             small pressure steps, slow and fast motions)"
+                .into(),
+        );
+        help.push("a model with the missing state (pam fit-gp with lagged states)".into());
+        s += &help.join("; ");
+        s
+    });
+}
+
+/// A physics model's screen without a refit (`--no-refit`): the candidates stay ordered by
+/// their signatures and none is significant, for the screen does not decide.
+pub fn undecided(rep: &mut Report) {
+    for e in &mut rep.effects {
+        e.significant = false;
+    }
+    rep.decided_by = "none".into();
+}
+
+/// The ladder of a physics model by forward selection: at each step every remaining
+/// candidate is refitted and tested on the training recording's validation split
+/// ([`refit_check`]), the significant one with the largest gain is added and the model
+/// recalibrated on the whole training recording, and the held-out test error is reported;
+/// it stops when no candidate's Holm-corrected gain is significant. Returns the steps, the
+/// final model and each step's refit check.
+#[allow(clippy::too_many_arguments)]
+pub fn ladder(
+    model: &PhysicsModel,
+    train: &Table,
+    test: &Table,
+    alpha: f64,
+    min_gain: f64,
+    budget: &CalibrateOptions,
+    max_steps: usize,
+    progress: &mut dyn FnMut(usize, usize, &str),
+    log: &mut dyn FnMut(&str),
+) -> Result<(Vec<LadderStep>, PhysicsModel, Vec<RefitReport>), String> {
+    let test_d = Prepared::from_table(test, model.cutoff_hz)?;
+    let train_d = Prepared::from_table(train, model.cutoff_hz)?;
+    let h = model.horizon.max(1);
+    let test_nrmse = |m: &PhysicsModel| -> Result<[f64; N_JOINTS], String> {
+        Ok(nrmse(&test_d, &rollout(&m.config()?, &test_d, Some(h))))
+    };
+    let first = test_nrmse(model)?;
+    let mut steps = vec![LadderStep {
+        step: 0,
+        added: None,
+        effects: model.effects(),
+        nrmse: first,
+        mean_nrmse: mean4(&first),
+        p_value: None,
+        accepted: true,
+        fit: model.fit.clone(),
+    }];
+    let mut current = model.clone();
+    let mut checks = Vec::new();
+    for step in 1..=max_steps {
+        let have = current.effects();
+        let cands: Vec<&str> = super::candidates()
+            .filter(|c| !have.iter().any(|e| e == c))
+            .collect();
+        if cands.is_empty() {
+            log("ladder: every candidate is in the model; stop");
+            break;
+        }
+        log(&format!(
+            "ladder step {step}: refitting {} candidates on the training split",
+            cands.len()
+        ));
+        let check = refit_check(
+            &current,
+            train,
+            Some(test),
+            &cands,
+            alpha,
+            min_gain,
+            budget,
+            progress,
+        )?;
+        let best = check.significant().next().map(|c| c.effect.clone());
+        let p = check.significant().next().map(|c| c.p_holm);
+        checks.push(check);
+        let Some(e) = best else {
+            log("ladder: no candidate's corrected gain is significant; stop");
+            break;
+        };
+        log(&format!(
+            "ladder step {step}: adding {e}, recalibrating on the whole training recording"
+        ));
+        let (fitted, free, rep) = fit(&current.config()?, &current, Some(&e), &train_d, budget)?;
+        let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
+        next.fit = Some(rep.clone());
+        next.data = current.data.clone();
+        next.provenance = current.provenance.clone();
+        let after = test_nrmse(&next)?;
+        let mut effects = next.effects();
+        effects.sort();
+        steps.push(LadderStep {
+            step,
+            added: Some(e),
+            effects,
+            nrmse: after,
+            mean_nrmse: mean4(&after),
+            p_value: p,
+            accepted: true,
+            fit: Some(rep),
+        });
+        current = next;
+    }
+    Ok((steps, current, checks))
 }

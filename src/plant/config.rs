@@ -77,8 +77,12 @@ pub struct EffectSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Diagnosis {
     /// A candidate the diagnosis tests for; `gp_terms` are the `pam fit-gp` features that
-    /// carry it in a learned model.
-    Candidate { gp_terms: &'static str },
+    /// carry it in a learned model; `strength` the parameters that set its size (0: no
+    /// effect), which a refit also starts from weak.
+    Candidate {
+        gp_terms: &'static str,
+        strength: &'static [&'static str],
+    },
     /// Part of every base model: calibrated, never reported as missing.
     Base,
     /// Acts on the sensors, never part of a model (the encoder's is reported as the floor).
@@ -141,7 +145,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         source: "thesis 2.2.2 and DESIGN.md: the joint first reacts about 2 control steps after a commanded step",
         in_ideal: false,
         default_free: &["delay.delay_ms"],
-        diagnosis: Diagnosis::Candidate { gp_terms: "p_des[t-1..t-3]" },
+        diagnosis: Diagnosis::Candidate { gp_terms: "p_des[t-1..t-3]", strength: &["delay_ms"] },
         params: &[p("delay_ms", "ms", Per::Scalar, &[12.0], 0.0, 200.0,
                     "dead time before a new command reaches the valve")],
     },
@@ -151,7 +155,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies tau_ms",
         source: "thesis Fig. 2.4a: a 0 -> 3 bar step settles within about 250 ms; reference simulators use 16-44 ms first-order lags",
         in_ideal: true,
-        default_free: &["pressure_lag.scale"],
+        default_free: &["pressure_lag.tau_ms", "pressure_lag.max_rate"],
         diagnosis: Diagnosis::Base,
         params: &[
             p("tau_ms", "ms", Per::Muscle, &[52.0, 52.0, 40.0, 40.0, 40.0, 40.0, 40.0, 40.0], 0.1, 2000.0,
@@ -166,7 +170,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies the length dependence around the rest contraction (0 = force independent of length)",
         source: "Chou & Hannaford 1996; Tondu & Lopez 2000; thesis 2.2.3: 1200 N at 6 bar, stretched antagonist pulls harder",
         in_ideal: true,
-        default_free: &[],
+        default_free: &["mckibben.epsilon", "mckibben.rubber_stiffness"],
         diagnosis: Diagnosis::Base,
         params: &[
             p("braid_angle", "deg", Per::Scalar, &[27.5], 5.0, 54.0,
@@ -200,7 +204,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         source: "thesis 2.2.3 (hysteresis caused by friction between the braided strands, [26]); Dahl 1976",
         in_ideal: false,
         default_free: &["hysteresis.friction", "hysteresis.length_scale"],
-        diagnosis: Diagnosis::Candidate { gp_terms: "p[t-1..t-2]" },
+        diagnosis: Diagnosis::Candidate { gp_terms: "p[t-1..t-2]", strength: &["friction"] },
         params: &[
             p("friction", "1", Per::Scalar, &[0.06], 0.0, 1.0,
               "braid friction force as a fraction of p*A0 (the force scale of the muscle)"),
@@ -215,7 +219,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         source: "thesis 3.2.1 (elongation and slack of the cables as unobserved dependencies); values plausible",
         in_ideal: false,
         default_free: &["slack.slack", "slack.free_speed"],
-        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t-1],p[t-1]" },
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t-1],p[t-1]", strength: &["slack"] },
         params: &[
             p("slack", "mm", Per::Scalar, &[2.0], 0.0, 50.0, "play of each tendon"),
             p("free_speed", "m/s", Per::Scalar, &[1.5], 0.001, 100.0, "largest speed at which an unloaded muscle takes up slack"),
@@ -228,7 +232,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         source: "thesis 2.2.1 (cable-driven joints; joints 2 and 3 have more friction, Fig. 2.10); values plausible",
         in_ideal: true,
         default_free: &["viscous.damping"],
-        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]" },
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["damping"] },
         params: &[p("damping", "N m s/rad", Per::Joint, &[0.01, 0.015, 0.03, 0.02], 0.0, 10.0, "viscous coefficient per joint")],
     },
     EffectSpec {
@@ -237,8 +241,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies coulomb and stiction",
         source: "thesis 2.2.3 (stiction in the joints), Fig. 2.10 (joints 2 and 3 have more friction: cables run through the arm)",
         in_ideal: false,
-        default_free: &["friction.coulomb", "friction.stiction"],
-        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]" },
+        default_free: &["friction.coulomb", "friction.stiction", "friction.stribeck_velocity"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["coulomb", "stiction"] },
         params: &[
             p("coulomb", "N m", Per::Joint, &[0.04, 0.06, 0.25, 0.18], 0.0, 50.0, "sliding friction torque"),
             p("stiction", "N m", Per::Joint, &[0.06, 0.09, 0.38, 0.27], 0.0, 50.0, "breakaway torque (at least coulomb)"),
@@ -261,8 +265,8 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies force_coefficient",
         source: "thesis 2.2.3 and 3.1 (time-varying behaviour through temperature; unobserved temperature)",
         in_ideal: false,
-        default_free: &["thermal.force_coefficient"],
-        diagnosis: Diagnosis::Candidate { gp_terms: "t[t]" },
+        default_free: &["thermal.force_coefficient", "thermal.time_constant"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "t[t]", strength: &["force_coefficient"] },
         params: &[
             p("heating", "K/J", Per::Scalar, &[0.02], 0.0, 10.0, "temperature rise per joule of pneumatic work"),
             p("time_constant", "s", Per::Scalar, &[200.0], 1.0, 1e5, "cooling time constant to ambient"),
@@ -428,23 +432,27 @@ fn set_param(
     Ok(())
 }
 
-/// The base arm's parameters that a lab cannot read off a datasheet (`arm.NAME` or
-/// `EFFECT.NAME`): what differs from robot to robot of one design, what `pam record
-/// --perturb-arm` draws anew and what a calibration has to learn.
-pub static UNKNOWN_TO_A_LAB: &[&str] = &[
-    "arm.inertia",
-    "arm.lever",
-    "arm.rest_contraction",
-    "pressure_lag.tau_ms",
-    "pressure_lag.max_rate",
-    "mckibben.rubber_stiffness",
-    "force_velocity.v_max",
-    "viscous.damping",
-    "gravity.mgl",
-];
+/// The arm's own parameters that a lab cannot read off a datasheet (the rest, lengths,
+/// radius, pressure range and joint limits, are known from the design).
+pub static ARM_UNKNOWN: &[&str] = &["arm.inertia", "arm.lever", "arm.rest_contraction"];
+
+/// The base model's parameters that a lab cannot read off a datasheet (`arm.NAME` or
+/// `EFFECT.NAME`): [`ARM_UNKNOWN`] and the calibrated-by-default parameters of every effect
+/// of the `ideal` preset (pressure lags and flow limit, the force law's coefficients,
+/// force-velocity, viscous damping, gravity). What differs from robot to robot of one
+/// design, what `pam record --perturb-arm` draws anew and what `pam calibrate` learns by
+/// default.
+pub fn unknown_to_a_lab() -> impl Iterator<Item = &'static str> {
+    ARM_UNKNOWN.iter().copied().chain(
+        EFFECTS
+            .iter()
+            .filter(|e| e.in_ideal)
+            .flat_map(|e| e.default_free.iter().copied()),
+    )
+}
 
 impl PlantConfig {
-    /// This arm with every value of [`UNKNOWN_TO_A_LAB`] multiplied by its own factor drawn
+    /// This arm with every value of [`unknown_to_a_lab`] multiplied by its own factor drawn
     /// uniformly in `[1 - fraction, 1 + fraction]` (seeded; element by element for per-joint
     /// and per-muscle values) and clamped to the parameter's range: another robot of the
     /// same design. `fraction` 0 is the identity.
@@ -459,7 +467,7 @@ impl PlantConfig {
             return Ok(c);
         }
         let mut rng = crate::rng::Rng::stream(seed, 0xa11);
-        for name in UNKNOWN_TO_A_LAB {
+        for name in unknown_to_a_lab() {
             let (group, param) = name.split_once('.').expect("GROUP.NAME");
             let (spec, values) = if group == "arm" {
                 (ARM.iter().find(|s| s.name == param), c.arm.get_mut(param))
@@ -472,7 +480,7 @@ impl PlantConfig {
                 )
             };
             let (Some(spec), Some(values)) = (spec, values) else {
-                unreachable!("UNKNOWN_TO_A_LAB names a parameter of the tables: {name}");
+                unreachable!("unknown_to_a_lab names a parameter of the tables: {name}");
             };
             for v in values.iter_mut() {
                 let f = 1.0 + fraction * (2.0 * rng.uniform() - 1.0);
@@ -755,9 +763,8 @@ mod tests {
             base.perturbed(0.3, 4).unwrap(),
             "another seed, another arm"
         );
-        let listed = |group: &str, name: &str| {
-            UNKNOWN_TO_A_LAB.contains(&format!("{group}.{name}").as_str())
-        };
+        let listed =
+            |group: &str, name: &str| unknown_to_a_lab().any(|u| u == format!("{group}.{name}"));
         let (mut moved, mut max_dev) = (0, 0.0f64);
         let mut compare = |group: &str, name: &str, was: &[f64], now: &[f64]| {
             for (x, y) in was.iter().zip(now) {
@@ -782,8 +789,9 @@ mod tests {
                 compare(e, name, v, &a.effects[e].params[name]);
             }
         }
-        // 4 + 4 + 8 + 8 + 1 + 1 + 1 + 4 + 3 (gravity on joint 0 is 0) values drawn.
-        assert_eq!(moved, 34);
+        // inertia 4 + lever 4 + rest contraction 8 + tau 8 + max_rate, epsilon, rubber
+        // stiffness, v_max 1 each + damping 4 + gravity 3 (on joint 0 it is 0) values drawn.
+        assert_eq!(moved, 35);
         assert!(max_dev > 0.2, "the draws span the range: {max_dev}");
         assert!(base.perturbed(1.0, 1).is_err());
     }

@@ -330,11 +330,34 @@ impl SimArm {
         let s = &mut self.s;
 
         // Transport delay: the valve sees the newest command issued at least `delay` ago.
+        // A command that falls due inside this substep counts for the part of the substep
+        // after it is due (the lag sees the time average), so the response is continuous in
+        // the delay rather than stepping on the substep grid; on the grid it is the plain
+        // switch.
         let due = s.t - par.delay + 1e-9 * h;
         while self.cmds.len() > 1 && self.cmds[1].0 <= due {
             self.cmds.pop_front();
         }
-        let u = self.cmds[0].1;
+        let mut u = self.cmds[0].1;
+        if self.cmds.len() > 1 && self.cmds[1].0 < due + h {
+            let mut avg = [0.0; N_MUSCLES];
+            let mut from = 0.0;
+            let mut cur = self.cmds[0].1;
+            for k in 1..self.cmds.len() {
+                let at = (self.cmds[k].0 - due).clamp(0.0, h);
+                if at >= h {
+                    break;
+                }
+                for m in 0..N_MUSCLES {
+                    avg[m] += cur[m] * (at - from);
+                }
+                from = at;
+                cur = self.cmds[k].1;
+            }
+            for m in 0..N_MUSCLES {
+                u[m] = (avg[m] + cur[m] * (h - from)) / h;
+            }
+        }
 
         // Pneumatics: first-order lag (exact over the substep), valve flow-rate limit, and
         // supply cross-talk slowing every filling muscle by the total demanded inflow.

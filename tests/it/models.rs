@@ -284,7 +284,7 @@ fn fuzzed_model_files_never_panic_and_accepted_ones_run() {
                     let opts = pam::physics::CalibrateOptions {
                         horizon: pm.horizon.min(25),
                         max_iter: 1,
-                        robust: true,
+                        ..Default::default()
                     };
                     let _ = pam::physics::calibrate(&cfg, &data, &mut free, &opts, |_, _| {});
                 }

@@ -142,8 +142,9 @@ fn uneven_or_out_of_range_sampling_is_refused() {
 }
 
 #[test]
-fn staged_calibration_through_the_binary() {
-    // Slower valves than the defaults: the staged fit finds them from the pressures.
+fn default_calibration_learns_the_arm_in_stages() {
+    // Slower valves than the defaults: the default calibration (every parameter a lab cannot
+    // read off a datasheet free, pneumatics first from the pressures) finds them.
     let d = Dir::new();
     let toml = String::from_utf8(
         d.ok(&["plant", "--preset", "ideal", "--format", "toml"])
@@ -176,9 +177,6 @@ fn staged_calibration_through_the_binary() {
         "r.parquet",
         "--preset",
         "ideal",
-        "--free",
-        "pressure_lag.tau_ms,viscous.damping",
-        "--staged",
         "--format",
         "json",
         "-o",
@@ -195,6 +193,33 @@ fn staged_calibration_through_the_binary() {
     let model = std::fs::read_to_string(d.path("m.json")).unwrap();
     assert!(staged < 2e-3, "staged fit: 25-step NRMSE {staged}");
     let m: serde_json::Value = serde_json::from_str(&model).unwrap();
+    // The arm a lab does not know is free by default, each parameter with its uncertainty.
+    let free: Vec<&str> = m["free"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    for want in [
+        "arm.inertia[0]",
+        "arm.lever[3]",
+        "arm.rest_contraction[7]",
+        "pressure_lag.tau_ms[5]",
+        "pressure_lag.max_rate",
+        "mckibben.epsilon",
+        "mckibben.rubber_stiffness",
+        "force_velocity.v_max",
+        "viscous.damping[2]",
+        "gravity.mgl[1]",
+    ] {
+        assert!(free.contains(&want), "{want} not in {free:?}");
+    }
+    assert_eq!(free.len(), 36, "{free:?}");
+    assert!(m["free"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|f| f["std"].as_f64().is_some_and(|s| s > 0.0)));
     let plant = m["plant"].as_str().unwrap();
     let line = plant.lines().find(|l| l.starts_with("tau_ms")).unwrap();
     let tau: Vec<f64> = line
@@ -216,6 +241,7 @@ fn staged_calibration_through_the_binary() {
         "r.parquet",
         "--model",
         "m.json",
+        "--no-refit",
         "--permutations",
         "19",
     ]);
