@@ -143,7 +143,9 @@ what = {
             "+-30 %, encoder quantisation and pressure noise on)",
 }[sim]
 env = f"SIM={sim}" + (f" RATE={rate}" if sim == "sim2" and rate != "100" else "")
-L = [f"# Confusion matrix of `pam diagnose` on {sim}" + (f" at {rate} Hz" if sim == "sim2" else ""),
+title = {"perturbed": "pam's plant with its arm drawn anew per seed", "pam": "pam's plant",
+         "sim2": f"the second simulator (`pam-sim2`, {rate} Hz)"}[sim]
+L = [f"# Confusion matrix of `pam diagnose` on {title}",
      "",
      f"Made by `{env} scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`, "
      f"{controls} controls; {int(wall) // 60} min on this machine). Data: {what}. Each case records "
