@@ -1,4 +1,4 @@
-//! Judging a candidate effect by refitting it (the check `pam diagnose --refit` reports):
+//! Judging a candidate effect by refitting it (how `pam diagnose` decides for a physics model):
 //! the training recording is split in time into a fitting part (the first 70 %) and a
 //! validation part; the base model and base + each candidate are calibrated on the fitting
 //! part with the same budget, from the same start (the base's own fit, so that no candidate
