@@ -7,7 +7,7 @@
 # tested), run the command the diagnosis prints for the effect it flags, and watch the
 # held-out error fall. Then the ladder on a robot with two hidden effects (Coulomb friction
 # and thermal drift), which finds and adds both by itself. Output goes to ./pam-demo (or
-# the directory given). About 5 minutes on 2 cores.
+# the directory given). About 4 minutes on 2 cores.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${1:-pam-demo}"
