@@ -1,11 +1,14 @@
 //! Judging a candidate effect by refitting it (how `pam diagnose` decides for a physics model):
 //! the training recording is split in time into a fitting part (the first 70 %) and a
-//! validation part; the base model and base + each candidate are calibrated on the fitting
-//! part with the same budget, from the same start (the base's own fit, so that no candidate
-//! wins by finishing the base's fit); their horizon errors are compared on the validation
-//! part by a Diebold-Mariano test with a HAC variance (`stats`) of the hypothesis that the
-//! candidate lowers the error by more than a relevant fraction (`min_gain`), corrected for
-//! testing several candidates by Holm. A held-out test recording, when given, only reports.
+//! validation part. The base model is fitted on the fitting part and refitted from its own
+//! result until a refit gains less than 1 %; from there, the base and base + each candidate
+//! (its shape parameters free, from its default or a weak start) are calibrated with the same
+//! budget, so that no candidate wins by finishing the base's fit. Their horizon errors on the
+//! validation part (predicted within the whole recording, so unobserved states carry over)
+//! are compared by a Diebold-Mariano test with a HAC variance (`stats`) of the hypothesis that
+//! the candidate lowers the error by more than a relevant fraction (`min_gain`), corrected
+//! for testing several candidates by Holm. A held-out test recording, when given, only
+//! reports. [`decide`] writes the outcome into the report, [`ladder`] repeats it step by step.
 
 use serde::Serialize;
 
@@ -390,11 +393,12 @@ fn mean_finite(v: &[f64]) -> f64 {
     }
 }
 
-/// What the refit decides, written into the screen's report: a candidate is significant
-/// exactly when its refit is (the screen only ordered them); significant ones come first,
-/// by their gain. When nothing is significant but the residual is still structured (the
-/// screen's missing-state) or the base fit did not converge, the report says the base
-/// misfits, and which parameters or data would help, instead of naming an effect.
+/// What the refit decides, written into the screen's report (the screen only ordered the
+/// candidates): the significant candidate with the largest gain is the one named; a refitted
+/// candidate's score, p and size become its gain, Holm-corrected p and fitted parameters.
+/// When nothing is significant but the residual is still structured (the screen's
+/// missing-state) or the base fit did not converge, the report says the base misfits, and
+/// which parameters or data would help, instead of naming an effect.
 pub fn decide(rep: &mut Report, refit: &RefitReport) {
     // The missing effect is the significant candidate with the largest gain; another that
     // is significant alone may be the same misfit seen through another effect, which only a
