@@ -71,7 +71,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if let Some(p) = &args.plant.plant {
                 s += &format!(" as modified by {}", p.display());
             }
-            s += "\n\narm (always on):\n";
+            s += &format!(
+                "\n\narm (always on; calibrated by default: {}):\n",
+                pam::plant::config::ARM_UNKNOWN.join(", ")
+            );
             param_lines(&mut s, ARM, &cfg.arm);
             s += "\neffects:\n";
             for e in EFFECTS {
