@@ -613,9 +613,7 @@ fn bench_diagnosis() {
     let train = perturbed_recording(60.0, 1);
     let test = perturbed_recording(30.0, 101);
     let (m, s_cal) = fit(&train);
-    let cands: Vec<&str> = pam::diagnose::candidates()
-        .filter(|c| !m.effects().iter().any(|e| e == c))
-        .collect();
+    let cands = pam::diagnose::refit::missing(&m);
     let t0 = Instant::now();
     let model = pam::diagnose::Model::Physics(m.clone());
     let screen = pam::diagnose::diagnose(

@@ -1001,6 +1001,41 @@ fn enough_data(data: &Prepared, np: usize, horizon: usize) -> Result<usize, Stri
     Ok(rows)
 }
 
+/// Where to calibrate a model with effect `e` switched on (in `cfg`) from: the effect at its
+/// default strength or at [`WEAK_START`] of it (close to the base, which the effect nests),
+/// whichever predicts `data` better at `horizon` by one rollout each, so that a strength far
+/// from the data's cannot strand the fit where it starts.
+pub fn better_start(cfg: &PlantConfig, e: &str, data: &Prepared, horizon: usize) -> PlantConfig {
+    let weak = weak_start(cfg, e);
+    let h = Some(horizon.max(1));
+    let cost = |c: &PlantConfig| nrmse(data, &rollout(c, data, h)).iter().sum::<f64>();
+    if cost(&weak) < cost(cfg) {
+        weak
+    } else {
+        cfg.clone()
+    }
+}
+
+/// Part of the weak start: the effect's strength parameters at [`WEAK_START`] of their
+/// values.
+pub const WEAK_START: f64 = 0.2;
+
+/// `cfg` with the strength parameters of effect `e` (its registry's `strength`) at
+/// [`WEAK_START`] of their values.
+fn weak_start(cfg: &PlantConfig, e: &str) -> PlantConfig {
+    let mut c = cfg.clone();
+    if let Some(Diagnosis::Candidate { strength, .. }) = effect_spec(e).map(|s| s.diagnosis) {
+        if let Some(eff) = c.effects.get_mut(e) {
+            for p in strength {
+                if let Some(v) = eff.params.get_mut(*p) {
+                    v.iter_mut().for_each(|x| *x *= WEAK_START);
+                }
+            }
+        }
+    }
+    c
+}
+
 /// Writes every parameter's value into `cfg`.
 fn set_all(cfg: &mut PlantConfig, free: &[FreeParam]) {
     for f in free {

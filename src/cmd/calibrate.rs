@@ -198,7 +198,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         for item in &args.plant.with {
             // A strength given as EFFECT=S is the user's start.
             if !item.contains('=') {
-                cfg = pam::diagnose::refit::better_start(&cfg, item, &data, horizon);
+                cfg = pam::physics::better_start(&cfg, item, &data, horizon);
             }
         }
         for f in &mut free {

@@ -478,10 +478,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 } else {
                     let train = read_train()?;
                     let tname = train_name.clone().unwrap_or_default();
-                    let effects = pm.effects();
-                    let cands: Vec<&str> = pam::diagnose::candidates()
-                        .filter(|c| !effects.iter().any(|e| e == c))
-                        .collect();
+                    let cands = pam::diagnose::refit::missing(pm);
                     let r = refit_check(
                         pm,
                         &train,

@@ -18,7 +18,6 @@ use crate::physics::{
     calibrate, default_free_of, nrmse, rollout, CalibrateOptions, FitReport, FreeParam,
     PhysicsModel, Prepared, Rollout,
 };
-use crate::plant::config::{effect_spec, Diagnosis};
 use crate::plant::PlantConfig;
 use crate::stats::{diebold_mariano, holm, DmTest};
 
@@ -171,47 +170,12 @@ fn fit(
     if let Some(e) = extra {
         enable(&mut cfg, e);
         free.extend(default_free_of(&cfg, e));
-        cfg = better_start(&cfg, e, data, budget.horizon);
+        cfg = crate::physics::better_start(&cfg, e, data, budget.horizon);
         for f in &mut free {
             f.value = crate::physics::get_param(&cfg, f);
         }
     }
     calibrate(&cfg, data, &mut free, budget, |_, _| {}).map(|(c, r)| (c, free, r))
-}
-
-/// Where to calibrate a model with effect `e` switched on (in `cfg`) from: the effect at its
-/// default strength or at [`WEAK_START`] of it (close to the base, which the effect nests),
-/// whichever predicts `data` better at `horizon` by one rollout each, so that a strength far
-/// from the data's cannot strand the fit where it starts.
-pub fn better_start(cfg: &PlantConfig, e: &str, data: &Prepared, horizon: usize) -> PlantConfig {
-    let weak = weak_start(cfg, e);
-    let h = Some(horizon.max(1));
-    let cost = |c: &PlantConfig| mean4(&nrmse(data, &rollout(c, data, h)));
-    if cost(&weak) < cost(cfg) {
-        weak
-    } else {
-        cfg.clone()
-    }
-}
-
-/// Part of the weak start: the effect's strength parameters at [`WEAK_START`] of their
-/// values.
-pub const WEAK_START: f64 = 0.2;
-
-/// `cfg` with the strength parameters of effect `e` (its registry's `strength`) at
-/// [`WEAK_START`] of their values.
-fn weak_start(cfg: &PlantConfig, e: &str) -> PlantConfig {
-    let mut c = cfg.clone();
-    if let Some(Diagnosis::Candidate { strength, .. }) = effect_spec(e).map(|s| s.diagnosis) {
-        if let Some(eff) = c.effects.get_mut(e) {
-            for p in strength {
-                if let Some(v) = eff.params.get_mut(*p) {
-                    v.iter_mut().for_each(|x| *x *= WEAK_START);
-                }
-            }
-        }
-    }
-    c
 }
 
 fn mean4(v: &[f64; N_JOINTS]) -> f64 {
@@ -249,6 +213,14 @@ fn weak_parameters(free: &[FreeParam], prior: Option<f64>) -> Vec<String> {
         }
     }
     out
+}
+
+/// The candidate effects `model` lacks, in the effect table's order: what a refit check tests.
+pub fn missing(model: &PhysicsModel) -> Vec<&'static str> {
+    let have = model.effects();
+    super::candidates()
+        .filter(|c| !have.iter().any(|e| e == c))
+        .collect()
 }
 
 /// Refits `candidates` (effects the model lacks) on `train` and tests each against the base
@@ -404,13 +376,6 @@ pub fn decide(rep: &mut Report, refit: &RefitReport) {
     // is significant alone may be the same misfit seen through another effect, which only a
     // refit with the first added can tell (the ladder does that), so it is not flagged here.
     let first = refit.significant().next().map(|c| c.effect.clone());
-    let gain = |name: &str| {
-        refit
-            .candidates
-            .iter()
-            .find(|c| c.effect == name && first.as_deref() == Some(name))
-            .map(|c| c.gain)
-    };
     let structured = rep
         .effects
         .iter()
@@ -419,7 +384,7 @@ pub fn decide(rep: &mut Report, refit: &RefitReport) {
     // A refitted candidate's score is its validation gain, its p the decision's, its size
     // the fitted parameters; the screen's numbers move to its note.
     for e in &mut rep.effects {
-        e.significant = gain(&e.name).is_some();
+        e.significant = first.as_deref() == Some(e.name.as_str());
         if let Some(c) = refit.candidates.iter().find(|c| c.effect == e.name) {
             let also = c.significant && !e.significant;
             e.note = Some(format!(
@@ -544,10 +509,7 @@ pub fn ladder(
     let mut current = model.clone();
     let mut checks = Vec::new();
     for step in 1..=max_steps {
-        let have = current.effects();
-        let cands: Vec<&str> = super::candidates()
-            .filter(|c| !have.iter().any(|e| e == c))
-            .collect();
+        let cands = missing(&current);
         if cands.is_empty() {
             log("ladder: every candidate is in the model; stop");
             break;

@@ -171,16 +171,15 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
     assert!((res - 0.036).abs() < 1e-6, "resolution {res}");
     // The plot as PNG, drawn in-process (no program or font of the machine), and a plot name
     // of another kind refused before any work.
-    let r = d.run(&[
+    let args = [
         "-q",
         "diagnose",
         "test.parquet",
         "--model",
         "model.json",
         "--no-refit",
-        "--plot",
-        "d.jpg",
-    ]);
+    ];
+    let r = d.run(&[&args[..], &["--plot", "d.jpg"]].concat());
     assert_eq!(r.code, 1);
     assert!(
         r.stderr
@@ -190,14 +189,6 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
     );
     assert!(!d.path("d.jpg").exists());
     let plot = |name: &str| {
-        let args = [
-            "-q",
-            "diagnose",
-            "test.parquet",
-            "--model",
-            "model.json",
-            "--no-refit",
-        ];
         d.ok(&[&args[..], &["--plot", name, "-o", "r.txt"]].concat());
         std::fs::read(d.path(name)).unwrap()
     };
