@@ -20,7 +20,12 @@
 # default 100 Hz), STRENGTHS (default "1 2", times the simulator's default), SEEDS ("1 2
 # 3"), CONTROLS (30 control recordings, seeds 1..N), PAIRS ("delay+hysteresis
 # friction+thermal", strength 1, seeds 1..2; empty for none), TRAIN/TEST seconds (60/30),
-# EFFECTS (all six), JOBS (2 in parallel). Needs python3 (for the JSON).
+# EFFECTS (all seven on pam's plant, the six but two_link on sim2, whose arm is always a
+# two-link arm), BASE (effects the base model is calibrated with besides `ideal`'s: `two_link`
+# on sim2, whose shoulder and elbow are coupled as on any serial arm; none on pam's plant,
+# whose joints are independent unless two_link is hidden), JOBS (2 in parallel), WORK (a
+# directory that keeps every case's files; cases with a result there are not rerun). Needs
+# python3 (for the JSON).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$root/results/confusion-perturbed.md}")"
@@ -32,19 +37,34 @@ controls="${CONTROLS:-30}"
 pairs="${PAIRS-delay+hysteresis friction+thermal}"
 train_s="${TRAIN:-60}"
 test_s="${TEST:-30}"
-effects="${EFFECTS:-delay hysteresis friction viscous slack thermal}"
+if [ "$sim" = sim2 ]; then
+  effects="${EFFECTS:-delay hysteresis friction viscous slack thermal}"
+  base="${BASE-two_link}"
+else
+  effects="${EFFECTS:-delay hysteresis friction viscous slack thermal two_link}"
+  base="${BASE-}"
+fi
 jobs="${JOBS:-2}"
 cargo build --release --quiet --manifest-path "$root/Cargo.toml"
 pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}" # PAM=path: another binary
 sim2="${SIM2:-${CARGO_TARGET_DIR:-$root/target}/release/pam-sim2}" # SIM2=path: another binary
-work="$(mktemp -d)"
-trap 'rm -rf "$work"' EXIT
+if [ -n "${WORK:-}" ]; then
+  # WORK=dir keeps every case's files there; a case with a row already there is not rerun
+  # (resume a stopped run, or rerun only failed cases after deleting their rows).
+  work="$(realpath -m "$WORK")"
+  mkdir -p "$work"
+else
+  work="$(mktemp -d)"
+  trap 'rm -rf "$work"' EXIT
+fi
 started=$(date +%s)
 
 # One case: KIND EFFECTS STRENGTH SEED -> a JSON line in $work/KIND-EFFECTS-STRENGTH-SEED.row.
 case_run() {
   local kind=$1 e=$2 k=$3 s=$4
   local t="$work/$kind-$e-$k-$s" with="quantization,pressure_noise" model=(--preset ideal)
+  [ -s "$t.row" ] && return 0
+  [ -n "$base" ] && model+=(--with "$base")
   local hidden=() list
   IFS=+ read -ra list <<< "$e"
   for x in "${list[@]}"; do
@@ -113,7 +133,7 @@ print(json.dumps(row))
 PY
 }
 export -f case_run
-export pam sim2 work sim rate train_s test_s
+export pam sim2 work sim rate train_s test_s base
 
 {
   for s in $(seq 1 "$controls"); do echo "control none 0 $s"; done
@@ -127,12 +147,18 @@ export pam sim2 work sim rate train_s test_s
   done
 } | xargs -P "$jobs" -L 1 bash -c 'case_run "$0" "$1" "$2" "$3"'
 
+failed=()
+for f in "$work"/*.row; do [ -s "$f" ] || failed+=("$(basename "$f" .row)"); done
+if [ "${#failed[@]}" -gt 0 ]; then
+  echo "confusion.sh: cases without a result (see the messages above): ${failed[*]}" >&2
+  exit 1
+fi
 cat "$work"/*.row > "$work/all.rows"
-python3 - "$out" "$work/all.rows" "$sim" "$rate" "$strengths" "$seeds" "$controls" "$train_s" "$test_s" $(( $(date +%s) - started )) <<'PY'
-import json, math, sys, collections
-out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, wall = sys.argv[1:]
+python3 - "$out" "$work/all.rows" "$sim" "$rate" "$strengths" "$seeds" "$controls" "$train_s" "$test_s" $(( $(date +%s) - started )) "$base" <<'PY'
+import json, math, os, sys, collections
+out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, wall, base = sys.argv[1:]
 rows = [json.loads(l) for l in open(rows_f)]
-labels = ["delay", "hysteresis", "friction", "viscous", "slack", "thermal", "none"]
+labels = ["delay", "hysteresis", "friction", "viscous", "slack", "thermal", "two_link", "none"]
 what = {
     "perturbed": "pam's plant with its arm drawn anew per seed (every parameter a lab cannot "
                  "read off a datasheet within +-30 %, `--perturb-arm 0.3 --arm-seed s`, the same "
@@ -143,15 +169,22 @@ what = {
             "+-30 %, encoder quantisation and pressure noise on)",
 }[sim]
 env = f"SIM={sim}" + (f" RATE={rate}" if sim == "sim2" and rate != "100" else "")
+default_base = "two_link" if sim == "sim2" else ""
+if base != default_base:
+    env += " BASE=" + (base or '""')
+
 title = {"perturbed": "pam's plant with its arm drawn anew per seed", "pam": "pam's plant",
          "sim2": f"the second simulator (`pam-sim2`, {rate} Hz)"}[sim]
 L = [f"# Confusion matrix of `pam diagnose` on {title}",
      "",
      f"Made by `{env} scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`, "
-     f"{controls} controls; {int(wall) // 60} min on this machine). Data: {what}. Each case records "
+     f"{controls} controls; {sum(r['calibrate_s'] + r['diagnose_s'] for r in rows) // 60} min of "
+     "calibration and diagnosis summed over the cases, run "
+     f"{os.environ.get('JOBS', '2')} at a time on this machine). Data: {what}. Each case records "
      f"{train_s} s of training and {test_s} s of test data (seed s + 100), calibrates a model "
      "without the hidden effect from the `ideal` preset's nominal arm (`pam calibrate "
-     "--preset ideal`, which learns the arm; for viscous: `--without viscous`) and runs "
+     f"--preset ideal{' --with ' + base if base else ''}`, which learns the arm; for viscous: "
+     "`--without viscous`) and runs "
      "`pam diagnose` on the test data: every candidate refitted on the training recording "
      "(70 % fit, 30 % validation), Diebold-Mariano with a HAC variance, Holm-corrected at "
      "alpha 0.01.",

@@ -300,6 +300,9 @@ fn render_refit(rep: &Report, r: &RefitReport) -> String {
             }
         }
     }
+    for (e, why) in &r.failed {
+        let _ = writeln!(s, "  -. {e:<14} could not be fitted: {why}");
+    }
     let _ = writeln!(
         s,
         "  base (refitted with the same budget): test {}-step NRMSE {base:.3e}{}",

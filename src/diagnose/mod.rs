@@ -1061,7 +1061,12 @@ pub fn diagnose(
         if effects_in.iter().any(|x| x == e) {
             continue;
         }
-        if let Some(why) = cannot(e) {
+        let no_gp_form = (!physics && gp_terms(e).is_empty()).then(|| {
+            "a GP of each joint apart has no term for it (name the other joints' columns, \
+             e.g. q_2[t..t-1], in --features to let the GP learn it)"
+                .to_string()
+        });
+        if let Some(why) = no_gp_form.or_else(|| cannot(e)) {
             effects.push(Effect {
                 name: e.into(),
                 score: 0.0,
@@ -1749,8 +1754,10 @@ mod tests {
                         let full = format!("{}.{p}", e.name);
                         assert!(e.default_free.contains(&full.as_str()), "{full}");
                     }
-                    FeatureSpec::parse(&format!("s4,{gp_terms}"))
-                        .unwrap_or_else(|err| panic!("{}: {gp_terms}: {err}", e.name));
+                    if !gp_terms.is_empty() {
+                        FeatureSpec::parse(&format!("s4,{gp_terms}"))
+                            .unwrap_or_else(|err| panic!("{}: {gp_terms}: {err}", e.name));
+                    }
                 }
                 Diagnosis::Sensor => assert!(e.default_free.is_empty(), "{}", e.name),
                 Diagnosis::Base => assert!(e.in_ideal, "{} is in every base model", e.name),

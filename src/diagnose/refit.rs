@@ -120,6 +120,9 @@ pub struct RefitReport {
     /// uncertainty as wide as the prior's): what a better fit would need.
     pub base_weak: Vec<String>,
     pub candidates: Vec<Refit>,
+    /// Candidates whose fit failed (effect, why): never significant, counted as p = 1 in
+    /// the Holm correction.
+    pub failed: Vec<(String, String)>,
 }
 
 impl RefitReport {
@@ -286,9 +289,18 @@ pub fn refit_check(
     let (base_nrmse, base_loss, base_test) = evaluate(&base.0);
     let base_mse: f64 = mean_finite(&base_loss);
     let mut out = Vec::new();
+    let mut failed = Vec::new();
     for (k, &e) in candidates.iter().enumerate() {
         progress(2 + k, total, e);
-        let (cfg, free, _) = fit(&start.0, model, Some(e), &fit_d, budget)?;
+        // A candidate whose fit fails (e.g. its rollout diverges) is reported as such; the
+        // others are still judged.
+        let (cfg, free, _) = match fit(&start.0, model, Some(e), &fit_d, budget) {
+            Ok(f) => f,
+            Err(why) => {
+                failed.push((e.to_string(), why));
+                continue;
+            }
+        };
         let (v, loss, t) = evaluate(&cfg);
         let d: Vec<f64> = base_loss.iter().zip(&loss).map(|(a, b)| a - b).collect();
         // Relevance: the candidate's loss against the base's less `min_gain` of it.
@@ -314,7 +326,9 @@ pub fn refit_check(
         });
     }
     progress(total, total, "done");
-    let adjusted = holm(&out.iter().map(|r| r.test_relevant.p).collect::<Vec<_>>());
+    let mut ps: Vec<f64> = out.iter().map(|r| r.test_relevant.p).collect();
+    ps.extend(failed.iter().map(|_| 1.0));
+    let adjusted = holm(&ps);
     for (r, p) in out.iter_mut().zip(adjusted) {
         r.p_holm = p;
         r.significant = p <= alpha && r.gain > min_gain;
@@ -335,6 +349,7 @@ pub fn refit_check(
         base_test_nrmse: base_test,
         base_weak: weak_parameters(&base.1, budget.prior),
         candidates: out,
+        failed,
     })
 }
 
@@ -538,7 +553,16 @@ pub fn ladder(
         log(&format!(
             "ladder step {step}: adding {e}, recalibrating on the whole training recording"
         ));
-        let (fitted, free, rep) = fit(&current.config()?, &current, Some(&e), &train_d, budget)?;
+        let (fitted, free, rep) =
+            match fit(&current.config()?, &current, Some(&e), &train_d, budget) {
+                Ok(f) => f,
+                Err(why) => {
+                    log(&format!(
+                        "ladder: {e} cannot be fitted on the whole recording ({why}); stop"
+                    ));
+                    break;
+                }
+            };
         let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
         next.fit = Some(rep.clone());
         next.data = current.data.clone();

@@ -64,6 +64,9 @@ pub struct EffectSpec {
     pub source: &'static str,
     /// On in the `ideal` preset (effects without unobserved state or sensor artefacts).
     pub in_ideal: bool,
+    /// On in the `realistic` preset (every effect but those that change the arm's structure,
+    /// so that pam's recordings stay comparable across versions).
+    pub in_realistic: bool,
     /// The parameters `pam calibrate` frees by default when the effect is on (`EFFECT.PARAM`;
     /// a per-joint or per-muscle one frees every element).
     pub default_free: &'static [&'static str],
@@ -77,8 +80,8 @@ pub struct EffectSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Diagnosis {
     /// A candidate the diagnosis tests for; `gp_terms` are the `pam fit-gp` features that
-    /// carry it in a learned model; `strength` the parameters that set its size (0: no
-    /// effect), which a refit also starts from weak.
+    /// carry it in a learned model (empty: a GP model is not tested for it); `strength` the
+    /// parameters that set its size (0: no effect), which a refit also starts from weak.
     Candidate {
         gp_terms: &'static str,
         strength: &'static [&'static str],
@@ -144,6 +147,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies delay_ms",
         source: "thesis 2.2.2 and DESIGN.md: the joint first reacts about 2 control steps after a commanded step",
         in_ideal: false,
+        in_realistic: true,
         default_free: &["delay.delay_ms"],
         diagnosis: Diagnosis::Candidate { gp_terms: "p_des[t-1..t-3]", strength: &["delay_ms"] },
         params: &[p("delay_ms", "ms", Per::Scalar, &[12.0], 0.0, 200.0,
@@ -155,6 +159,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies tau_ms",
         source: "thesis Fig. 2.4a: a 0 -> 3 bar step settles within about 250 ms; reference simulators use 16-44 ms first-order lags",
         in_ideal: true,
+        in_realistic: true,
         default_free: &["pressure_lag.tau_ms", "pressure_lag.max_rate"],
         diagnosis: Diagnosis::Base,
         params: &[
@@ -170,6 +175,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies the length dependence around the rest contraction (0 = force independent of length)",
         source: "Chou & Hannaford 1996; Tondu & Lopez 2000; thesis 2.2.3: 1200 N at 6 bar, stretched antagonist pulls harder",
         in_ideal: true,
+        in_realistic: true,
         default_free: &["mckibben.epsilon", "mckibben.rubber_stiffness"],
         diagnosis: Diagnosis::Base,
         params: &[
@@ -189,6 +195,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "divides v_max (stronger damping)",
         source: "thesis Eq. 2.1 (Hill); coefficients plausible",
         in_ideal: true,
+        in_realistic: true,
         default_free: &["force_velocity.v_max"],
         diagnosis: Diagnosis::Base,
         params: &[
@@ -203,6 +210,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies friction",
         source: "thesis 2.2.3 (hysteresis caused by friction between the braided strands, [26]); Dahl 1976",
         in_ideal: false,
+        in_realistic: true,
         default_free: &["hysteresis.friction", "hysteresis.length_scale"],
         diagnosis: Diagnosis::Candidate { gp_terms: "p[t-1..t-2]", strength: &["friction"] },
         params: &[
@@ -218,6 +226,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies slack and divides free_speed",
         source: "thesis 3.2.1 (elongation and slack of the cables as unobserved dependencies); values plausible",
         in_ideal: false,
+        in_realistic: true,
         default_free: &["slack.slack", "slack.free_speed"],
         diagnosis: Diagnosis::Candidate { gp_terms: "dq[t-1],p[t-1]", strength: &["slack"] },
         params: &[
@@ -231,6 +240,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies damping",
         source: "thesis 2.2.1 (cable-driven joints; joints 2 and 3 have more friction, Fig. 2.10); values plausible",
         in_ideal: true,
+        in_realistic: true,
         default_free: &["viscous.damping"],
         diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["damping"] },
         params: &[p("damping", "N m s/rad", Per::Joint, &[0.01, 0.015, 0.03, 0.02], 0.0, 10.0, "viscous coefficient per joint")],
@@ -241,6 +251,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies coulomb and stiction",
         source: "thesis 2.2.3 (stiction in the joints), Fig. 2.10 (joints 2 and 3 have more friction: cables run through the arm)",
         in_ideal: false,
+        in_realistic: true,
         default_free: &["friction.coulomb", "friction.stiction", "friction.stribeck_velocity"],
         diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["coulomb", "stiction"] },
         params: &[
@@ -255,9 +266,22 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies mgl",
         source: "thesis 2.2.1 (six PAMs pull in the vertical direction; joint 0 is horizontal); values plausible for < 700 g moving mass",
         in_ideal: true,
+        in_realistic: true,
         default_free: &["gravity.mgl"],
         diagnosis: Diagnosis::Base,
         params: &[p("mgl", "N m", Per::Joint, &[0.0, 0.9, 0.35, 0.06], 0.0, 100.0, "mass x gravity x distance to the centre of mass")],
+    },
+    EffectSpec {
+        name: "two_link",
+        summary: "rigid-body coupling of shoulder and elbow, as on any serial arm (off in both presets, whose joints are independent): joints 1 and 2 form a planar two-link arm, M(q) ddq + h(q, dq) = tau + g(q), M11 = I1 + I2 + 2 c cos q2, M12 = I2 + c cos q2, M22 = I2, the forearm's gravity mgl2 sin(q1 + q2) on both joints (with it on, arm.inertia[1] is the upper link's own inertia, the forearm counted as a point mass at the elbow, and arm.inertia[2] the forearm's about the elbow)",
+        scale_doc: "multiplies moment",
+        source: "standard two-link manipulator dynamics (e.g. Spong, Hutchinson & Vidyasagar, Robot Modeling and Control, ch. 7: the planar elbow manipulator); geometry: the group's public MuJoCo model of the arm (intelligent-soft-robots/pam_mujoco, pamy1 body template: the pitch joints 0.075 m and 0.48 m above the base, so an upper link of 0.405 m)",
+        in_ideal: false,
+        in_realistic: false,
+        default_free: &["two_link.moment"],
+        diagnosis: Diagnosis::Candidate { gp_terms: "", strength: &["moment"] },
+        params: &[p("moment", "kg m^2", Per::Scalar, &[0.0145], 0.0, 10.0,
+                    "c = (first moment of the forearm about the elbow) x (upper link length): 0.0145 = (0.35 N m / g) x 0.405 m; kept below 0.95 sqrt(I1 I2) so that M stays positive definite")],
     },
     EffectSpec {
         name: "thermal",
@@ -265,6 +289,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies force_coefficient",
         source: "thesis 2.2.3 and 3.1 (time-varying behaviour through temperature; unobserved temperature)",
         in_ideal: false,
+        in_realistic: true,
         default_free: &["thermal.force_coefficient", "thermal.time_constant"],
         diagnosis: Diagnosis::Candidate { gp_terms: "t[t]", strength: &["force_coefficient"] },
         params: &[
@@ -279,6 +304,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies coupling",
         source: "thesis 2.2.1 (the PAMs share the same air pressure supply)",
         in_ideal: false,
+        in_realistic: true,
         default_free: &["crosstalk.coupling"],
         diagnosis: Diagnosis::NotDiagnosable("no signature of a shared supply yet: it slows every fill at once, like a longer pressure lag"),
         params: &[p("coupling", "1", Per::Scalar, &[0.25], 0.0, 10.0,
@@ -290,6 +316,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies resolution",
         source: "thesis 2.2.1 (about 0.07 deg) and 3.3 (0.036 deg)",
         in_ideal: false,
+        in_realistic: true,
         default_free: &[],
         diagnosis: Diagnosis::Sensor,
         params: &[p("resolution", "deg", Per::Joint, &[0.036], 1e-6, 10.0, "angle per encoder count")],
@@ -300,6 +327,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         scale_doc: "multiplies sigma",
         source: "plausible for the piezo-resistive pressure sensors of the robot",
         in_ideal: false,
+        in_realistic: true,
         default_free: &[],
         diagnosis: Diagnosis::Sensor,
         params: &[p("sigma", "bar", Per::Scalar, &[0.008], 0.0, 1.0, "standard deviation per sample")],
@@ -506,7 +534,7 @@ impl PlantConfig {
                     (
                         e.name.to_string(),
                         EffectConfig {
-                            enabled: !ideal || e.in_ideal,
+                            enabled: if ideal { e.in_ideal } else { e.in_realistic },
                             scale: 1.0,
                             params: defaults(e.params),
                         },
@@ -710,7 +738,10 @@ mod tests {
     fn presets_differ_only_in_switches() {
         let r = PlantConfig::preset("realistic").unwrap();
         let i = PlantConfig::preset("ideal").unwrap();
-        assert!(r.effects.values().all(|e| e.enabled));
+        for e in EFFECTS {
+            assert_eq!(r.enabled(e.name), e.in_realistic, "{}", e.name);
+        }
+        assert!(!r.enabled("two_link") && r.enabled("thermal"));
         assert!(!i.enabled("thermal") && !i.enabled("hysteresis") && i.enabled("mckibben"));
         for (k, e) in &r.effects {
             assert_eq!(e.params, i.effects[k].params);

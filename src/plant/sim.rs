@@ -57,6 +57,9 @@ struct Params {
     stribeck: f64,
     friction_on: bool,
     mgl: [f64; N_JOINTS],
+    /// Joints 1-2 as a planar two-link arm, and its coupling moment c (kg m^2).
+    two_link: bool,
+    moment: f64,
     heating: f64,
     cooling: f64,
     thermal_coeff: f64,
@@ -121,6 +124,8 @@ impl Params {
             stribeck: ep("friction", "stribeck_velocity")[0],
             friction_on: sc("friction") > 0.0,
             mgl: arr(ep("gravity", "mgl"), |x| sc("gravity") * x),
+            two_link: on("two_link"),
+            moment: sc("two_link") * ep("two_link", "moment")[0],
             heating: ep("thermal", "heating")[0],
             cooling: 1.0 / ep("thermal", "time_constant")[0],
             thermal_coeff: sc("thermal") * ep("thermal", "force_coefficient")[0],
@@ -166,6 +171,156 @@ impl Params {
             }
         }
         lo * len
+    }
+
+    /// Gravity torque on joint `j`, q = 0 upright: `mgl_j sin q_j`; with the two-link arm the
+    /// forearm's acts at its absolute angle q1 + q2, on the elbow and on the shoulder.
+    #[inline]
+    fn gravity(&self, j: usize, q: &[f64; N_JOINTS]) -> f64 {
+        if !self.two_link || !(1..=2).contains(&j) {
+            return if self.mgl[j] != 0.0 {
+                self.mgl[j] * q[j].sin()
+            } else {
+                0.0
+            };
+        }
+        let forearm = self.mgl[2] * (q[1] + q[2]).sin();
+        if j == 1 {
+            self.mgl[1] * q[1].sin() + forearm
+        } else {
+            forearm
+        }
+    }
+
+    /// The mass matrix and the Coriolis and centripetal torques h (M ddq + h = tau + g).
+    /// Diagonal `inertia` for independent joints; for the two-link arm (joints 1-2), with
+    /// I1, I2 = inertia[1], inertia[2] and c the coupling moment:
+    /// M11 = I1 + I2 + 2 c cos q2, M12 = I2 + c cos q2, M22 = I2,
+    /// h1 = -c sin q2 (2 dq1 dq2 + dq2^2), h2 = c sin q2 dq1^2.
+    /// c is kept below 0.95 sqrt(I1 I2): det M = I1 I2 - c^2 cos^2 q2 stays positive.
+    fn mass(
+        &self,
+        q: &[f64; N_JOINTS],
+        dq: &[f64; N_JOINTS],
+    ) -> ([[f64; N_JOINTS]; N_JOINTS], [f64; N_JOINTS]) {
+        let mut m = [[0.0; N_JOINTS]; N_JOINTS];
+        for (j, row) in m.iter_mut().enumerate() {
+            row[j] = self.inertia[j];
+        }
+        let mut h = [0.0; N_JOINTS];
+        if self.two_link {
+            let (i1, i2) = (self.inertia[1], self.inertia[2]);
+            let c = self.moment.min(0.95 * (i1 * i2).sqrt());
+            let (s2, c2) = q[2].sin_cos();
+            m[1][1] = i1 + i2 + 2.0 * c * c2;
+            m[1][2] = i2 + c * c2;
+            m[2][1] = m[1][2];
+            m[2][2] = i2;
+            h[1] = -c * s2 * (2.0 * dq[1] * dq[2] + dq[2] * dq[2]);
+            h[2] = c * s2 * dq[1] * dq[1];
+        }
+        (m, h)
+    }
+
+    /// One substep of joint `j` alone under `torque` with inertia `inertia`, with Coulomb
+    /// friction and stiction (Karnopp): stuck while the applied torque stays below breakaway;
+    /// sliding friction never reverses the motion within a step. Returns the new velocity.
+    #[inline]
+    fn advance(&self, j: usize, w: f64, torque: f64, inertia: f64) -> f64 {
+        let h = self.h;
+        if !self.friction_on {
+            return w + torque / inertia * h;
+        }
+        if w == 0.0 {
+            if torque.abs() <= self.stiction[j] {
+                0.0
+            } else {
+                (torque - self.stiction[j].copysign(torque)) / inertia * h
+            }
+        } else {
+            let ff = self.sliding(j, w);
+            let wn = w + (torque - ff.copysign(w)) / inertia * h;
+            if wn * w < 0.0 {
+                0.0
+            } else {
+                wn
+            }
+        }
+    }
+
+    /// Sliding friction magnitude of joint `j` at speed `w` (Stribeck decay from stiction to
+    /// Coulomb).
+    #[inline]
+    fn sliding(&self, j: usize, w: f64) -> f64 {
+        let g = w / self.stribeck;
+        self.coulomb[j] + (self.stiction[j] - self.coulomb[j]) * exp_neg(g * g)
+    }
+
+    /// One substep of the two-link pair (joints 1, 2) under `torque` with mass matrix `m`,
+    /// with the same Karnopp friction as `advance`: a joint at rest stays stuck while the
+    /// torque needed to hold it (given the other joint's acceleration) is below its breakaway
+    /// torque, else it breaks away against its stiction; a sliding joint feels its Stribeck
+    /// friction and stops rather than reversing within the step.
+    fn advance_pair(&self, w: [f64; 2], torque: [f64; 2], m: [[f64; 2]; 2]) -> [f64; 2] {
+        let h = self.h;
+        let det = m[0][0] * m[1][1] - m[0][1] * m[0][1];
+        let solve = |r: [f64; 2]| {
+            [
+                (m[1][1] * r[0] - m[0][1] * r[1]) / det,
+                (m[0][0] * r[1] - m[0][1] * r[0]) / det,
+            ]
+        };
+        if !self.friction_on {
+            let a = solve(torque);
+            return [w[0] + a[0] * h, w[1] + a[1] * h];
+        }
+        let joint = [1, 2];
+        // Friction of the sliding joints; the joints at rest start stuck.
+        let mut r = torque;
+        let mut stuck = [false; 2];
+        for k in 0..2 {
+            if w[k] == 0.0 {
+                stuck[k] = true;
+            } else {
+                r[k] -= self.sliding(joint[k], w[k]).copysign(w[k]);
+            }
+        }
+        // Release stuck joints whose holding torque exceeds breakaway, until none does (at
+        // most two rounds: a released joint never sticks again within the step).
+        let mut a = [0.0; 2];
+        for _ in 0..3 {
+            a = match stuck {
+                [true, true] => [0.0, 0.0],
+                [true, false] => [0.0, r[1] / m[1][1]],
+                [false, true] => [r[0] / m[0][0], 0.0],
+                [false, false] => solve(r),
+            };
+            let mut released = false;
+            for k in 0..2 {
+                if stuck[k] {
+                    // Torque the joint's friction must supply to keep it at rest.
+                    let hold = m[k][1 - k] * a[1 - k] - r[k];
+                    if hold.abs() > self.stiction[joint[k]] {
+                        stuck[k] = false;
+                        r[k] += self.stiction[joint[k]].copysign(hold);
+                        released = true;
+                    }
+                }
+            }
+            if !released {
+                break;
+            }
+        }
+        let mut out = [0.0; 2];
+        for k in 0..2 {
+            let wn = w[k] + a[k] * h;
+            out[k] = if w[k] != 0.0 && wn * w[k] < 0.0 {
+                0.0
+            } else {
+                wn
+            };
+        }
+        out
     }
 
     /// Hill-type force-velocity factor (Eq. 2.1 rearranged): v is the shortening velocity.
@@ -388,8 +543,8 @@ impl SimArm {
             s.p = u;
         }
 
+        let mut torque = [0.0; N_JOINTS];
         for j in 0..N_JOINTS {
-            let mut torque = 0.0;
             for (m, sgn) in [(2 * j, 1.0), (2 * j + 1, -1.0)] {
                 let len = par.length[m];
                 let xg = len * par.k0[m] + sgn * par.lever[j] * s.q[j];
@@ -434,51 +589,49 @@ impl SimArm {
                 }
                 let tension = f.max(0.0) * taut;
                 s.tension[m] = tension;
-                torque += sgn * par.lever[j] * tension;
+                torque[j] += sgn * par.lever[j] * tension;
                 if par.thermal_coeff > 0.0 {
                     let power = tension * v.abs();
                     s.temp[m] += (par.heating * power - par.cooling * s.temp[m]) * h;
                 }
             }
+        }
 
-            // Gravity about the upright pose, viscous friction, and an end stop 10 deg beyond
-            // the nominal joint range (critically damped spring, one-sided).
-            let (q, w, inertia) = (s.q[j], s.dq[j], par.inertia[j]);
-            if par.mgl[j] != 0.0 {
-                torque += par.mgl[j] * q.sin();
-            }
-            torque -= par.damping[j] * w;
+        // Rigid bodies: each joint alone, or joints 1-2 as a planar two-link arm (Params::mass).
+        let (mass, bias) = par.mass(&s.q, &s.dq);
+        for j in 0..N_JOINTS {
+            // Gravity about the upright pose (the forearm's at q1 + q2 when linked), viscous
+            // friction, and an end stop 10 deg beyond the nominal joint range (critically
+            // damped spring, one-sided).
+            let (q, w) = (s.q[j], s.dq[j]);
+            torque[j] += par.gravity(j, &s.q);
+            torque[j] -= bias[j];
+            torque[j] -= par.damping[j] * w;
             let stop = par.limit[j] + 10f64.to_radians();
             if q.abs() > stop {
                 let k = 500.0;
-                torque -= k * (q - stop.copysign(q)) + 2.0 * (k * inertia).sqrt() * w;
+                torque[j] -= k * (q - stop.copysign(q)) + 2.0 * (k * mass[j][j]).sqrt() * w;
             }
-
-            // Coulomb friction with stiction (Karnopp): stuck while the applied torque stays
-            // below breakaway; sliding friction never reverses the motion within a step.
-            let w_new = if par.friction_on {
-                if w == 0.0 {
-                    if torque.abs() <= par.stiction[j] {
-                        0.0
-                    } else {
-                        (torque - par.stiction[j].copysign(torque)) / inertia * h
-                    }
-                } else {
-                    let g = w / par.stribeck;
-                    let ff = par.coulomb[j] + (par.stiction[j] - par.coulomb[j]) * exp_neg(g * g);
-                    let wn = w + (torque - ff.copysign(w)) / inertia * h;
-                    if wn * w < 0.0 {
-                        0.0
-                    } else {
-                        wn
-                    }
-                }
-            } else {
-                w + torque / inertia * h
-            };
-            s.dq[j] = w_new;
-            s.q[j] = q + w_new * h;
         }
+        let w_new = if par.two_link {
+            let mut w = [0.0; N_JOINTS];
+            for j in [0, 3] {
+                w[j] = par.advance(j, s.dq[j], torque[j], mass[j][j]);
+            }
+            let pair = par.advance_pair(
+                [s.dq[1], s.dq[2]],
+                [torque[1], torque[2]],
+                [[mass[1][1], mass[1][2]], [mass[2][1], mass[2][2]]],
+            );
+            (w[1], w[2]) = (pair[0], pair[1]);
+            w
+        } else {
+            std::array::from_fn(|j| par.advance(j, s.dq[j], torque[j], mass[j][j]))
+        };
+        for (q, w) in s.q.iter_mut().zip(&w_new) {
+            *q += w * h;
+        }
+        s.dq = w_new;
         self.substep_count += 1;
         s.t = self.substep_count as f64 * h;
     }
@@ -530,5 +683,127 @@ mod tests {
                 "x = {x}"
             );
         }
+    }
+
+    fn two_link_params(friction: bool) -> Params {
+        let mut c = PlantConfig::preset("ideal").unwrap();
+        c.set_enabled("two_link", true).unwrap();
+        c.set_enabled("friction", friction).unwrap();
+        c.arm.insert("substep_ms".into(), vec![0.05]);
+        Params::new(&c)
+    }
+
+    /// Kinetic energy 1/2 dq' M dq of the pair, with `Params::mass`.
+    fn kinetic(par: &Params, q: &[f64; 4], dq: &[f64; 4]) -> f64 {
+        let (m, _) = par.mass(q, dq);
+        let mut e = 0.0;
+        for a in 1..3 {
+            for b in 1..3 {
+                e += 0.5 * dq[a] * m[a][b] * dq[b];
+            }
+        }
+        e
+    }
+
+    #[test]
+    fn two_link_bias_is_the_christoffel_form_of_its_mass_matrix() {
+        // h = dM/dt dq - d/dq (1/2 dq' M dq), both by central differences of M alone.
+        let par = two_link_params(false);
+        let mut rng = Rng::stream(7, 1);
+        for _ in 0..20 {
+            let mut q = [0.0; 4];
+            let mut dq = [0.0; 4];
+            for j in 1..3 {
+                q[j] = rng.uniform() * 3.0 - 1.5;
+                dq[j] = rng.uniform() * 8.0 - 4.0;
+            }
+            let (_, h) = par.mass(&q, &dq);
+            let eps = 1e-6;
+            for i in 1..3 {
+                // d/dt (M dq)_i at fixed dq, minus the gradient of the kinetic energy.
+                let mut qp = q;
+                let mut qm = q;
+                for j in 1..3 {
+                    qp[j] += eps * dq[j];
+                    qm[j] -= eps * dq[j];
+                }
+                let (mp, _) = par.mass(&qp, &dq);
+                let (mm, _) = par.mass(&qm, &dq);
+                let mdot: f64 = (1..3)
+                    .map(|b| (mp[i][b] - mm[i][b]) / (2.0 * eps) * dq[b])
+                    .sum();
+                let (mut qa, mut qb) = (q, q);
+                qa[i] += eps;
+                qb[i] -= eps;
+                let grad = (kinetic(&par, &qa, &dq) - kinetic(&par, &qb, &dq)) / (2.0 * eps);
+                let want = mdot - grad;
+                assert!(
+                    (h[i] - want).abs() < 1e-6 * (1.0 + want.abs()),
+                    "h{i} {} vs {want}",
+                    h[i]
+                );
+            }
+            assert_eq!((h[0], h[3]), (0.0, 0.0));
+        }
+    }
+
+    #[test]
+    fn two_link_swing_under_gravity_conserves_energy() {
+        // No muscles, no damping: E = T + mgl1 cos q1 + mgl2 cos(q1 + q2) (q = 0 upright).
+        let par = two_link_params(false);
+        let mut q = [0.0, 0.4, -0.9, 0.0];
+        let mut dq = [0.0, 1.0, -2.0, 0.0];
+        let energy = |q: &[f64; 4], dq: &[f64; 4]| {
+            kinetic(&par, q, dq) + par.mgl[1] * q[1].cos() + par.mgl[2] * (q[1] + q[2]).cos()
+        };
+        let e0 = energy(&q, &dq);
+        let mut moved = 0.0f64;
+        for _ in 0..(1.0 / par.h) as usize {
+            let (m, bias) = par.mass(&q, &dq);
+            let tau = [par.gravity(1, &q) - bias[1], par.gravity(2, &q) - bias[2]];
+            let w = par.advance_pair(
+                [dq[1], dq[2]],
+                tau,
+                [[m[1][1], m[1][2]], [m[2][1], m[2][2]]],
+            );
+            (dq[1], dq[2]) = (w[0], w[1]);
+            q[1] += dq[1] * par.h;
+            q[2] += dq[2] * par.h;
+            moved = moved.max((q[1] - 0.4).abs());
+        }
+        let e1 = energy(&q, &dq);
+        assert!(moved > 0.5, "the arm swings ({moved} rad)");
+        assert!((e1 - e0).abs() < 2e-3 * par.mgl[1], "energy {e0} -> {e1}");
+    }
+
+    #[test]
+    fn two_link_friction_holds_below_breakaway_and_slides_above() {
+        let par = two_link_params(true);
+        let m = {
+            let (m, _) = par.mass(&[0.0; 4], &[0.0; 4]);
+            [[m[1][1], m[1][2]], [m[2][1], m[2][2]]]
+        };
+        let (s1, s2) = (par.stiction[1], par.stiction[2]);
+        // Both at rest under torques below breakaway: both stay.
+        assert_eq!(
+            par.advance_pair([0.0, 0.0], [0.5 * s1, -0.5 * s2], m),
+            [0.0, 0.0]
+        );
+        // A large shoulder torque breaks the shoulder away; the elbow, held by its
+        // stiction against the coupling, stays if the holding torque is small enough.
+        let w = par.advance_pair([0.0, 0.0], [s1 + 0.01, 0.0], m);
+        assert!(w[0] > 0.0);
+        let hold = m[1][0] * (0.01 / m[0][0]);
+        assert!(hold < s2);
+        assert_eq!(w[1], 0.0);
+        // Free of friction, the same torques give the unconstrained solution.
+        let free = two_link_params(false);
+        let w = free.advance_pair([0.0, 0.0], [0.3, 0.0], m);
+        let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+        assert!((w[0] - m[1][1] * 0.3 / det * free.h).abs() < 1e-15);
+        assert!((w[1] + m[0][1] * 0.3 / det * free.h).abs() < 1e-15);
+        // A sliding joint decelerated by friction stops instead of reversing.
+        let w = par.advance_pair([1e-6, 0.0], [0.0, 0.0], m);
+        assert_eq!(w[0], 0.0);
     }
 }

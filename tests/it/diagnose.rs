@@ -499,3 +499,77 @@ fn bad_models_and_data_give_one_line_errors() {
     );
     assert!(!d.path("rep.txt").exists());
 }
+
+/// Records `pam-sim2` training (40 s, seed s) and test (30 s, seed s + 100, the same robot)
+/// data with `hidden` effects, and calibrates a model with `model_flags`.
+fn setup_sim2(d: &Dir, hidden: &[&str], seed: u64, model_flags: &[&str]) {
+    for (name, secs, s) in [
+        ("train.csv", "40", seed),
+        ("test.parquet", "30", seed + 100),
+    ] {
+        let csv = name.replace(".parquet", ".csv");
+        let (s, a) = (s.to_string(), seed.to_string());
+        let mut args = vec!["--seed", &s, "--arm-seed", &a, "--duration", secs];
+        for h in hidden {
+            args.extend_from_slice(&["--hidden", h]);
+        }
+        args.extend_from_slice(&["-o", &csv]);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_pam-sim2"))
+            .args(&args)
+            .current_dir(d.0.path())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        if name.ends_with(".parquet") {
+            d.ok(&["-q", "convert", &csv, "-o", name]);
+        }
+    }
+    let mut args = vec!["-q", "calibrate", "train.csv"];
+    args.extend_from_slice(model_flags);
+    args.extend_from_slice(&["-o", "model.json"]);
+    d.ok(&args);
+}
+
+/// On the second simulator (written apart from src/plant), whose shoulder and elbow are a
+/// coupled two-link arm, a model of independent joints has `two_link` named as missing, and
+/// adding it as printed lowers the held-out error by more than half.
+#[test]
+fn sim2_arm_is_found_to_be_a_two_link_arm() {
+    let d = Dir::new();
+    setup_sim2(&d, &[], 1, IDEAL);
+    let before = diagnose_json(&d, "model.json");
+    assert_eq!(significant(&before), ["two_link"], "{:?}", before["refit"]);
+    let cmd = before["effects"][0]["command"].as_str().unwrap();
+    let words: Vec<&str> = cmd.split_whitespace().skip(1).collect();
+    d.ok(&[&["-q"], &words[..]].concat());
+    let after = diagnose_json_with(&d, "model+two_link.json", &["--no-refit"]);
+    let (b, a) = (mean_nrmse(&before), mean_nrmse(&after));
+    assert!(a < 0.5 * b, "NRMSE {b:.3e} -> {a:.3e}");
+}
+
+/// On the second simulator with its two-link arm in the base model, its hidden Stribeck
+/// friction (a smooth law unlike pam's Karnopp friction) is the one effect named, and adding
+/// pam's friction lowers the held-out error.
+#[test]
+fn sim2_hidden_friction_is_named_on_a_two_link_base() {
+    let d = Dir::new();
+    setup_sim2(
+        &d,
+        &["friction"],
+        1,
+        &["--preset", "ideal", "--with", "two_link"],
+    );
+    let before = diagnose_json(&d, "model.json");
+    let named = significant(&before);
+    assert_eq!(named, ["friction"], "{:?}", before["refit"]);
+    let cmd = before["effects"][0]["command"].as_str().unwrap();
+    let words: Vec<&str> = cmd.split_whitespace().skip(1).collect();
+    d.ok(&[&["-q"], &words[..]].concat());
+    let after = diagnose_json_with(&d, "model+friction.json", &["--no-refit"]);
+    let (b, a) = (mean_nrmse(&before), mean_nrmse(&after));
+    assert!(a < 0.85 * b, "NRMSE {b:.3e} -> {a:.3e}");
+}
