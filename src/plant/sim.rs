@@ -57,7 +57,7 @@ struct Params {
     stribeck: f64,
     friction_on: bool,
     mgl: [f64; N_JOINTS],
-    /// Joints 1-2 as a planar two-link arm, and its coupling moment c (kg m^2).
+    /// Joints 1-2 as a planar two-link arm, and its coupling moment c (kg m^2), clamped.
     two_link: bool,
     moment: f64,
     heating: f64,
@@ -125,7 +125,9 @@ impl Params {
             friction_on: sc("friction") > 0.0,
             mgl: arr(ep("gravity", "mgl"), |x| sc("gravity") * x),
             two_link: on("two_link"),
-            moment: sc("two_link") * ep("two_link", "moment")[0],
+            // Kept below 0.95 sqrt(I1 I2): det M = I1 I2 - c^2 cos^2 q2 stays positive.
+            moment: (sc("two_link") * ep("two_link", "moment")[0])
+                .min(0.95 * (c.arm["inertia"][1] * c.arm["inertia"][2]).sqrt()),
             heating: ep("thermal", "heating")[0],
             cooling: 1.0 / ep("thermal", "time_constant")[0],
             thermal_coeff: sc("thermal") * ep("thermal", "force_coefficient")[0],
@@ -197,7 +199,7 @@ impl Params {
     /// I1, I2 = inertia[1], inertia[2] and c the coupling moment:
     /// M11 = I1 + I2 + 2 c cos q2, M12 = I2 + c cos q2, M22 = I2,
     /// h1 = -c sin q2 (2 dq1 dq2 + dq2^2), h2 = c sin q2 dq1^2.
-    /// c is kept below 0.95 sqrt(I1 I2): det M = I1 I2 - c^2 cos^2 q2 stays positive.
+    /// c is kept below 0.95 sqrt(I1 I2) (`Params::new`), so det M stays positive.
     fn mass(
         &self,
         q: &[f64; N_JOINTS],
@@ -210,7 +212,7 @@ impl Params {
         let mut h = [0.0; N_JOINTS];
         if self.two_link {
             let (i1, i2) = (self.inertia[1], self.inertia[2]);
-            let c = self.moment.min(0.95 * (i1 * i2).sqrt());
+            let c = self.moment;
             let (s2, c2) = q[2].sin_cos();
             m[1][1] = i1 + i2 + 2.0 * c * c2;
             m[1][2] = i2 + c * c2;
