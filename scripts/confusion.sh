@@ -21,9 +21,10 @@
 # 3"), CONTROLS (30 control recordings, seeds 1..N), PAIRS ("delay+hysteresis
 # friction+thermal", strength 1, seeds 1..2; empty for none), TRAIN/TEST seconds (60/30),
 # EFFECTS (all seven on pam's plant, the six but two_link on sim2, whose arm is always a
-# two-link arm), BASE (effects the base model is calibrated with besides `ideal`'s: `two_link`
-# on sim2, whose shoulder and elbow are coupled as on any serial arm; none on pam's plant,
-# whose joints are independent unless two_link is hidden), JOBS (2 in parallel), WORK (a
+# two-link arm), BASE (effects the base model is calibrated with besides `ideal`'s:
+# `two_link,air` on sim2, whose shoulder and elbow are coupled as on any serial arm and whose
+# valves and muscles move compressible air; none on pam's plant, whose joints are independent
+# unless two_link is hidden and whose pressure loop is linear), JOBS (2 in parallel), WORK (a
 # directory that keeps every case's files; cases with a result there are not rerun). Needs
 # python3 (for the JSON).
 set -euo pipefail
@@ -39,7 +40,7 @@ train_s="${TRAIN:-60}"
 test_s="${TEST:-30}"
 if [ "$sim" = sim2 ]; then
   effects="${EFFECTS:-delay hysteresis friction viscous slack thermal}"
-  base="${BASE-two_link}"
+  base="${BASE-two_link,air}"
 else
   effects="${EFFECTS:-delay hysteresis friction viscous slack thermal two_link}"
   base="${BASE-}"

@@ -900,10 +900,10 @@ fn levenberg_marquardt(
     })
 }
 
-/// Effects whose parameters act on the pneumatics alone (in the plant, the pressures do not
-/// depend on the mechanics): the first stage of [`calibrate_staged`] fits them to the
-/// measured pressures.
-pub const PNEUMATIC_EFFECTS: [&str; 3] = ["delay", "pressure_lag", "crosstalk"];
+/// Effects whose parameters act on the pneumatics (in the plant, the pressures do not depend
+/// on the mechanics, except through `air`'s volume change): the first stage of
+/// [`calibrate_staged`] fits them to the measured pressures.
+pub const PNEUMATIC_EFFECTS: [&str; 4] = ["delay", "pressure_lag", "crosstalk", "air"];
 
 /// Range-normalised pressure residuals of a rollout, muscle-major over the valid rows.
 fn pressure_residuals(data: &Prepared, r: &Rollout) -> Vec<f64> {

@@ -31,8 +31,8 @@ use pam::physics::{
 /// extra effect switched on (see `pam plant` for each effect's list, --free to choose).
 ///
 /// The fit is robust Levenberg-Marquardt on the prediction error, in three stages: the
-/// pneumatic parameters (delay, pressure_lag, crosstalk) on the pressure error, from `p`
-/// against `p_des` alone; the mechanical ones on the angle error with the measured pressures
+/// pneumatic parameters (delay, pressure_lag, crosstalk, air) on the pressure error, from `p`
+/// against `p_des` (and, with air, the predicted motion); the mechanical ones on the angle error with the measured pressures
 /// driving the arm; then all of them on the angle error. The model is anchored to the measured
 /// state (filtered angles and velocities, measured pressures) every --horizon rows and steps
 /// with the recorded commands; --horizon 1 fits the one-step error. Every free parameter has a

@@ -35,6 +35,15 @@ struct Params {
     lag_on: bool,
     lag_decay: [f64; N_MUSCLES],
     max_rate: f64,
+    /// Compressible air: absolute supply pressure (bar), venting over filling flow, the
+    /// polytropic exponent times the effect's scale, cos^2 of the braid angle, and per muscle
+    /// the dead volume in units of the McKibben volume function (`Params::air_volume`).
+    air_on: bool,
+    supply_abs: f64,
+    vent_ratio: f64,
+    polytropic: f64,
+    cos2_braid: f64,
+    dead: [f64; N_MUSCLES],
     // McKibben: f(k) = a (1 - eps k)^2 - b, blended with f(k0) by `mck_scale`.
     a: f64,
     b: f64,
@@ -103,6 +112,14 @@ impl Params {
                 (-h / (tau * 1e-3 * lag_scale)).exp()
             }),
             max_rate: ep("pressure_lag", "max_rate")[0],
+            air_on: on("air"),
+            supply_abs: ep("air", "supply")[0] + P_ATM,
+            vent_ratio: ep("air", "vent_ratio")[0],
+            polytropic: sc("air") * ep("air", "polytropic")[0],
+            cos2_braid: alpha.cos().powi(2),
+            dead: arr(&c.arm["rest_contraction"], |k0| {
+                ep("air", "dead_volume")[0] * air_volume(alpha.cos().powi(2), k0)
+            }),
             a: 3.0 / alpha.tan().powi(2),
             b: 1.0 / alpha.sin().powi(2),
             eps: ep("mckibben", "epsilon")[0],
@@ -355,6 +372,65 @@ fn exp_neg(x: f64) -> f64 {
     }
 }
 
+/// Atmospheric pressure, bar absolute.
+const P_ATM: f64 = 1.013;
+/// Ratio of specific heats of air, and the critical pressure ratio (2 / (k + 1))^(k / (k - 1))
+/// below which an orifice is choked.
+const KAPPA_AIR: f64 = 1.4;
+const R_CHOKED: f64 = 0.528_281_787_717_174_5;
+
+/// St Venant-Wantzel flow function of an orifice at pressure ratio r = downstream / upstream
+/// (absolute), normalised to 1 while choked: sqrt((r^(2/k) - r^((k+1)/k)) / (the same at
+/// r = R_CHOKED)) above the critical ratio, 0 at r >= 1.
+fn orifice_flow(r: f64) -> f64 {
+    if r <= R_CHOKED {
+        return 1.0;
+    }
+    if r >= 1.0 {
+        return 0.0;
+    }
+    let psi = |r: f64| r.powf(2.0 / KAPPA_AIR) - r.powf((KAPPA_AIR + 1.0) / KAPPA_AIR);
+    (psi(r) / psi(R_CHOKED)).sqrt()
+}
+
+/// The McKibben volume function at contraction k, up to the constant b^3 cos(alpha0) /
+/// (4 pi n^2): sin^2(theta) cos(theta) / cos(alpha0) with cos(theta) = cos(alpha0) (1 - k).
+fn air_volume(cos2: f64, k: f64) -> f64 {
+    let l = 1.0 - k;
+    l - cos2 * l * l * l
+}
+
+/// Its derivative in k.
+fn air_volume_slope(cos2: f64, k: f64) -> f64 {
+    let l = 1.0 - k;
+    -1.0 + 3.0 * cos2 * l * l
+}
+
+impl Params {
+    /// Flow factor of the valve at gauge pressure `p` (bar), filling or venting: 1 at 1.5 bar
+    /// for both (with vent_ratio 1), so that tau_ms and max_rate keep their meaning there.
+    /// Filling: choked flow from the supply, subsonic as p nears it. Venting: the mass flow
+    /// is proportional to the upstream (muscle) absolute pressure, subsonic near atmosphere.
+    #[inline]
+    fn air_flow(&self, p: f64, filling: bool) -> f64 {
+        let pa = p.max(0.0) + P_ATM;
+        if filling {
+            orifice_flow(pa / self.supply_abs)
+        } else {
+            self.vent_ratio * (pa / (1.5 + P_ATM)) * orifice_flow(P_ATM / pa)
+        }
+    }
+
+    /// Relative pressure change of muscle `m` over a substep in which its contraction grows
+    /// by `dk`, at contraction `k`: -n dV / (V + V_dead), the polytropic law p V^n = const
+    /// for the air in muscle and tubing (the valve's flow is the other term).
+    #[inline]
+    fn air_compression(&self, m: usize, k: f64, dk: f64) -> f64 {
+        let v = air_volume(self.cos2_braid, k) + self.dead[m];
+        -self.polytropic * air_volume_slope(self.cos2_braid, k) * dk / v
+    }
+}
+
 /// The full internal state, including what no sensor sees (for tests and diagnosis).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrueState {
@@ -528,8 +604,17 @@ impl SimArm {
             let mut inflow = 0.0;
             let mut step = [0.0; N_MUSCLES];
             for m in 0..N_MUSCLES {
-                let d = (u[m] - s.p[m]) * (1.0 - par.lag_decay[m]);
-                step[m] = d.clamp(-par.max_rate * h, par.max_rate * h);
+                let e = u[m] - s.p[m];
+                let mut d = e * (1.0 - par.lag_decay[m]);
+                let mut limit = par.max_rate * h;
+                if par.air_on {
+                    // The valve's flow scales the lag's rate and its limit alike; at most
+                    // the whole way to the command in one substep.
+                    let f = par.air_flow(s.p[m], e > 0.0);
+                    d = e * (f * (1.0 - par.lag_decay[m])).min(1.0);
+                    limit *= f;
+                }
+                step[m] = d.clamp(-limit, limit);
                 inflow += step[m].max(0.0);
             }
             let fill = 1.0 / (1.0 + par.coupling * inflow / (par.max_rate * h));
@@ -540,6 +625,17 @@ impl SimArm {
                     step[m]
                 };
                 s.p[m] = (s.p[m] + d).max(0.0);
+            }
+            if par.polytropic > 0.0 {
+                // The muscle's volume follows its geometric contraction.
+                for m in 0..N_MUSCLES {
+                    let (j, sgn) = (m / 2, if m % 2 == 0 { 1.0 } else { -1.0 });
+                    let len = par.length[m];
+                    let k = par.k0[m] + sgn * par.lever[j] * s.q[j] / len;
+                    let dk = sgn * par.lever[j] * s.dq[j] * h / len;
+                    let pa = s.p[m] + P_ATM;
+                    s.p[m] = (s.p[m] + pa * par.air_compression(m, k, dk)).max(0.0);
+                }
             }
         } else {
             s.p = u;
@@ -685,6 +781,123 @@ mod tests {
                 "x = {x}"
             );
         }
+    }
+
+    fn air_params() -> Params {
+        let mut c = PlantConfig::preset("ideal").unwrap();
+        c.set_enabled("air", true).unwrap();
+        Params::new(&c)
+    }
+
+    #[test]
+    fn orifice_flow_is_the_nozzle_equation_choked_below_the_critical_ratio() {
+        let k = KAPPA_AIR;
+        assert!((R_CHOKED - (2.0 / (k + 1.0)).powf(k / (k - 1.0))).abs() < 1e-15);
+        // The isentropic nozzle's mass flow r^(1/k) sqrt(1 - r^((k-1)/k)), written apart and
+        // normalised at the critical ratio, where it is largest.
+        let nozzle = |r: f64| r.powf(1.0 / k) * (1.0 - r.powf((k - 1.0) / k)).sqrt();
+        for i in 1..100 {
+            let r = R_CHOKED + (1.0 - R_CHOKED) * i as f64 / 100.0;
+            let want = nozzle(r) / nozzle(R_CHOKED);
+            assert!((orifice_flow(r) - want).abs() < 1e-12, "r = {r}");
+            assert!(
+                nozzle(r) < nozzle(R_CHOKED)
+                    && nozzle(R_CHOKED - 0.01 * i as f64 / 100.0) < nozzle(R_CHOKED) + 1e-15
+            );
+        }
+        assert_eq!(orifice_flow(0.1), 1.0);
+        assert!((orifice_flow(R_CHOKED + 1e-9) - 1.0).abs() < 1e-6);
+        assert_eq!(orifice_flow(1.0), 0.0);
+    }
+
+    #[test]
+    fn air_flow_is_one_at_the_reference_and_venting_slows_towards_atmosphere() {
+        let par = air_params();
+        assert!((par.air_flow(1.5, true) - 1.0).abs() < 1e-12);
+        assert!((par.air_flow(1.5, false) - 1.0).abs() < 1e-12);
+        // Venting at 0.3 bar: the mass flow scales with the absolute pressure, and the
+        // outflow to atmosphere is subsonic (1.013 / 1.313 above the critical ratio).
+        let pa = 0.3 + P_ATM;
+        let r: f64 = P_ATM / pa;
+        let k = KAPPA_AIR;
+        let nozzle = |r: f64| r.powf(1.0 / k) * (1.0 - r.powf((k - 1.0) / k)).sqrt();
+        let want = pa / (1.5 + P_ATM) * nozzle(r) / nozzle(R_CHOKED);
+        assert!((par.air_flow(0.3, false) - want).abs() < 1e-12);
+        assert!(want < 0.5);
+        // Filling from 6 bar stays nearly choked below 3 bar.
+        assert!(par.air_flow(3.0, true) > 0.99 && par.air_flow(3.0, true) < 1.0);
+        assert_eq!(par.air_flow(6.0, true), 0.0);
+    }
+
+    #[test]
+    fn air_volume_is_the_mckibben_geometry_and_its_slope() {
+        let par = air_params();
+        let cos0 = par.cos2_braid.sqrt();
+        for i in 0..20 {
+            let kc = 0.01 * i as f64;
+            // V = b^3 sin^2(theta) cos(theta) / (4 pi n^2), cos(theta) = cos(alpha0) (1 - k).
+            let theta = (cos0 * (1.0 - kc)).acos();
+            let v = theta.sin().powi(2) * theta.cos() / cos0;
+            assert!((air_volume(par.cos2_braid, kc) - v).abs() < 1e-12);
+            let e = 1e-6;
+            let fd = (air_volume(par.cos2_braid, kc + e) - air_volume(par.cos2_braid, kc - e))
+                / (2.0 * e);
+            assert!((air_volume_slope(par.cos2_braid, kc) - fd).abs() < 1e-8);
+        }
+        // The muscle grows as it contracts (from rest to 20 % at 27.5 deg).
+        assert!(air_volume_slope(par.cos2_braid, 0.2) > 0.0);
+    }
+
+    #[test]
+    fn air_compression_integrates_to_the_polytropic_law() {
+        let par = air_params();
+        let (k1, k2, n) = (0.05, 0.15, 20_000);
+        let mut pa = 2.0 + P_ATM;
+        for i in 0..n {
+            let k = k1 + (k2 - k1) * (i as f64 + 0.5) / n as f64;
+            pa += pa * par.air_compression(2, k, (k2 - k1) / n as f64);
+        }
+        // p (V + V_dead)^n = const; the step is Euler in ln p, off by about (ln ratio)^2 / 2n.
+        let vol = |k| air_volume(par.cos2_braid, k) + par.dead[2];
+        let want = (2.0 + P_ATM) * (vol(k1) / vol(k2)).powf(par.polytropic);
+        assert!((pa - want).abs() < 1e-5 * want, "{pa} vs {want}");
+        assert!(want < 2.0 + P_ATM);
+    }
+
+    #[test]
+    fn air_off_is_the_identity_and_on_slows_venting_in_the_plant() {
+        let run = |air: bool| {
+            let mut c = PlantConfig::preset("ideal").unwrap();
+            c.set_enabled("air", air).unwrap();
+            let mut arm = SimArm::new(&c, 0);
+            let hi = [1.0; N_MUSCLES];
+            for _ in 0..100 {
+                arm.step(&hi);
+            }
+            // Vent every muscle to 0.3 bar; the time to fall below 0.4 bar.
+            let lo = [0.3; N_MUSCLES];
+            (0..200).position(|_| {
+                arm.step(&lo);
+                arm.true_state().p[2] < 0.4
+            })
+        };
+        let off = run(false).unwrap();
+        let on = run(true).unwrap();
+        // At 1 bar the vent flow is 0.8 of the reference's, at 0.4 bar about 0.5 (subsonic).
+        assert!(on as f64 > 1.4 * off as f64, "venting {on} vs {off} steps");
+        // Off, its parameters change nothing.
+        let c = PlantConfig::preset("ideal").unwrap();
+        let mut c2 = c.clone();
+        let air = c2.effects.get_mut("air").unwrap();
+        air.params.insert("vent_ratio".into(), vec![5.0]);
+        air.params.insert("dead_volume".into(), vec![0.0]);
+        let (mut a, mut b) = (SimArm::new(&c, 0), SimArm::new(&c2, 0));
+        for i in 0..50 {
+            let u = [1.0 + (i % 7) as f64 * 0.3; N_MUSCLES];
+            a.step(&u);
+            b.step(&u);
+        }
+        assert_eq!(a.true_state(), b.true_state());
     }
 
     fn two_link_params(friction: bool) -> Params {

@@ -573,3 +573,42 @@ fn sim2_hidden_friction_is_named_on_a_two_link_base() {
     let (b, a) = (mean_nrmse(&before), mean_nrmse(&after));
     assert!(a < 0.85 * b, "NRMSE {b:.3e} -> {a:.3e}");
 }
+
+/// On the second simulator, whose valves move compressible air (orifice flow, volume change
+/// with contraction, in equations of its own), a base with `air` predicts the held-out data
+/// better than the same base without it, and its fitted parameters are determined.
+#[test]
+fn sim2_pneumatics_are_fitted_better_with_air() {
+    let d = Dir::new();
+    setup_sim2(&d, &[], 1, &["--preset", "ideal", "--with", "two_link"]);
+    d.ok(&[
+        "-q",
+        "calibrate",
+        "train.csv",
+        "--preset",
+        "ideal",
+        "--with",
+        "two_link,air",
+        "-o",
+        "air.json",
+    ]);
+    let without = diagnose_json_with(&d, "model.json", &["--no-refit"]);
+    let with = diagnose_json_with(&d, "air.json", &["--no-refit"]);
+    let free_run = |v: &serde_json::Value| {
+        let a = v["nrmse_free_run"].as_array().unwrap();
+        a.iter().map(|x| x.as_f64().unwrap()).sum::<f64>() / a.len() as f64
+    };
+    let (b, a) = (free_run(&without), free_run(&with));
+    assert!(a < 0.95 * b, "free-run NRMSE {b:.3e} -> {a:.3e}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.0.path().join("air.json")).unwrap())
+            .unwrap();
+    let vent = m["free"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["name"] == "air.vent_ratio")
+        .unwrap();
+    let std = vent["std"].as_f64().unwrap();
+    assert!(std < 0.2, "{vent}");
+}
