@@ -32,12 +32,13 @@ use pam::physics::{
 ///
 /// The fit is robust Levenberg-Marquardt on the prediction error, in three stages: the
 /// pneumatic parameters (delay, pressure_lag, crosstalk, air) on the pressure error, from `p`
-/// against `p_des` (and, with air, the predicted motion); the mechanical ones on the angle error with the measured pressures
-/// driving the arm; then all of them on the angle error. The model is anchored to the measured
-/// state (filtered angles and velocities, measured pressures) every --horizon rows and steps
-/// with the recorded commands; --horizon 1 fits the one-step error. Every free parameter has a
-/// weak Gaussian prior around its starting value (standard deviation --prior-std of the value,
-/// weighted as one average residual), which settles only what the data leave undetermined.
+/// against `p_des` (and, with air, the predicted motion); the mechanical ones on the angle
+/// error with the measured pressures driving the arm; then all of them on the angle error.
+/// The model is anchored to the measured state (filtered angles and velocities, measured
+/// pressures) every --horizon rows and steps with the recorded commands; --horizon 1 fits the
+/// one-step error. Every free parameter has a weak Gaussian prior around its starting value
+/// (standard deviation --prior-std of the value, weighted as one average residual), which
+/// settles only what the data leave undetermined.
 /// Each parameter is reported with one standard deviation (Gauss-Newton covariance with the
 /// prior, inflated for autocorrelated residuals) and the model file records the fit reached
 /// (NRMSE one-step and at the horizon).
