@@ -91,6 +91,7 @@ impl Params {
         let substeps = (period / (c.arm["substep_ms"][0] * 1e-3) - 1e-9).ceil() as usize;
         let h = period / substeps as f64;
         let alpha = ep("mckibben", "braid_angle")[0].to_radians();
+        let cos2 = alpha.cos().powi(2);
         let lag_scale = c.effects["pressure_lag"].scale.max(1e-9);
         let r = c.arm["muscle_radius"][0] * 1e-3;
         Params {
@@ -116,9 +117,9 @@ impl Params {
             supply_abs: ep("air", "supply")[0] + P_ATM,
             vent_ratio: ep("air", "vent_ratio")[0],
             polytropic: sc("air") * ep("air", "polytropic")[0],
-            cos2_braid: alpha.cos().powi(2),
+            cos2_braid: cos2,
             dead: arr(&c.arm["rest_contraction"], |k0| {
-                ep("air", "dead_volume")[0] * air_volume(alpha.cos().powi(2), k0)
+                ep("air", "dead_volume")[0] * air_volume(cos2, k0)
             }),
             a: 3.0 / alpha.tan().powi(2),
             b: 1.0 / alpha.sin().powi(2),

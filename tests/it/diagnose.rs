@@ -59,9 +59,20 @@ fn diagnose_json(d: &Dir, model: &str) -> serde_json::Value {
     diagnose_json_with(d, model, &[])
 }
 
-fn mean_nrmse(v: &serde_json::Value) -> f64 {
-    let a = v["nrmse_horizon"].as_array().unwrap();
+/// The mean over joints of a diagnosis's per-joint NRMSE `key`.
+fn mean_of(v: &serde_json::Value, key: &str) -> f64 {
+    let a = v[key].as_array().unwrap();
     a.iter().map(|x| x.as_f64().unwrap()).sum::<f64>() / a.len() as f64
+}
+
+fn mean_nrmse(v: &serde_json::Value) -> f64 {
+    mean_of(v, "nrmse_horizon")
+}
+
+/// Runs a printed `pam ...` command line in `d`, as printed.
+fn run_printed(d: &Dir, cmd: &str) {
+    let words: Vec<&str> = cmd.split_whitespace().skip(1).collect();
+    d.ok(&[&["-q"], &words[..]].concat());
 }
 
 fn significant(v: &serde_json::Value) -> Vec<String> {
@@ -105,8 +116,7 @@ fn hidden(
             "pam calibrate train.parquet --model model.json --with {name} -o model+{name}.json"
         )
     );
-    let words: Vec<&str> = cmd.split_whitespace().skip(1).collect();
-    d.ok(&[&["-q"], &words[..]].concat());
+    run_printed(&d, cmd);
     let added = format!("model+{name}.json");
     let after = if again {
         diagnose_json(&d, &added)
@@ -541,14 +551,18 @@ fn setup_sim2(d: &Dir, hidden: &[&str], seed: u64, model_flags: &[&str]) {
 fn sim2_arm_is_found_to_be_a_two_link_arm() {
     let d = Dir::new();
     setup_sim2(&d, &[], 1, IDEAL);
-    let before = diagnose_json(&d, "model.json");
-    assert_eq!(significant(&before), ["two_link"], "{:?}", before["refit"]);
-    let cmd = before["effects"][0]["command"].as_str().unwrap();
-    let words: Vec<&str> = cmd.split_whitespace().skip(1).collect();
-    d.ok(&[&["-q"], &words[..]].concat());
-    let after = diagnose_json_with(&d, "model+two_link.json", &["--no-refit"]);
+    named_alone_and_added(&d, "two_link", 0.5);
+}
+
+/// `name` is the one effect flagged on `model.json`, and its printed command lowers the
+/// held-out horizon NRMSE below `keep` times the base's.
+fn named_alone_and_added(d: &Dir, name: &str, keep: f64) {
+    let before = diagnose_json(d, "model.json");
+    assert_eq!(significant(&before), [name], "{:?}", before["refit"]);
+    run_printed(d, before["effects"][0]["command"].as_str().unwrap());
+    let after = diagnose_json_with(d, &format!("model+{name}.json"), &["--no-refit"]);
     let (b, a) = (mean_nrmse(&before), mean_nrmse(&after));
-    assert!(a < 0.5 * b, "NRMSE {b:.3e} -> {a:.3e}");
+    assert!(a < keep * b, "NRMSE {b:.3e} -> {a:.3e}");
 }
 
 /// On the second simulator with its two-link arm in the base model, its hidden Stribeck
@@ -563,15 +577,7 @@ fn sim2_hidden_friction_is_named_on_a_two_link_base() {
         1,
         &["--preset", "ideal", "--with", "two_link"],
     );
-    let before = diagnose_json(&d, "model.json");
-    let named = significant(&before);
-    assert_eq!(named, ["friction"], "{:?}", before["refit"]);
-    let cmd = before["effects"][0]["command"].as_str().unwrap();
-    let words: Vec<&str> = cmd.split_whitespace().skip(1).collect();
-    d.ok(&[&["-q"], &words[..]].concat());
-    let after = diagnose_json_with(&d, "model+friction.json", &["--no-refit"]);
-    let (b, a) = (mean_nrmse(&before), mean_nrmse(&after));
-    assert!(a < 0.85 * b, "NRMSE {b:.3e} -> {a:.3e}");
+    named_alone_and_added(&d, "friction", 0.85);
 }
 
 /// On the second simulator, whose valves move compressible air (orifice flow, volume change
@@ -594,11 +600,10 @@ fn sim2_pneumatics_are_fitted_better_with_air() {
     ]);
     let without = diagnose_json_with(&d, "model.json", &["--no-refit"]);
     let with = diagnose_json_with(&d, "air.json", &["--no-refit"]);
-    let free_run = |v: &serde_json::Value| {
-        let a = v["nrmse_free_run"].as_array().unwrap();
-        a.iter().map(|x| x.as_f64().unwrap()).sum::<f64>() / a.len() as f64
-    };
-    let (b, a) = (free_run(&without), free_run(&with));
+    let (b, a) = (
+        mean_of(&without, "nrmse_free_run"),
+        mean_of(&with, "nrmse_free_run"),
+    );
     assert!(a < 0.95 * b, "free-run NRMSE {b:.3e} -> {a:.3e}");
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.0.path().join("air.json")).unwrap())
