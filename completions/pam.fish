@@ -205,7 +205,7 @@ complete -c pam -n "__fish_pam_using_subcommand calibrate" -s h -l help -d 'Prin
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s m -l model -d 'Model file (pam calibrate or pam fit-gp)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l horizon -d 'Rows between re-anchoring for the horizon error (default: the model\'s)' -r
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report format: text or json' -r -f -a "text\t''
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l format -d 'Report format: text or json (in json each effect carries its `remedy`: what adds it, structured, and `command`: the command line that carries it out)' -r -f -a "text\t''
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s o -l output -d 'Write the report here instead of stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write a plot: the ranked missing effects, measured against predicted per joint with worst windows shaded, the prediction error under each joint (and the ladder\'s error after each step); SVG, or PNG for a name ending in .png' -r -F

@@ -15,8 +15,9 @@ use crate::cli::LimitArgs;
 use crate::cmd::calibrate::fmt4;
 use crate::cmd::{check_outputs, input_name};
 use pam::data::{read_series, write_file, Format};
+use pam::diagnose::ladder::{by_refit, by_screen};
 use pam::diagnose::refit::{decide, refit_check, undecided, RefitReport};
-use pam::diagnose::{diagnose, ladder, LadderStep, Model, Options, Report};
+use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report};
 
 /// Diagnose a model on held-out data: where it fails and which physical effect is missing.
 ///
@@ -58,7 +59,8 @@ pub struct Args {
     /// Rows between re-anchoring for the horizon error (default: the model's).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub horizon: Option<u32>,
-    /// Report format: text or json.
+    /// Report format: text or json (in json each effect carries its `remedy`: what adds it,
+    /// structured, and `command`: the command line that carries it out).
     #[arg(long, default_value = "text", value_parser = ["text", "json"])]
     pub format: String,
     /// Write the report here instead of stdout.
@@ -238,8 +240,8 @@ fn render_screen(rep: &Report) -> String {
             let _ = writeln!(s, "       {n}");
         }
         if ef.significant {
-            if let Some(c) = &ef.command {
-                let _ = writeln!(s, "       add it: {c}");
+            if let Some(r) = &ef.remedy {
+                let _ = writeln!(s, "       add it: {}", command_line(r));
             }
         }
     }
@@ -247,6 +249,23 @@ fn render_screen(rep: &Report) -> String {
         let _ = writeln!(s, "  nothing significant is missing");
     }
     s
+}
+
+/// The command line that carries out a remedy: its output file is the model's name with
+/// `+EFFECT` (`model.json` -> `model+delay.json`), its training data `TRAIN.parquet` when the
+/// diagnosis was given none.
+pub fn command_line(r: &Remedy) -> String {
+    let train = r.train.as_deref().unwrap_or("TRAIN.parquet");
+    let (model, e) = (&r.model, &r.adds);
+    let out = model
+        .strip_suffix(".json")
+        .map_or(format!("{model}+{e}"), |s| format!("{s}+{e}.json"));
+    match &r.refit {
+        Refit::Calibrate => format!("pam calibrate {train} --model {model} --with {e} -o {out}"),
+        Refit::FitGp { features, flags } => {
+            format!("pam fit-gp {train} --features '{features}' {flags} -o {out}")
+        }
+    }
 }
 
 /// The decision of a physics model: every candidate refitted, then the screen beside it.
@@ -294,9 +313,9 @@ fn render_refit(rep: &Report, r: &RefitReport) -> String {
                 .effects
                 .iter()
                 .find(|e| e.name == c.effect)
-                .and_then(|e| e.command.as_ref())
+                .and_then(|e| e.remedy.as_ref())
             {
-                let _ = writeln!(s, "       add it: {cmd}");
+                let _ = writeln!(s, "       add it: {}", command_line(cmd));
             }
         }
     }
@@ -434,7 +453,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             let tname = train_name.clone().unwrap_or_default();
             let mut rep = diagnose(&model, &table, &opts, train_name.as_deref(), &mpath)
                 .map_err(|e| anyhow!("{name}: {e}"))?;
-            let (steps, fin, checks) = pam::diagnose::refit::ladder(
+            let (steps, fin, checks) = by_refit(
                 pm,
                 &train,
                 &table,
@@ -455,7 +474,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         (Model::Gp(_), true) => {
             let train = read_train()?;
             let tname = train_name.clone().unwrap_or_default();
-            let (steps, fin, reports) = ladder(
+            let (steps, fin, reports) = by_screen(
                 &model,
                 &train,
                 &table,
@@ -506,6 +525,14 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let out = match args.format.as_str() {
         "json" => {
             let mut v = serde_json::to_value(&rep)?;
+            // Each remedy also as the command line the text report prints.
+            for (e, ef) in rep
+                .effects
+                .iter()
+                .zip(v["effects"].as_array_mut().into_iter().flatten())
+            {
+                ef["command"] = e.remedy.as_ref().map(command_line).into();
+            }
             v["data"] = name.clone().into();
             v["model"] = mpath.clone().into();
             v["ladder"] = serde_json::to_value(&steps)?;
@@ -523,4 +550,40 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             .with_context(|| format!("{}: cannot write", p.display()))?;
     }
     crate::cmd::write_text(&args.output, &out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_remedy_is_written_as_the_command_that_carries_it_out() {
+        let physics = Remedy {
+            adds: "delay".into(),
+            train: Some("runs/train.parquet".into()),
+            model: "models/arm.json".into(),
+            refit: Refit::Calibrate,
+        };
+        assert_eq!(
+            command_line(&physics),
+            "pam calibrate runs/train.parquet --model models/arm.json --with delay \
+             -o models/arm+delay.json"
+        );
+        // Without a training recording the user names one; a model without `.json` keeps
+        // its name and gets the effect appended.
+        let gp = Remedy {
+            adds: "missing-state".into(),
+            train: None,
+            model: "gp".into(),
+            refit: Refit::FitGp {
+                features: "s4,q[t-1..t-3]".into(),
+                flags: "--select random -n 300".into(),
+            },
+        };
+        assert_eq!(
+            command_line(&gp),
+            "pam fit-gp TRAIN.parquet --features 's4,q[t-1..t-3]' --select random -n 300 \
+             -o gp+missing-state"
+        );
+    }
 }

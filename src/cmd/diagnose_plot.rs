@@ -38,8 +38,11 @@ fn effects_panel(rep: &Report) -> Panel {
             format!("{:.3}", ef.score),
         ]);
     }
-    if let Some(c) = rep.significant().first().and_then(|e| e.command.as_ref()) {
-        p.table.push(vec![format!("add the first: {c}")]);
+    if let Some(r) = rep.significant().first().and_then(|e| e.remedy.as_ref()) {
+        p.table.push(vec![format!(
+            "add the first: {}",
+            crate::cmd::diagnose::command_line(r)
+        )]);
     }
     if p.table.is_empty() {
         let more = rep.effects.len();

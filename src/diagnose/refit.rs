@@ -8,11 +8,12 @@
 //! are compared by a Diebold-Mariano test with a HAC variance (`stats`) of the hypothesis that
 //! the candidate lowers the error by more than a relevant fraction (`min_gain`), corrected
 //! for testing several candidates by Holm. A held-out test recording, when given, only
-//! reports. [`decide`] writes the outcome into the report, [`ladder`] repeats it step by step.
+//! reports. [`decide`] writes the outcome into the report, [`super::ladder::by_refit`] repeats it step by step.
 
 use serde::Serialize;
 
-use super::{enable, LadderStep, Report};
+use super::candidates::enable;
+use super::Report;
 use crate::data::{Table, N_JOINTS};
 use crate::physics::{
     calibrate, default_free_of, nrmse, rollout, CalibrateOptions, FitReport, FreeParam,
@@ -153,7 +154,7 @@ type Fit = (PlantConfig, Vec<FreeParam>, FitReport);
 
 /// Calibrates `cfg` on `data` with `budget`: the model's free parameters (at `cfg`'s values)
 /// and, with `extra`, that effect switched on with its default free parameters.
-fn fit(
+pub(super) fn fit(
     cfg: &PlantConfig,
     model: &PhysicsModel,
     extra: Option<&str>,
@@ -181,7 +182,7 @@ fn fit(
     calibrate(&cfg, data, &mut free, budget, |_, _| {}).map(|(c, r)| (c, free, r))
 }
 
-fn mean4(v: &[f64; N_JOINTS]) -> f64 {
+pub(super) fn mean4(v: &[f64; N_JOINTS]) -> f64 {
     v.iter().sum::<f64>() / N_JOINTS as f64
 }
 
@@ -484,103 +485,4 @@ pub fn undecided(rep: &mut Report) {
         e.significant = false;
     }
     rep.decided_by = "none".into();
-}
-
-/// The ladder of a physics model by forward selection: at each step every remaining
-/// candidate is refitted and tested on the training recording's validation split
-/// ([`refit_check`]), the significant one with the largest gain is added and the model
-/// recalibrated on the whole training recording, and the held-out test error is reported;
-/// it stops when no candidate's Holm-corrected gain is significant. Returns the steps, the
-/// final model and each step's refit check.
-#[allow(clippy::too_many_arguments)]
-pub fn ladder(
-    model: &PhysicsModel,
-    train: &Table,
-    test: &Table,
-    alpha: f64,
-    min_gain: f64,
-    budget: &CalibrateOptions,
-    max_steps: usize,
-    progress: &mut dyn FnMut(usize, usize, &str),
-    log: &mut dyn FnMut(&str),
-) -> Result<(Vec<LadderStep>, PhysicsModel, Vec<RefitReport>), String> {
-    let test_d = Prepared::from_table(test, model.cutoff_hz)?;
-    let train_d = Prepared::from_table(train, model.cutoff_hz)?;
-    let h = model.horizon.max(1);
-    let test_nrmse = |m: &PhysicsModel| -> Result<[f64; N_JOINTS], String> {
-        Ok(nrmse(&test_d, &rollout(&m.config()?, &test_d, Some(h))))
-    };
-    let first = test_nrmse(model)?;
-    let mut steps = vec![LadderStep {
-        step: 0,
-        added: None,
-        effects: model.effects(),
-        nrmse: first,
-        mean_nrmse: mean4(&first),
-        p_value: None,
-        accepted: true,
-        fit: model.fit.clone(),
-    }];
-    let mut current = model.clone();
-    let mut checks = Vec::new();
-    for step in 1..=max_steps {
-        let cands = missing(&current);
-        if cands.is_empty() {
-            log("ladder: every candidate is in the model; stop");
-            break;
-        }
-        log(&format!(
-            "ladder step {step}: refitting {} candidates on the training split",
-            cands.len()
-        ));
-        let check = refit_check(
-            &current,
-            train,
-            Some(test),
-            &cands,
-            alpha,
-            min_gain,
-            budget,
-            progress,
-        )?;
-        let best = check.significant().next().map(|c| c.effect.clone());
-        let p = check.significant().next().map(|c| c.p_holm);
-        checks.push(check);
-        let Some(e) = best else {
-            log("ladder: no candidate's corrected gain is significant; stop");
-            break;
-        };
-        log(&format!(
-            "ladder step {step}: adding {e}, recalibrating on the whole training recording"
-        ));
-        let (fitted, free, rep) =
-            match fit(&current.config()?, &current, Some(&e), &train_d, budget) {
-                Ok(f) => f,
-                Err(why) => {
-                    log(&format!(
-                        "ladder: {e} cannot be fitted on the whole recording ({why}); stop"
-                    ));
-                    break;
-                }
-            };
-        let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
-        next.fit = Some(rep.clone());
-        next.data = current.data.clone();
-        next.provenance = current.provenance.clone();
-        let after = test_nrmse(&next)?;
-        let mut effects = next.effects();
-        effects.sort();
-        steps.push(LadderStep {
-            step,
-            added: Some(e),
-            effects,
-            nrmse: after,
-            mean_nrmse: mean4(&after),
-            p_value: p,
-            accepted: true,
-            fit: Some(rep),
-        });
-        current = next;
-    }
-    Ok((steps, current, checks))
 }

@@ -108,7 +108,12 @@ fn hidden(
     let refit = &before["refit"]["candidates"][0];
     assert_eq!(refit["effect"], name);
     assert!(refit["gain"].as_f64().unwrap() > 0.2, "{refit}");
-    // The printed command, run as printed.
+    // The remedy, structured, and its printed command, run as printed.
+    let remedy = &top["remedy"];
+    assert_eq!(remedy["adds"], name);
+    assert_eq!(remedy["train"], "train.parquet");
+    assert_eq!(remedy["model"], "model.json");
+    assert_eq!(remedy["refit"]["with"], "calibrate");
     let cmd = top["command"].as_str().unwrap();
     assert_eq!(
         cmd,
