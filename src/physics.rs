@@ -305,6 +305,9 @@ pub struct FreeParam {
     pub min: f64,
     pub max: f64,
     pub unit: String,
+    /// The effect table's typical size for a value of 0 (0: a thousandth of the range).
+    #[serde(skip)]
+    pub typical: f64,
 }
 
 impl FreeParam {
@@ -321,7 +324,12 @@ impl FreeParam {
         } else {
             1.0
         };
-        self.value.abs().max(1e-3 * span).max(1e-12)
+        let floor = if self.typical > 0.0 {
+            self.typical
+        } else {
+            1e-3 * span
+        };
+        self.value.abs().max(floor).max(1e-12)
     }
 }
 
@@ -387,6 +395,7 @@ pub fn parse_free(cfg: &PlantConfig, text: &str) -> Result<Vec<FreeParam>, Strin
                 min: 0.0,
                 max: 100.0,
                 unit: "1".into(),
+                typical: 0.0,
             }]);
         }
         es.params.iter().find(|s| s.name == param)
@@ -413,6 +422,7 @@ pub fn parse_free(cfg: &PlantConfig, text: &str) -> Result<Vec<FreeParam>, Strin
             min: spec.min,
             max: spec.max,
             unit: spec.unit.into(),
+            typical: spec.typical,
         };
         fp.value = get_param(cfg, &fp);
         out.push(fp);
@@ -1259,6 +1269,23 @@ mod tests {
                 "{one:?} {h25:?} {free:?}"
             );
         }
+    }
+
+    #[test]
+    fn a_parameter_at_zero_takes_its_typical_size_from_the_effect_table() {
+        let cfg = PlantConfig::preset("ideal").unwrap();
+        let one = |name: &str| parse_free(&cfg, name).unwrap().remove(0);
+        // The muscle's threshold is off (0) in pam's arm: its step and prior width are
+        // fractions of the table's 50 N, not of a thousandth of its 0-1000 N range.
+        let t = one("mckibben.threshold");
+        assert_eq!((t.value, t.typical()), (0.0, 50.0));
+        // Without a hint a value of 0 takes a thousandth of the range (gravity on the
+        // horizontal joint 0: 0 to 100 N m), and a value away from 0 takes itself.
+        let g = one("gravity.mgl[0]");
+        assert_eq!(g.value, 0.0);
+        assert!((g.typical() - 1e-3 * (g.max - g.min)).abs() < 1e-15);
+        let r = one("mckibben.rubber_stiffness");
+        assert_eq!(r.typical(), r.value);
     }
 
     #[test]

@@ -53,6 +53,17 @@ pub struct ParamSpec {
     pub min: f64,
     pub max: f64,
     pub doc: &'static str,
+    /// The size a calibration takes as typical (its finite-difference step and the prior's
+    /// width are fractions of it) when the value is 0; 0: a thousandth of the range.
+    pub typical: f64,
+}
+
+impl ParamSpec {
+    /// This parameter with the typical size `t` (see [`ParamSpec::typical`]).
+    const fn typical(mut self, t: f64) -> ParamSpec {
+        self.typical = t;
+        self
+    }
 }
 
 #[derive(Debug)]
@@ -111,6 +122,7 @@ const fn p(
         min,
         max,
         doc,
+        typical: 0.0,
     }
 }
 
@@ -191,7 +203,7 @@ pub static EFFECTS: &[EffectSpec] = &[
     },
     EffectSpec {
         name: "mckibben",
-        summary: "force-length-pressure law of a braided PAM (Chou-Hannaford with Tondu-Lopez correction): F = p A0 (a (1 - eps k)^2 - b), falling with contraction k",
+        summary: "force-length-pressure law of a braided PAM (Chou-Hannaford with Tondu-Lopez correction): F = p A0 (a (1 - eps k)^2 - b) - rubber (k - k0) - threshold, falling with contraction k",
         scale_doc: "multiplies the length dependence around the rest contraction (0 = force independent of length)",
         source: "Chou & Hannaford 1996; Tondu & Lopez 2000; thesis 2.2.3: 1200 N at 6 bar, stretched antagonist pulls harder",
         in_ideal: true,
@@ -203,6 +215,8 @@ pub static EFFECTS: &[EffectSpec] = &[
               "initial braid angle alpha0: a = 3/tan^2(alpha0), b = 1/sin^2(alpha0) (27.5 deg gives about 1200 N at 6 bar)"),
             p("epsilon", "1", Per::Scalar, &[1.41], 1.0, 3.0,
               "Tondu-Lopez correction: maximal contraction 25% as for Festo muscles"),
+            p("threshold", "N", Per::Scalar, &[0.0], 0.0, 1000.0,
+              "tension the rubber tube holds back before the braid pulls: a muscle pulls only above a threshold pressure (off in pam's arm)").typical(50.0),
             p("rubber_stiffness", "N", Per::Scalar, &[250.0], 0.0, 1e5,
               "elastic resistance of the rubber tube to contraction, per unit contraction: a muscle at low pressure shortens less and loses tension sooner"),
             p("stretch_stiffness", "N", Per::Scalar, &[60000.0], 0.0, 1e7,

@@ -50,6 +50,7 @@ struct Params {
     eps: f64,
     mck_scale: f64,
     rubber: f64,
+    threshold: f64,
     stretch: f64,
     fv_on: bool,
     v_max: f64,
@@ -126,6 +127,7 @@ impl Params {
             eps: ep("mckibben", "epsilon")[0],
             mck_scale: sc("mckibben"),
             rubber: sc("mckibben") * ep("mckibben", "rubber_stiffness")[0],
+            threshold: ep("mckibben", "threshold")[0],
             stretch: sc("mckibben") * ep("mckibben", "stretch_stiffness")[0],
             fv_on: on("force_velocity") && c.effects["force_velocity"].scale > 0.0,
             v_max: ep("force_velocity", "v_max")[0] / c.effects["force_velocity"].scale.max(1e-9),
@@ -172,7 +174,7 @@ impl Params {
         let law = pa * (f0 + self.mck_scale * (f(k) - f0));
         let rubber = self.rubber * (k - k0);
         let stretch = self.stretch * (-k).max(0.0);
-        (law - rubber + stretch).max(0.0)
+        (law - rubber - self.threshold + stretch).max(0.0)
     }
 
     /// Shortening (m) at which an unloaded muscle of length `len` at force scale `pa` rests:
@@ -782,6 +784,40 @@ mod tests {
                 "x = {x}"
             );
         }
+    }
+
+    #[test]
+    fn the_threshold_holds_back_its_tension_and_a_weak_muscle_pulls_nothing() {
+        let mut c = PlantConfig::preset("ideal").unwrap();
+        let plain = Params::new(&c);
+        let mck = c.effects.get_mut("mckibben").unwrap();
+        mck.params.insert("threshold".into(), vec![40.0]);
+        let (eps, rubber) = (mck.params["epsilon"][0], mck.params["rubber_stiffness"][0]);
+        let held = Params::new(&c);
+        // Chou-Hannaford with the Tondu-Lopez correction, written apart: a = 3 / tan^2(a0),
+        // b = 1 / sin^2(a0) at the braid angle a0 = 27.5 deg, less the rubber and threshold.
+        let a0 = 27.5f64.to_radians();
+        let (a, b) = (3.0 / a0.tan().powi(2), 1.0 / a0.sin().powi(2));
+        let k0 = 0.1;
+        for p in [0.05, 0.2, 0.5, 1.0, 2.5] {
+            let pa = p * BAR * plain.area;
+            for k in [0.0, 0.05, 0.1, 0.15] {
+                let law = pa * (a * (1.0 - eps * k).powi(2) - b) - rubber * (k - k0);
+                let want = (law - 40.0).max(0.0);
+                let got = held.static_force(pa, k, k0);
+                assert!((got - want).abs() < 1e-9 * want.max(1.0), "p {p}, k {k}");
+                // Off, the force is the plain law.
+                assert!(
+                    (plain.static_force(pa, k, k0) - law.max(0.0)).abs()
+                        < 1e-9 * law.abs().max(1.0)
+                );
+            }
+        }
+        // At the rest contraction the muscle pulls only above the threshold pressure.
+        let p_th = 40.0 / (BAR * plain.area * (a * (1.0 - eps * k0).powi(2) - b));
+        let at = |p: f64| held.static_force(p * BAR * plain.area, k0, k0);
+        assert_eq!(at(0.99 * p_th), 0.0);
+        assert!(at(1.01 * p_th) > 0.0);
     }
 
     fn air_params() -> Params {
