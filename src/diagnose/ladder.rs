@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::candidates::{candidates, enable, gp_terms};
 use super::model::{gp_errors, GP_CUTOFF_HZ};
-use super::refit::{fit, mean4, missing, refit_check, RefitReport};
+use super::refit::{fit, missing, refit_check, RefitReport};
 use super::{diagnose, mean_of, Model, Options, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::dynamics::DynamicsModel;
@@ -272,7 +272,7 @@ pub fn by_refit(
         added: None,
         effects: model.effects(),
         nrmse: first,
-        mean_nrmse: mean4(&first),
+        mean_nrmse: mean_of(&first),
         p_value: None,
         accepted: true,
         fit: model.fit.clone(),
@@ -331,7 +331,7 @@ pub fn by_refit(
             added: Some(e),
             effects,
             nrmse: after,
-            mean_nrmse: mean4(&after),
+            mean_nrmse: mean_of(&after),
             p_value: p,
             accepted: true,
             fit: Some(rep),

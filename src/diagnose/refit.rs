@@ -13,7 +13,7 @@
 use serde::Serialize;
 
 use super::candidates::enable;
-use super::Report;
+use super::{mean_of, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::physics::{
     calibrate, default_free_of, nrmse, rollout, CalibrateOptions, FitReport, FreeParam,
@@ -182,10 +182,6 @@ pub(super) fn fit(
     calibrate(&cfg, data, &mut free, budget, |_, _| {}).map(|(c, r)| (c, free, r))
 }
 
-pub(super) fn mean4(v: &[f64; N_JOINTS]) -> f64 {
-    v.iter().sum::<f64>() / N_JOINTS as f64
-}
-
 /// Base parameters a better fit needs: at a bound of their range, or as uncertain as their
 /// prior (the data do not determine them).
 fn weak_parameters(free: &[FreeParam], prior: Option<f64>) -> Vec<String> {
@@ -269,7 +265,7 @@ pub fn refit_check(
         progress(fits.min(total - 1), total, "base (refit)");
         let next = fit(&start.0, model, None, &fit_d, budget)?;
         fits += 1;
-        let gain = 1.0 - mean4(&next.2.nrmse_horizon) / mean4(&start.2.nrmse_horizon);
+        let gain = 1.0 - mean_of(&next.2.nrmse_horizon) / mean_of(&start.2.nrmse_horizon);
         if gain < BASE_TOL {
             break (next, true);
         }
