@@ -6,8 +6,9 @@
 # the arm), diagnose the model on held-out data (every candidate effect refitted and
 # tested), run the command the diagnosis prints for the effect it flags, and watch the
 # held-out error fall. Then the ladder on a robot with two hidden effects (Coulomb friction
-# and thermal drift), which finds and adds both by itself. Output goes to ./pam-demo (or
-# the directory given). About 4 minutes on 2 cores.
+# and thermal drift), which adds effects one by one until none is significant (it finds the
+# friction; see README.md for what it makes of the drift). Output goes to ./pam-demo (or
+# the directory given). About 6 minutes on 2 cores.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${1:-pam-demo}"
@@ -44,7 +45,7 @@ added="$(sed 's/.* -o //' <<< "$cmd")"
 step "5. Diagnose the new model on the same held-out data"
 run "$pam" diagnose test.parquet --model "$added" --plot diagnosis-after.svg | tee diagnosis-after.txt
 
-step "6. Two hidden effects at once (friction and thermal drift) on another robot: the ladder adds them one by one"
+step "6. Two hidden effects at once (friction and thermal drift) on another robot: the ladder adds effects one by one"
 two="quantization,pressure_noise,friction,thermal"
 robot2=(--perturb-arm 0.3 --arm-seed 5)
 run "$pam" -q record --preset ideal --with "$two" "${robot2[@]}" --excite random --duration 60 --seed 5 -o train2.parquet

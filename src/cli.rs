@@ -188,8 +188,8 @@ pub struct PlantArgs {
     /// Another robot of the same design: multiply each arm parameter a lab cannot read off a
     /// datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit,
     /// the force law's epsilon and rubber stiffness, force-velocity, damping, gravity: what
-    /// `pam calibrate` learns by default) by its own factor drawn in
-    /// [1 - F, 1 + F], e.g. 0.3 for +-30 %.
+    /// `pam calibrate` learns by default, but the force law's refinements, which stay at
+    /// their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %.
     #[arg(long, value_name = "F", default_value_t = 0.0, value_parser = fraction)]
     pub perturb_arm: f64,
     /// Seed of the --perturb-arm draw (one robot per seed).

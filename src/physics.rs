@@ -430,18 +430,26 @@ pub fn parse_free(cfg: &PlantConfig, text: &str) -> Result<Vec<FreeParam>, Strin
     Ok(out)
 }
 
-/// Default free parameters of one effect (the effect table's `default_free`).
+/// Default free parameters of one effect (the effect table's `default_free`, then its
+/// `refine_free`).
 pub fn default_free_of(cfg: &PlantConfig, effect: &str) -> Vec<FreeParam> {
     effect_spec(effect)
         .into_iter()
-        .flat_map(|e| e.default_free.iter())
+        .flat_map(|e| e.default_free.iter().chain(e.refine_free))
         .flat_map(|n| parse_free(cfg, n).expect("the default list is valid"))
         .collect()
 }
 
+/// A refinement of its effect's law (the effect table's `refine_free`): [`calibrate_staged`]
+/// frees it only once the other parameters have converged.
+pub fn is_refinement(fp: &FreeParam) -> bool {
+    let name = format!("{}.{}", fp.effect, fp.param);
+    effect_spec(&fp.effect).is_some_and(|e| e.refine_free.contains(&name.as_str()))
+}
+
 /// Default free parameters of a model: what a lab cannot read off a datasheet
 /// ([`crate::plant::config::ARM_UNKNOWN`]: inertia, lever arms, rest contraction) and the
-/// `default_free` of every enabled effect, in the effect table's order.
+/// `default_free` and `refine_free` of every enabled effect, in the effect table's order.
 pub fn default_free(cfg: &PlantConfig) -> Vec<FreeParam> {
     crate::plant::config::ARM_UNKNOWN
         .iter()
@@ -938,8 +946,11 @@ fn pressure_residuals(data: &Prepared, r: &Rollout) -> Vec<f64> {
 /// last: the pneumatic parameters (of [`PNEUMATIC_EFFECTS`]) on the pressure error of the
 /// rollout; the mechanical ones on the angle error with the measured pressures forced (so
 /// a pneumatic misfit cannot leak into the arm's parameters); then all of them together on
-/// the angle error, which gives the values, uncertainties and report. `opts.max_iter`
-/// bounds each stage.
+/// the angle error, which gives the values, uncertainties and report. Refinements of a law
+/// ([`is_refinement`]) stay at their values through the three stages and join in a fourth,
+/// all parameters on the angle error from the third's optimum: a model with them then ends
+/// at most at the error of the model without them (the fit is monotone), where freeing them
+/// from the start can end in a worse minimum. `opts.max_iter` bounds each stage.
 pub fn calibrate_staged(
     base: &PlantConfig,
     data: &Prepared,
@@ -948,6 +959,38 @@ pub fn calibrate_staged(
     mut progress: impl FnMut(usize, f64),
 ) -> Result<(PlantConfig, FitReport), String> {
     enough_data(data, free.len(), opts.horizon)?;
+    let late: Vec<bool> = free.iter().map(is_refinement).collect();
+    if !late.iter().any(|&l| l) || late.iter().all(|&l| l) {
+        return three_stages(base, data, free, opts, progress);
+    }
+    let mut early: Vec<FreeParam> = free
+        .iter()
+        .zip(&late)
+        .filter(|(_, &l)| !l)
+        .map(|(f, _)| f.clone())
+        .collect();
+    let (cfg, first) = three_stages(base, data, &mut early, opts, &mut progress)?;
+    let mut early = early.into_iter();
+    for (f, &l) in free.iter_mut().zip(&late) {
+        if !l {
+            *f = early.next().expect("one per early parameter");
+        }
+    }
+    let done = first.iterations;
+    let (cfg, mut rep) = calibrate(&cfg, data, free, opts, |it, c| progress(done + it, c))?;
+    rep.iterations += done;
+    rep.simulations += first.simulations;
+    Ok((cfg, rep))
+}
+
+/// The three stages of [`calibrate_staged`].
+fn three_stages(
+    base: &PlantConfig,
+    data: &Prepared,
+    free: &mut [FreeParam],
+    opts: &CalibrateOptions,
+    mut progress: impl FnMut(usize, f64),
+) -> Result<(PlantConfig, FitReport), String> {
     let mut base = model_config(base);
     let h = opts.horizon.max(1);
     let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
@@ -1240,6 +1283,52 @@ mod tests {
         assert!(rep.iterations > 2 && rep.cost < rep.cost_start);
     }
 
+    #[test]
+    fn a_refinement_joins_last_finds_its_value_and_never_fits_worse_than_without_it() {
+        // The true arm: a heavier link 1 and muscles that hold back 40 N.
+        let mut truth = PlantConfig::preset("ideal").unwrap();
+        truth.arm.get_mut("inertia").unwrap()[1] *= 1.2;
+        let mck = truth.effects.get_mut("mckibben").unwrap();
+        mck.params.insert("threshold".into(), vec![40.0; N_MUSCLES]);
+        let start = PlantConfig::preset("ideal").unwrap();
+        let opts = CalibrateOptions::default();
+        let fit = |data: &Prepared, names: &str| {
+            let mut free: Vec<FreeParam> = names
+                .split(',')
+                .flat_map(|n| parse_free(&start, n).unwrap())
+                .collect();
+            let (cfg, rep) = calibrate_staged(&start, data, &mut free, &opts, |_, _| {}).unwrap();
+            (cfg, rep, free)
+        };
+        let both = "arm.inertia[1],mckibben.threshold";
+        let data = Prepared::from_table(&record(&truth, 10.0, 4), 10.0).unwrap();
+        let (_, _, free) = fit(&data, both);
+        assert!(!is_refinement(&free[0]) && free[1..].iter().all(is_refinement));
+        for th in &free[1..] {
+            assert!((th.value - 40.0).abs() < 8.0, "{th:?}");
+        }
+        let inertia = free[0].value;
+        let want = truth.arm["inertia"][1];
+        assert!((inertia / want - 1.0).abs() < 0.05, "{inertia} vs {want}");
+        // On an arm without a threshold the model with it fits as well as the one without
+        // (it starts from that one's optimum), though the refinement is free to move.
+        let clean = {
+            let mut c = truth.clone();
+            let mck = c.effects.get_mut("mckibben").unwrap();
+            mck.params.insert("threshold".into(), vec![0.0; N_MUSCLES]);
+            c
+        };
+        let data = Prepared::from_table(&record(&clean, 10.0, 5), 10.0).unwrap();
+        let (_, without, _) = fit(&data, "arm.inertia[1]");
+        let (_, with, _) = fit(&data, both);
+        let sum = |r: &FitReport| r.nrmse_horizon.iter().sum::<f64>();
+        assert!(
+            sum(&with) <= sum(&without) * (1.0 + 1e-3),
+            "with the threshold {:?}, without {:?}",
+            with.nrmse_horizon,
+            without.nrmse_horizon
+        );
+    }
     #[test]
     fn every_predicted_row_counts_in_the_nrmse() {
         // One-step prediction scores all rows but each segment's first (it once scored only

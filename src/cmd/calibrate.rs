@@ -28,12 +28,17 @@ use pam::physics::{
 /// arm and rest contraction of every joint and muscle, each muscle's pressure-lag time
 /// constant and the valve's flow limit, the force law's epsilon and rubber stiffness,
 /// force-velocity's v_max, viscous damping and gravity per joint, and the parameters of every
-/// extra effect switched on (see `pam plant` for each effect's list, --free to choose).
+/// extra effect switched on (see `pam plant` for each effect's list, --free to choose); and,
+/// once those have converged, the force law's refinements: the tension threshold below which
+/// a muscle does not pull, and the braid angle.
 ///
 /// The fit is robust Levenberg-Marquardt on the prediction error, in three stages: the
 /// pneumatic parameters (delay, pressure_lag, crosstalk, air) on the pressure error, from `p`
 /// against `p_des` (and, with air, the predicted motion); the mechanical ones on the angle
 /// error with the measured pressures driving the arm; then all of them on the angle error.
+/// Refinements (mckibben.threshold, mckibben.braid_angle) are held through these and join in
+/// a fourth stage from the third's optimum, so a model with them never fits worse than one
+/// without.
 /// The model is anchored to the measured state (filtered angles and velocities, measured
 /// pressures) every --horizon rows and steps with the recorded commands; --horizon 1 fits the
 /// one-step error. Every free parameter has a weak Gaussian prior around its starting value

@@ -93,10 +93,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     e.scale_doc,
                     e.summary,
                     e.source,
-                    if e.default_free.is_empty() {
-                        "nothing".to_string()
-                    } else {
-                        e.default_free.join(", ")
+                    match (e.default_free.is_empty(), e.refine_free.is_empty()) {
+                        (true, true) => "nothing".to_string(),
+                        (_, true) => e.default_free.join(", "),
+                        _ => format!(
+                            "{}, then {}",
+                            e.default_free.join(", "),
+                            e.refine_free.join(", ")
+                        ),
                     }
                 );
                 param_lines(&mut s, e.params, &c.params);

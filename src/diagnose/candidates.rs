@@ -427,7 +427,7 @@ mod tests {
         for e in EFFECTS {
             // Each default free parameter names a parameter of its own effect.
             cfg.set_enabled(e.name, true).unwrap();
-            for name in e.default_free {
+            for name in e.default_free.iter().chain(e.refine_free) {
                 assert!(name.starts_with(&format!("{}.", e.name)), "{name}");
                 assert!(parse_free(&cfg, name).is_ok(), "{name}");
             }

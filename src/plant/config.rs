@@ -81,6 +81,12 @@ pub struct EffectSpec {
     /// The parameters `pam calibrate` frees by default when the effect is on (`EFFECT.PARAM`;
     /// a per-joint or per-muscle one frees every element).
     pub default_free: &'static [&'static str],
+    /// Refinements of the effect's law that `pam calibrate` also frees by default, but only
+    /// once the rest of the model has converged, from there: their defaults nest the law
+    /// without them, so they can only lower the fit's error and never strand it in a worse
+    /// minimum than the model without them. pam's arms all keep them at their defaults
+    /// (`--perturb-arm` leaves them).
+    pub refine_free: &'static [&'static str],
     /// What the diagnosis does with it.
     pub diagnosis: Diagnosis,
     pub params: &'static [ParamSpec],
@@ -134,8 +140,8 @@ pub static ARM: &[ParamSpec] = &[
       "control rate: desired pressures are applied and sensors read at this rate (thesis 2.2.2: 100 Hz)"),
     p("substep_ms", "ms", Per::Scalar, &[1.0], 0.05, 1.0,
       "fixed internal integration step (1 ms or finer)"),
-    p("inertia", "kg m^2", Per::Joint, &[0.05, 0.06, 0.03, 0.012], 1e-4, 10.0,
-      "link inertia about each joint axis (plausible for the < 700 g Igus arm; joint 2 set so min/max steps reach about 1500 deg/s and 28 000 deg/s^2, Fig. 2.8)"),
+    p("inertia", "kg m^2", Per::Joint, &[0.05, 0.06, 0.03, 0.012], 1e-3, 10.0,
+      "link inertia about each joint axis (plausible for the < 700 g Igus arm; joint 2 set so min/max steps reach about 1500 deg/s and 28 000 deg/s^2, Fig. 2.8; at least a twelfth of the wrist's, which a calibration could otherwise drive towards a massless joint)"),
     p("lever", "m", Per::Joint, &[0.0845, 0.0507, 0.0507, 0.0507], 0.005, 0.5,
       "effective tendon lever arm: muscle shortening per radian (plausible; sets the joint range the McKibben law allows to about +-80 deg)"),
     p("muscle_length", "m", Per::Muscle, &[1.0, 1.0, 0.6, 0.6, 0.6, 0.6, 0.6, 0.6], 0.05, 3.0,
@@ -161,6 +167,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: true,
         default_free: &["delay.delay_ms"],
+        refine_free: &[],
         diagnosis: Diagnosis::Candidate { gp_terms: "p_des[t-1..t-3]", strength: &["delay_ms"] },
         params: &[p("delay_ms", "ms", Per::Scalar, &[12.0], 0.0, 200.0,
                     "dead time before a new command reaches the valve")],
@@ -173,6 +180,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: true,
         in_realistic: true,
         default_free: &["pressure_lag.tau_ms", "pressure_lag.max_rate"],
+        refine_free: &[],
         diagnosis: Diagnosis::Base,
         params: &[
             p("tau_ms", "ms", Per::Muscle, &[52.0, 52.0, 40.0, 40.0, 40.0, 40.0, 40.0, 40.0], 0.1, 2000.0,
@@ -189,6 +197,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: false,
         default_free: &["air.vent_ratio", "air.dead_volume"],
+        refine_free: &[],
         diagnosis: Diagnosis::NotDiagnosable("it reshapes the pressure loop the first calibration stage fits, so a refit with it is a new base rather than an added effect; calibrate with --with air when your valves fill from a fixed supply"),
         params: &[
             p("supply", "bar", Per::Scalar, &[6.0], 1.0, 20.0,
@@ -209,14 +218,15 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: true,
         in_realistic: true,
         default_free: &["mckibben.epsilon", "mckibben.rubber_stiffness"],
+        refine_free: &["mckibben.threshold", "mckibben.braid_angle"],
         diagnosis: Diagnosis::Base,
         params: &[
             p("braid_angle", "deg", Per::Scalar, &[27.5], 5.0, 54.0,
               "initial braid angle alpha0: a = 3/tan^2(alpha0), b = 1/sin^2(alpha0) (27.5 deg gives about 1200 N at 6 bar)"),
-            p("epsilon", "1", Per::Scalar, &[1.41], 1.0, 3.0,
+            p("epsilon", "1", Per::Scalar, &[1.41], 0.0, 3.0,
               "Tondu-Lopez correction: maximal contraction 25% as for Festo muscles"),
-            p("threshold", "N", Per::Scalar, &[0.0], 0.0, 1000.0,
-              "tension the rubber tube holds back before the braid pulls: a muscle pulls only above a threshold pressure (off in pam's arm)").typical(50.0),
+            p("threshold", "N", Per::Muscle, &[0.0], 0.0, 1000.0,
+              "tension each muscle's rubber tube holds back before the braid pulls: the muscle pulls only above a threshold pressure (off in pam's arm)").typical(50.0),
             p("rubber_stiffness", "N", Per::Scalar, &[250.0], 0.0, 1e5,
               "elastic resistance of the rubber tube to contraction, per unit contraction: a muscle at low pressure shortens less and loses tension sooner"),
             p("stretch_stiffness", "N", Per::Scalar, &[60000.0], 0.0, 1e7,
@@ -231,6 +241,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: true,
         in_realistic: true,
         default_free: &["force_velocity.v_max"],
+        refine_free: &[],
         diagnosis: Diagnosis::Base,
         params: &[
             p("v_max", "m/s", Per::Scalar, &[5.0], 0.05, 100.0, "shortening velocity at which tension vanishes"),
@@ -246,6 +257,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: true,
         default_free: &["hysteresis.friction", "hysteresis.length_scale"],
+        refine_free: &[],
         diagnosis: Diagnosis::Candidate { gp_terms: "p[t-1..t-2]", strength: &["friction"] },
         params: &[
             p("friction", "1", Per::Scalar, &[0.06], 0.0, 1.0,
@@ -262,6 +274,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: true,
         default_free: &["slack.slack", "slack.free_speed"],
+        refine_free: &[],
         diagnosis: Diagnosis::Candidate { gp_terms: "dq[t-1],p[t-1]", strength: &["slack"] },
         params: &[
             p("slack", "mm", Per::Scalar, &[2.0], 0.0, 50.0, "play of each tendon"),
@@ -276,6 +289,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: true,
         in_realistic: true,
         default_free: &["viscous.damping"],
+        refine_free: &[],
         diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["damping"] },
         params: &[p("damping", "N m s/rad", Per::Joint, &[0.01, 0.015, 0.03, 0.02], 0.0, 10.0, "viscous coefficient per joint")],
     },
@@ -287,6 +301,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: true,
         default_free: &["friction.coulomb", "friction.stiction", "friction.stribeck_velocity"],
+        refine_free: &[],
         diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["coulomb", "stiction"] },
         params: &[
             p("coulomb", "N m", Per::Joint, &[0.04, 0.06, 0.25, 0.18], 0.0, 50.0, "sliding friction torque"),
@@ -302,6 +317,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: true,
         in_realistic: true,
         default_free: &["gravity.mgl"],
+        refine_free: &[],
         diagnosis: Diagnosis::Base,
         params: &[p("mgl", "N m", Per::Joint, &[0.0, 0.9, 0.35, 0.06], 0.0, 100.0, "mass x gravity x distance to the centre of mass")],
     },
@@ -313,6 +329,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: false,
         default_free: &["two_link.moment"],
+        refine_free: &[],
         diagnosis: Diagnosis::Candidate { gp_terms: "", strength: &["moment"] },
         params: &[p("moment", "kg m^2", Per::Scalar, &[0.0145], 0.0, 10.0,
                     "c = (first moment of the forearm about the elbow) x (upper link length): 0.0145 = (0.35 N m / g) x 0.405 m; kept below 0.95 sqrt(I1 I2) so that M stays positive definite")],
@@ -325,6 +342,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: true,
         default_free: &["thermal.force_coefficient", "thermal.time_constant"],
+        refine_free: &[],
         diagnosis: Diagnosis::Candidate { gp_terms: "t[t]", strength: &["force_coefficient"] },
         params: &[
             p("heating", "K/J", Per::Scalar, &[0.02], 0.0, 10.0, "temperature rise per joule of pneumatic work"),
@@ -340,6 +358,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: true,
         default_free: &["crosstalk.coupling"],
+        refine_free: &[],
         diagnosis: Diagnosis::NotDiagnosable("no signature of a shared supply yet: it slows every fill at once, like a longer pressure lag"),
         params: &[p("coupling", "1", Per::Scalar, &[0.25], 0.0, 10.0,
                     "filling slows by 1 / (1 + coupling * total demanded inflow / max_rate)")],
@@ -352,6 +371,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: true,
         default_free: &[],
+        refine_free: &[],
         diagnosis: Diagnosis::Sensor,
         params: &[p("resolution", "deg", Per::Joint, &[0.036], 1e-6, 10.0, "angle per encoder count")],
     },
@@ -363,6 +383,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_ideal: false,
         in_realistic: true,
         default_free: &[],
+        refine_free: &[],
         diagnosis: Diagnosis::Sensor,
         params: &[p("sigma", "bar", Per::Scalar, &[0.008], 0.0, 1.0, "standard deviation per sample")],
     },

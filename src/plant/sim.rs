@@ -50,7 +50,7 @@ struct Params {
     eps: f64,
     mck_scale: f64,
     rubber: f64,
-    threshold: f64,
+    threshold: [f64; N_MUSCLES],
     stretch: f64,
     fv_on: bool,
     v_max: f64,
@@ -127,7 +127,7 @@ impl Params {
             eps: ep("mckibben", "epsilon")[0],
             mck_scale: sc("mckibben"),
             rubber: sc("mckibben") * ep("mckibben", "rubber_stiffness")[0],
-            threshold: ep("mckibben", "threshold")[0],
+            threshold: arr(ep("mckibben", "threshold"), |x| x),
             stretch: sc("mckibben") * ep("mckibben", "stretch_stiffness")[0],
             fv_on: on("force_velocity") && c.effects["force_velocity"].scale > 0.0,
             v_max: ep("force_velocity", "v_max")[0] / c.effects["force_velocity"].scale.max(1e-9),
@@ -159,13 +159,15 @@ impl Params {
         }
     }
 
-    /// Static muscle force (N) at pressure force scale `pa` = p A0 and contraction k:
+    /// Static force (N) of muscle `m` at pressure force scale `pa` = p A0 and contraction k:
     /// Chou-Hannaford with Tondu-Lopez's eps, F = pa (a (1 - eps k)^2 - b), less the rubber's
-    /// elastic resistance to contraction, plus the locked braid's stiffness when stretched
-    /// (k < 0). The length dependence is blended towards the rest contraction k0 when the
-    /// effect is scaled down; off, the force is pa times its value at k0.
+    /// elastic resistance to contraction (from its rest contraction k0) and its threshold,
+    /// plus the locked braid's stiffness when stretched (k < 0). The length dependence is
+    /// blended towards k0 when the effect is scaled down; off, the force is pa times its
+    /// value at k0.
     #[inline]
-    fn static_force(&self, pa: f64, k: f64, k0: f64) -> f64 {
+    fn static_force(&self, pa: f64, k: f64, m: usize) -> f64 {
+        let k0 = self.k0[m];
         let f = |k: f64| {
             let s = 1.0 - self.eps * k;
             self.a * s * s - self.b
@@ -174,19 +176,20 @@ impl Params {
         let law = pa * (f0 + self.mck_scale * (f(k) - f0));
         let rubber = self.rubber * (k - k0);
         let stretch = self.stretch * (-k).max(0.0);
-        (law - rubber - self.threshold + stretch).max(0.0)
+        (law - rubber - self.threshold[m] + stretch).max(0.0)
     }
 
     /// Shortening (m) at which an unloaded muscle of length `len` at force scale `pa` rests:
     /// where `static_force` falls to zero (bisection; only needed while a cable is slack).
-    fn free_shortening(&self, pa: f64, len: f64, k0: f64) -> f64 {
-        let (mut lo, mut hi) = (0.0f64, 1.0 / self.eps);
-        if self.static_force(pa, lo, k0) <= 0.0 {
+    fn free_shortening(&self, pa: f64, len: f64, m: usize) -> f64 {
+        // The law's zero lies below 1 / eps (or the whole length, for eps below 1).
+        let (mut lo, mut hi) = (0.0f64, 1.0 / self.eps.max(1.0));
+        if self.static_force(pa, lo, m) <= 0.0 {
             return 0.0;
         }
         for _ in 0..30 {
             let mid = 0.5 * (lo + hi);
-            if self.static_force(pa, mid, k0) > 0.0 {
+            if self.static_force(pa, mid, m) > 0.0 {
                 lo = mid;
             } else {
                 hi = mid;
@@ -657,12 +660,12 @@ impl SimArm {
                 let (x, v) = if par.slack_on {
                     let taut_at = xg + par.slack;
                     let x = if s.x[m] >= taut_at
-                        || par.static_force(pa, taut_at / len, par.k0[m]) > 0.0
+                        || par.static_force(pa, taut_at / len, m) > 0.0
                             && s.x[m] + par.free_speed * h >= taut_at
                     {
                         taut_at
                     } else {
-                        let free = par.free_shortening(pa, len, par.k0[m]).min(taut_at);
+                        let free = par.free_shortening(pa, len, m).min(taut_at);
                         let step = par.free_speed * h;
                         s.x[m] + (free - s.x[m]).clamp(-step, step)
                     };
@@ -673,7 +676,7 @@ impl SimArm {
                 };
                 let taut = if x >= xg + par.slack { 1.0 } else { 0.0 };
                 s.x[m] = x;
-                let mut f = par.static_force(pa, x / len, par.k0[m]);
+                let mut f = par.static_force(pa, x / len, m);
                 f *= (1.0 - par.thermal_coeff * s.temp[m]).max(0.0);
                 f *= par.force_velocity(v);
                 if par.hyst > 0.0 {
@@ -790,34 +793,43 @@ mod tests {
     fn the_threshold_holds_back_its_tension_and_a_weak_muscle_pulls_nothing() {
         let mut c = PlantConfig::preset("ideal").unwrap();
         let plain = Params::new(&c);
+        // Each muscle's rubber tube holds back its own tension.
+        let threshold = [40.0, 0.0, 10.0, 25.0, 60.0, 5.0, 33.0, 1.0];
         let mck = c.effects.get_mut("mckibben").unwrap();
-        mck.params.insert("threshold".into(), vec![40.0]);
+        mck.params.insert("threshold".into(), threshold.to_vec());
         let (eps, rubber) = (mck.params["epsilon"][0], mck.params["rubber_stiffness"][0]);
         let held = Params::new(&c);
         // Chou-Hannaford with the Tondu-Lopez correction, written apart: a = 3 / tan^2(a0),
         // b = 1 / sin^2(a0) at the braid angle a0 = 27.5 deg, less the rubber and threshold.
         let a0 = 27.5f64.to_radians();
         let (a, b) = (3.0 / a0.tan().powi(2), 1.0 / a0.sin().powi(2));
-        let k0 = 0.1;
-        for p in [0.05, 0.2, 0.5, 1.0, 2.5] {
-            let pa = p * BAR * plain.area;
-            for k in [0.0, 0.05, 0.1, 0.15] {
-                let law = pa * (a * (1.0 - eps * k).powi(2) - b) - rubber * (k - k0);
-                let want = (law - 40.0).max(0.0);
-                let got = held.static_force(pa, k, k0);
-                assert!((got - want).abs() < 1e-9 * want.max(1.0), "p {p}, k {k}");
-                // Off, the force is the plain law.
-                assert!(
-                    (plain.static_force(pa, k, k0) - law.max(0.0)).abs()
-                        < 1e-9 * law.abs().max(1.0)
-                );
+        for (m, &th) in threshold.iter().enumerate() {
+            let k0 = c.arm["rest_contraction"][m];
+            for p in [0.05, 0.2, 0.5, 1.0, 2.5] {
+                let pa = p * BAR * plain.area;
+                for k in [0.0, 0.05, 0.1, 0.15] {
+                    let law = pa * (a * (1.0 - eps * k).powi(2) - b) - rubber * (k - k0);
+                    let want = (law - th).max(0.0);
+                    let got = held.static_force(pa, k, m);
+                    assert!(
+                        (got - want).abs() < 1e-9 * want.max(1.0),
+                        "m {m}, p {p}, k {k}"
+                    );
+                    // Off, the force is the plain law.
+                    assert!(
+                        (plain.static_force(pa, k, m) - law.max(0.0)).abs()
+                            < 1e-9 * law.abs().max(1.0)
+                    );
+                }
+            }
+            // At the rest contraction the muscle pulls only above its threshold pressure.
+            if th > 0.0 {
+                let p_th = th / (BAR * plain.area * (a * (1.0 - eps * k0).powi(2) - b));
+                let at = |p: f64| held.static_force(p * BAR * plain.area, k0, m);
+                assert_eq!(at(0.99 * p_th), 0.0, "m {m}");
+                assert!(at(1.01 * p_th) > 0.0, "m {m}");
             }
         }
-        // At the rest contraction the muscle pulls only above the threshold pressure.
-        let p_th = 40.0 / (BAR * plain.area * (a * (1.0 - eps * k0).powi(2) - b));
-        let at = |p: f64| held.static_force(p * BAR * plain.area, k0, k0);
-        assert_eq!(at(0.99 * p_th), 0.0);
-        assert!(at(1.01 * p_th) > 0.0);
     }
 
     fn air_params() -> Params {

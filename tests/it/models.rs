@@ -19,7 +19,7 @@ fn models(d: &Dir) -> (String, String) {
         "--excite",
         "random",
         "--duration",
-        "4",
+        "6",
         "--seed",
         "1",
         "-o",

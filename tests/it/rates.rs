@@ -208,13 +208,16 @@ fn default_calibration_learns_the_arm_in_stages() {
         "pressure_lag.max_rate",
         "mckibben.epsilon",
         "mckibben.rubber_stiffness",
+        "mckibben.threshold[7]",
+        "mckibben.braid_angle",
         "force_velocity.v_max",
         "viscous.damping[2]",
         "gravity.mgl[1]",
     ] {
         assert!(free.contains(&want), "{want} not in {free:?}");
     }
-    assert_eq!(free.len(), 36, "{free:?}");
+    // 36, and the force law's 9 refinements (fitted last).
+    assert_eq!(free.len(), 45, "{free:?}");
     assert!(m["free"]
         .as_array()
         .unwrap()
