@@ -8,7 +8,7 @@
 # held-out error fall. Then the ladder on a robot with two hidden effects (Coulomb friction
 # and thermal drift), which adds effects one by one until none is significant (it finds the
 # friction; see README.md for what it makes of the drift). Output goes to ./pam-demo (or
-# the directory given). About 6 minutes on 2 cores.
+# the directory given). Several minutes on 2 cores.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${1:-pam-demo}"
