@@ -1297,12 +1297,12 @@ mod tests {
                 .split(',')
                 .flat_map(|n| parse_free(&start, n).unwrap())
                 .collect();
-            let (cfg, rep) = calibrate_staged(&start, data, &mut free, &opts, |_, _| {}).unwrap();
-            (cfg, rep, free)
+            let (_, rep) = calibrate_staged(&start, data, &mut free, &opts, |_, _| {}).unwrap();
+            (rep, free)
         };
         let both = "arm.inertia[1],mckibben.threshold";
         let data = Prepared::from_table(&record(&truth, 10.0, 4), 10.0).unwrap();
-        let (_, _, free) = fit(&data, both);
+        let (_, free) = fit(&data, both);
         assert!(!is_refinement(&free[0]) && free[1..].iter().all(is_refinement));
         for th in &free[1..] {
             assert!((th.value - 40.0).abs() < 8.0, "{th:?}");
@@ -1319,8 +1319,8 @@ mod tests {
             c
         };
         let data = Prepared::from_table(&record(&clean, 10.0, 5), 10.0).unwrap();
-        let (_, without, _) = fit(&data, "arm.inertia[1]");
-        let (_, with, _) = fit(&data, both);
+        let (without, _) = fit(&data, "arm.inertia[1]");
+        let (with, _) = fit(&data, both);
         let sum = |r: &FitReport| r.nrmse_horizon.iter().sum::<f64>();
         assert!(
             sum(&with) <= sum(&without) * (1.0 + 1e-3),
