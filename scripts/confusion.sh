@@ -16,13 +16,13 @@
 # 0.3 --arm-seed s`, the same robot for training and test), `pam` (pam's nominal arm) or
 # `sim2` (`pam-sim2`, the second simulator written apart from pam's plant: other equations
 # for the arm and every effect, its arm drawn per seed within +-30 %; train --seed s, test
-# --seed s+100 --arm-seed s; pam's `viscous` is its `viscous_extra`). RATE (sim2 only,
+# --seed s+100 --arm-seed s; pam's `drag` is its `viscous_extra`). RATE (sim2 only,
 # default 100 Hz), STRENGTHS (default "1 2", times the simulator's default), SEEDS ("1 2
 # 3"), CONTROLS (30 control recordings, seeds 1..N), PAIRS ("delay+hysteresis
 # friction+thermal", strength 1, seeds 1..2; empty for none), TRAIN/TEST seconds (60/30),
-# EFFECTS (all seven on pam's plant, the six but two_link on sim2, whose arm is always a
-# two-link arm), BASE (effects the base model is calibrated with besides `ideal`'s:
-# `two_link,air` on sim2, whose shoulder and elbow are coupled as on any serial arm and whose
+# EFFECTS (all eight on pam's plant; on sim2 all but two_link, whose arm is always a
+# two-link arm, and viscous, whose linear damping is always on), BASE (effects the base
+# model is calibrated with besides `ideal`'s: `two_link,air` on sim2, whose shoulder and elbow are coupled as on any serial arm and whose
 # valves and muscles move compressible air; none on pam's plant, whose joints are independent
 # unless two_link is hidden and whose pressure loop is linear), JOBS (2 in parallel), WORK (a
 # directory that keeps every case's files; cases with a result there are not rerun). Needs
@@ -39,10 +39,10 @@ pairs="${PAIRS-delay+hysteresis friction+thermal}"
 train_s="${TRAIN:-60}"
 test_s="${TEST:-30}"
 if [ "$sim" = sim2 ]; then
-  effects="${EFFECTS:-delay hysteresis friction viscous slack thermal}"
+  effects="${EFFECTS:-delay hysteresis friction drag slack thermal}"
   base="${BASE-two_link,air}"
 else
-  effects="${EFFECTS:-delay hysteresis friction viscous slack thermal two_link}"
+  effects="${EFFECTS:-delay hysteresis friction viscous drag slack thermal two_link}"
   base="${BASE-}"
 fi
 jobs="${JOBS:-2}"
@@ -71,7 +71,7 @@ case_run() {
   for x in "${list[@]}"; do
     [ "$x" = none ] && continue
     if [ "$sim" = sim2 ]; then
-      if [ "$x" = viscous ]; then hidden+=(--hidden "viscous_extra=$k"); model+=(--without viscous)
+      if [ "$x" = drag ]; then hidden+=(--hidden "viscous_extra=$k")
       else hidden+=(--hidden "$x=$k"); fi
     else
       # `ideal` has viscous damping: the hidden one is a model without it.
@@ -159,7 +159,7 @@ python3 - "$out" "$work/all.rows" "$sim" "$rate" "$strengths" "$seeds" "$control
 import json, math, os, sys, collections
 out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, wall, base = sys.argv[1:]
 rows = [json.loads(l) for l in open(rows_f)]
-labels = ["delay", "hysteresis", "friction", "viscous", "slack", "thermal", "two_link", "none"]
+labels = ["delay", "hysteresis", "friction", "viscous", "drag", "slack", "thermal", "two_link", "none"]
 what = {
     "perturbed": "pam's plant with its arm drawn anew per seed (every parameter a lab cannot "
                  "read off a datasheet within +-30 %, `--perturb-arm 0.3 --arm-seed s`, the same "
@@ -184,8 +184,8 @@ L = [f"# Confusion matrix of `pam diagnose` on {title}",
      f"{os.environ.get('JOBS', '2')} at a time on this machine). Data: {what}. Each case records "
      f"{train_s} s of training and {test_s} s of test data (seed s + 100), calibrates a model "
      "without the hidden effect from the `ideal` preset's nominal arm (`pam calibrate "
-     f"--preset ideal{' --with ' + base if base else ''}`, which learns the arm; for viscous: "
-     "`--without viscous`) and runs "
+     f"--preset ideal{' --with ' + base if base else ''}`, which learns the arm"
+     + ("; for viscous: `--without viscous`" if sim != "sim2" else "") + ") and runs "
      "`pam diagnose` on the test data: every candidate refitted on the training recording "
      "(70 % fit, 30 % validation), Diebold-Mariano with a HAC variance, Holm-corrected at "
      "alpha 0.01.",

@@ -27,11 +27,11 @@ use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report}
 /// time, cumulative pneumatic work, excitation segment), the worst one-second windows, a
 /// check of what the excitation can reveal, and which effect is missing.
 ///
-/// For a physics model each candidate effect (delay, hysteresis, slack, viscous, friction,
-/// thermal) is judged by refitting it: the base model and base + effect (its shape
-/// parameters free) are calibrated on the first 70 % of the training recording (--train, by
-/// default the one the model was calibrated on) with the same budget, from the same
-/// converged base fit, and their horizon errors compared on the remaining 30 % by a
+/// For a physics model each candidate effect (delay, hysteresis, slack, viscous, drag,
+/// friction, thermal, two_link) is judged by refitting it: the base model and base +
+/// effect (its shape parameters free) are calibrated on the first 70 % of the training
+/// recording (--train, by default the one the model was calibrated on) with the same budget,
+/// from the same converged base fit, and their horizon errors compared on the remaining 30 % by a
 /// Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates. An effect is
 /// SIGNIFICANT when the corrected p-value of "it lowers the validation error by more than
 /// --min-gain" is at most --alpha; its fitted parameters are its

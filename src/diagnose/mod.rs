@@ -353,7 +353,7 @@ pub fn diagnose(
             "hysteresis" | "friction" if max_rev < 4 => Some(format!(
                 "the data has {max_rev} velocity reversals (at least 4 on one joint needed)"
             )),
-            "viscous" | "slack" if max_speed < 0.5 => Some(format!(
+            "viscous" | "drag" | "slack" if max_speed < 0.5 => Some(format!(
                 "no fast segment: the fastest joint moves at {max_speed:.2} rad/s (0.5 needed)"
             )),
             "delay" if exc.max_command_step < 0.02 => Some(format!(
@@ -475,7 +475,7 @@ pub fn diagnose(
                 });
                 let fam: Vec<Vec<Vec<f64>>> = (0..f1.len())
                     .map(|j| {
-                        if e == "viscous" {
+                        if e == "viscous" || e == "drag" {
                             vec![f1[j].clone()]
                         } else {
                             vec![f1[j].clone(), f2[j].clone()]

@@ -62,6 +62,7 @@ struct Params {
     free_speed: f64,
     slack_on: bool,
     damping: [f64; N_JOINTS],
+    drag: [f64; N_JOINTS],
     coulomb: [f64; N_JOINTS],
     stiction: [f64; N_JOINTS],
     stribeck: f64,
@@ -73,6 +74,11 @@ struct Params {
     heating: f64,
     cooling: f64,
     thermal_coeff: f64,
+    /// Relative fall of epsilon per kelvin (warm rubber contracts further), and the heating
+    /// per bar of pressure change (K/bar).
+    thermal_contraction: f64,
+    flow_heating: f64,
+    thermal_on: bool,
     coupling: f64,
     resolution: [f64; N_JOINTS],
     sigma: f64,
@@ -139,6 +145,7 @@ impl Params {
             free_speed: ep("slack", "free_speed")[0] / c.effects["slack"].scale.max(1e-9),
             slack_on: on("slack") && c.effects["slack"].scale > 0.0,
             damping: arr(ep("viscous", "damping"), |x| sc("viscous") * x),
+            drag: arr(ep("drag", "coefficient"), |x| sc("drag") * x),
             coulomb: arr(ep("friction", "coulomb"), |x| sc("friction") * x),
             stiction: arr(ep("friction", "stiction"), |x| sc("friction") * x),
             stribeck: ep("friction", "stribeck_velocity")[0],
@@ -151,6 +158,11 @@ impl Params {
             heating: ep("thermal", "heating")[0],
             cooling: 1.0 / ep("thermal", "time_constant")[0],
             thermal_coeff: sc("thermal") * ep("thermal", "force_coefficient")[0],
+            thermal_contraction: sc("thermal") * ep("thermal", "contraction_coefficient")[0],
+            flow_heating: ep("thermal", "flow_heating")[0],
+            thermal_on: sc("thermal") != 0.0
+                && (ep("thermal", "force_coefficient")[0] != 0.0
+                    || ep("thermal", "contraction_coefficient")[0] != 0.0),
             coupling: sc("crosstalk") * ep("crosstalk", "coupling")[0],
             resolution: arr(ep("quantization", "resolution"), |x| {
                 sc("quantization") * x.to_radians()
@@ -159,17 +171,25 @@ impl Params {
         }
     }
 
+    /// `static_force_warm` of rubber at ambient temperature.
+    #[cfg(test)]
+    fn static_force(&self, pa: f64, k: f64, m: usize) -> f64 {
+        self.static_force_warm(pa, k, m, 1.0)
+    }
+
     /// Static force (N) of muscle `m` at pressure force scale `pa` = p A0 and contraction k:
     /// Chou-Hannaford with Tondu-Lopez's eps, F = pa (a (1 - eps k)^2 - b), less the rubber's
     /// elastic resistance to contraction (from its rest contraction k0) and its threshold,
     /// plus the locked braid's stiffness when stretched (k < 0). The length dependence is
     /// blended towards k0 when the effect is scaled down; off, the force is pa times its
-    /// value at k0.
+    /// value at k0. Warm rubber (thermal) contracts further: eps times `warm` (1 at ambient,
+    /// below 1 when warm), so the maximal contraction 1 / eps grows.
     #[inline]
-    fn static_force(&self, pa: f64, k: f64, m: usize) -> f64 {
+    fn static_force_warm(&self, pa: f64, k: f64, m: usize, warm: f64) -> f64 {
         let k0 = self.k0[m];
+        let eps = self.eps * warm;
         let f = |k: f64| {
-            let s = 1.0 - self.eps * k;
+            let s = 1.0 - eps * k;
             self.a * s * s - self.b
         };
         let f0 = f(k0);
@@ -181,15 +201,15 @@ impl Params {
 
     /// Shortening (m) at which an unloaded muscle of length `len` at force scale `pa` rests:
     /// where `static_force` falls to zero (bisection; only needed while a cable is slack).
-    fn free_shortening(&self, pa: f64, len: f64, m: usize) -> f64 {
+    fn free_shortening(&self, pa: f64, len: f64, m: usize, warm: f64) -> f64 {
         // The law's zero lies below 1 / eps (or the whole length, for eps below 1).
-        let (mut lo, mut hi) = (0.0f64, 1.0 / self.eps.max(1.0));
-        if self.static_force(pa, lo, m) <= 0.0 {
+        let (mut lo, mut hi) = (0.0f64, 1.0 / (self.eps * warm).max(1.0));
+        if self.static_force_warm(pa, lo, m, warm) <= 0.0 {
             return 0.0;
         }
         for _ in 0..30 {
             let mid = 0.5 * (lo + hi);
-            if self.static_force(pa, mid, m) > 0.0 {
+            if self.static_force_warm(pa, mid, m, warm) > 0.0 {
                 lo = mid;
             } else {
                 hi = mid;
@@ -271,6 +291,13 @@ impl Params {
                 wn
             }
         }
+    }
+
+    /// Velocity-dependent joint torque opposing the motion: viscous damping `b w` and
+    /// quadratic drag `c w |w|`.
+    #[inline]
+    fn damping_torque(&self, j: usize, w: f64) -> f64 {
+        self.damping[j] * w + self.drag[j] * w * w.abs()
     }
 
     /// Sliding friction magnitude of joint `j` at speed `w` (Stribeck decay from stiction to
@@ -600,6 +627,7 @@ impl SimArm {
 
         // Pneumatics: first-order lag (exact over the substep), valve flow-rate limit, and
         // supply cross-talk slowing every filling muscle by the total demanded inflow.
+        let p_before = s.p;
         if let Some((p0, p1, k)) = self.forced.as_mut() {
             *k += 1;
             let f = *k as f64 / par.substeps as f64;
@@ -654,18 +682,20 @@ impl SimArm {
                 let xg = len * par.k0[m] + sgn * par.lever[j] * s.q[j];
                 let vg = sgn * par.lever[j] * s.dq[j];
                 let pa = s.p[m] * BAR * par.area;
+                // Warm rubber: epsilon falls by thermal_contraction per kelvin.
+                let warm = (1.0 - par.thermal_contraction * s.temp[m]).max(0.0);
                 // Cable slack: the tendon is taut once the muscle has shortened `slack` beyond
                 // the geometric shortening (it cannot shorten further). While slack, the
                 // unloaded muscle moves towards its free length at most at `free_speed`.
                 let (x, v) = if par.slack_on {
                     let taut_at = xg + par.slack;
                     let x = if s.x[m] >= taut_at
-                        || par.static_force(pa, taut_at / len, m) > 0.0
+                        || par.static_force_warm(pa, taut_at / len, m, warm) > 0.0
                             && s.x[m] + par.free_speed * h >= taut_at
                     {
                         taut_at
                     } else {
-                        let free = par.free_shortening(pa, len, m).min(taut_at);
+                        let free = par.free_shortening(pa, len, m, warm).min(taut_at);
                         let step = par.free_speed * h;
                         s.x[m] + (free - s.x[m]).clamp(-step, step)
                     };
@@ -676,7 +706,7 @@ impl SimArm {
                 };
                 let taut = if x >= xg + par.slack { 1.0 } else { 0.0 };
                 s.x[m] = x;
-                let mut f = par.static_force(pa, x / len, m);
+                let mut f = par.static_force_warm(pa, x / len, m, warm);
                 f *= (1.0 - par.thermal_coeff * s.temp[m]).max(0.0);
                 f *= par.force_velocity(v);
                 if par.hyst > 0.0 {
@@ -694,9 +724,13 @@ impl SimArm {
                 let tension = f.max(0.0) * taut;
                 s.tension[m] = tension;
                 torque[j] += sgn * par.lever[j] * tension;
-                if par.thermal_coeff > 0.0 {
+                if par.thermal_on {
+                    // Heated by pneumatic work and by the air flowing through the port.
                     let power = tension * v.abs();
-                    s.temp[m] += (par.heating * power - par.cooling * s.temp[m]) * h;
+                    let flow = (s.p[m] - p_before[m]).abs() / h;
+                    s.temp[m] += (par.heating * power + par.flow_heating * flow
+                        - par.cooling * s.temp[m])
+                        * h;
                 }
             }
         }
@@ -705,12 +739,12 @@ impl SimArm {
         let (mass, bias) = par.mass(&s.q, &s.dq);
         for j in 0..N_JOINTS {
             // Gravity about the upright pose (the forearm's at q1 + q2 when linked), viscous
-            // friction, and an end stop 10 deg beyond the nominal joint range (critically
-            // damped spring, one-sided).
+            // friction and quadratic drag, and an end stop 10 deg beyond the nominal joint
+            // range (critically damped spring, one-sided).
             let (q, w) = (s.q[j], s.dq[j]);
             torque[j] += par.gravity(j, &s.q);
             torque[j] -= bias[j];
-            torque[j] -= par.damping[j] * w;
+            torque[j] -= par.damping_torque(j, w);
             let stop = par.limit[j] + 10f64.to_radians();
             if q.abs() > stop {
                 let k = 500.0;
@@ -949,6 +983,65 @@ mod tests {
         assert_eq!(a.true_state(), b.true_state());
     }
 
+    #[test]
+    fn warm_rubber_contracts_further_as_its_closed_form() {
+        // With epsilon times `warm`, the law's change is p A0 a ((1 - eps w k)^2 - (1 - eps k)^2):
+        // a contracted muscle pulls more, a stretched one less.
+        let par = Params::new(&PlantConfig::preset("ideal").unwrap());
+        assert_eq!(par.mck_scale, 1.0);
+        let (pa, w) = (2.0 * BAR * par.area, 0.9);
+        for (k, more) in [(0.15, true), (-0.02, false)] {
+            let (cold, warm) = (
+                par.static_force(pa, k, 0),
+                par.static_force_warm(pa, k, 0, w),
+            );
+            let want = pa * par.a * ((1.0 - par.eps * w * k).powi(2) - (1.0 - par.eps * k).powi(2));
+            assert!(
+                (warm - cold - want).abs() < 1e-9 * cold,
+                "k {k}: {cold} -> {warm}"
+            );
+            assert_eq!(warm > cold, more, "k {k}");
+        }
+    }
+
+    #[test]
+    fn flow_heating_integrates_the_pressure_change() {
+        // No work heating, no cooling to speak of: each muscle's temperature is flow_heating
+        // times the total variation of its pressure (the lag is monotone within a step).
+        let run = |flow: f64| {
+            let mut c = PlantConfig::preset("ideal").unwrap();
+            c.set_enabled("thermal", true).unwrap();
+            let th = c.effects.get_mut("thermal").unwrap();
+            th.params.insert("heating".into(), vec![0.0]);
+            th.params.insert("flow_heating".into(), vec![flow]);
+            th.params.insert("time_constant".into(), vec![1e5]);
+            let mut arm = SimArm::new(&c, 0);
+            let mut tv = [0.0; N_MUSCLES];
+            let mut p = arm.true_state().p;
+            for i in 0..600 {
+                let u = [if (i / 30) % 2 == 0 { 2.5 } else { 0.5 }; N_MUSCLES];
+                arm.step(&u);
+                let now = arm.true_state().p;
+                for m in 0..N_MUSCLES {
+                    tv[m] += (now[m] - p[m]).abs();
+                }
+                p = now;
+            }
+            (arm.true_state().temp, tv)
+        };
+        let (temp, tv) = run(2.0);
+        for m in 0..N_MUSCLES {
+            assert!(tv[m] > 10.0, "the pressure moves ({} bar)", tv[m]);
+            let want = 2.0 * tv[m];
+            assert!(
+                (temp[m] - want).abs() < 1e-3 * want,
+                "muscle {m}: {} K vs {want}",
+                temp[m]
+            );
+        }
+        assert_eq!(run(0.0).0, [0.0; N_MUSCLES]);
+    }
+
     fn two_link_params(friction: bool) -> Params {
         let mut c = PlantConfig::preset("ideal").unwrap();
         c.set_enabled("two_link", true).unwrap();
@@ -1008,6 +1101,32 @@ mod tests {
                 );
             }
             assert_eq!((h[0], h[3]), (0.0, 0.0));
+        }
+    }
+
+    #[test]
+    fn drag_decelerates_as_its_closed_form_and_opposes_either_direction() {
+        // I dw/dt = -c w |w| alone: w(t) = w0 / (1 + c |w0| t / I).
+        let mut par = two_link_params(false);
+        par.damping = [0.0; N_JOINTS];
+        par.drag = [0.0, 0.0, 0.0, 0.004];
+        let inertia = 0.008;
+        for w0 in [6.0, -6.0] {
+            let mut w = w0;
+            let steps = (1.0 / par.h).round() as usize;
+            for _ in 0..steps {
+                w = par.advance(3, w, -par.damping_torque(3, w), inertia);
+            }
+            let t = steps as f64 * par.h;
+            let want = w0 / (1.0 + par.drag[3] * w0.abs() * t / inertia);
+            assert!(
+                (w - want).abs() < 1e-3 * w0.abs(),
+                "w0 {w0}: {w} rad/s after {t} s, closed form {want}"
+            );
+            assert!(
+                w.abs() < 0.5 * w0.abs() && w * w0 > 0.0,
+                "it slows without reversing"
+            );
         }
     }
 

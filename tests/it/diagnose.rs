@@ -147,8 +147,9 @@ fn hidden_friction_is_named_and_adding_it_lowers_the_error() {
     hidden("friction", 1, IDEAL, 0.3, false);
 }
 
-// Slack, thermal drift and viscous damping are found through the binary in
-// results/confusion*.md (scripts/confusion.sh); each costs a minute here, so CI runs three.
+// Slack, thermal drift, viscous damping and drag on pam's plant are measured through the
+// binary in results/confusion*.md (scripts/confusion.sh); each costs a minute here, so CI
+// runs three (and thermal drift on the second simulator, below).
 
 #[test]
 fn hidden_delay_is_named_with_its_size_and_adding_it_lowers_the_error() {
@@ -237,11 +238,15 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
 
 /// A GP model is diagnosed too, and its ladder refits it with the features that carry each
 /// candidate: every kept step lowers the held-out one-step error, and the final model is a
-/// GP model file that the other subcommands read.
+/// GP model file that the other subcommands read. (The GP's screen decides from pam's own
+/// signatures, so which features it adds is not the point here; on this delayed plant it
+/// adds lagged pressures. On hysteresis data it now adds nothing: the velocity terms of
+/// friction and drag need dq columns the recording lacks, and with drag's family removed
+/// the missing state is no longer significant.)
 #[test]
 fn gp_ladder_refits_with_features_and_lowers_the_error() {
     let d = Dir::new();
-    setup(&d, "hysteresis", 1, IDEAL);
+    setup(&d, "delay", 1, IDEAL);
     d.ok(&[
         "-q",
         "fit-gp",
@@ -515,11 +520,11 @@ fn bad_models_and_data_give_one_line_errors() {
     assert!(!d.path("rep.txt").exists());
 }
 
-/// Records `pam-sim2` training (40 s, seed s) and test (30 s, seed s + 100, the same robot)
-/// data with `hidden` effects, and calibrates a model with `model_flags`.
-fn setup_sim2(d: &Dir, hidden: &[&str], seed: u64, model_flags: &[&str]) {
+/// Records `pam-sim2` training (`train_s` seconds, seed s) and test (30 s, seed s + 100, the
+/// same robot) data with `hidden` effects, and calibrates a model with `model_flags`.
+fn setup_sim2(d: &Dir, hidden: &[&str], seed: u64, train_s: &str, model_flags: &[&str]) {
     for (name, secs, s) in [
-        ("train.csv", "40", seed),
+        ("train.csv", train_s, seed),
         ("test.parquet", "30", seed + 100),
     ] {
         let csv = name.replace(".parquet", ".csv");
@@ -555,19 +560,20 @@ fn setup_sim2(d: &Dir, hidden: &[&str], seed: u64, model_flags: &[&str]) {
 #[test]
 fn sim2_arm_is_found_to_be_a_two_link_arm() {
     let d = Dir::new();
-    setup_sim2(&d, &[], 1, IDEAL);
+    setup_sim2(&d, &[], 1, "40", IDEAL);
     named_alone_and_added(&d, "two_link", 0.5);
 }
 
 /// `name` is the one effect flagged on `model.json`, and its printed command lowers the
-/// held-out horizon NRMSE below `keep` times the base's.
-fn named_alone_and_added(d: &Dir, name: &str, keep: f64) {
+/// held-out horizon NRMSE below `keep` times the base's. Returns the diagnosis.
+fn named_alone_and_added(d: &Dir, name: &str, keep: f64) -> serde_json::Value {
     let before = diagnose_json(d, "model.json");
     assert_eq!(significant(&before), [name], "{:?}", before["refit"]);
     run_printed(d, before["effects"][0]["command"].as_str().unwrap());
     let after = diagnose_json_with(d, &format!("model+{name}.json"), &["--no-refit"]);
     let (b, a) = (mean_nrmse(&before), mean_nrmse(&after));
     assert!(a < keep * b, "NRMSE {b:.3e} -> {a:.3e}");
+    before
 }
 
 /// On the second simulator with its two-link arm in the base model, its hidden Stribeck
@@ -580,9 +586,43 @@ fn sim2_hidden_friction_is_named_on_a_two_link_base() {
         &d,
         &["friction"],
         1,
+        "40",
         &["--preset", "ideal", "--with", "two_link"],
     );
     named_alone_and_added(&d, "friction", 0.85);
+}
+
+/// On the second simulator the rubber of each muscle is warmed by the air flowing through its
+/// port and then contracts further (its free contraction grows), where pam's plant warms it
+/// by pneumatic work and has it pull less. pam's thermal family (both heat sources, both ways
+/// of acting, time constant free) is the one effect named, its time constant is that of the
+/// simulator's muscles (36-51 s for this robot; pam's default 200 s) and adding it as printed
+/// lowers the held-out error.
+#[test]
+fn sim2_hidden_thermal_drift_is_named_with_its_time_constant() {
+    let d = Dir::new();
+    setup_sim2(
+        &d,
+        &["thermal"],
+        1,
+        "60",
+        &["--preset", "ideal", "--with", "two_link,air"],
+    );
+    let v = named_alone_and_added(&d, "thermal", 0.95);
+    let tau = v["refit"]["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["effect"] == "thermal")
+        .unwrap()["params"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "thermal.time_constant")
+        .unwrap()["value"]
+        .as_f64()
+        .unwrap();
+    assert!((25.0..=75.0).contains(&tau), "time constant {tau} s");
 }
 
 /// On the second simulator, whose valves move compressible air (orifice flow, volume change
@@ -591,7 +631,13 @@ fn sim2_hidden_friction_is_named_on_a_two_link_base() {
 #[test]
 fn sim2_pneumatics_are_fitted_better_with_air() {
     let d = Dir::new();
-    setup_sim2(&d, &[], 1, &["--preset", "ideal", "--with", "two_link"]);
+    setup_sim2(
+        &d,
+        &[],
+        1,
+        "40",
+        &["--preset", "ideal", "--with", "two_link"],
+    );
     d.ok(&[
         "-q",
         "calibrate",
