@@ -22,9 +22,10 @@
 # friction+thermal", strength 1, seeds 1..2; empty for none), TRAIN/TEST seconds (60/30),
 # EFFECTS (all eight on pam's plant; on sim2 all but two_link, whose arm is always a
 # two-link arm, and viscous, whose linear damping is always on), BASE (effects the base
-# model is calibrated with besides `ideal`'s: `two_link,air` on sim2, whose shoulder and elbow are coupled as on any serial arm and whose
-# valves and muscles move compressible air; none on pam's plant, whose joints are independent
-# unless two_link is hidden and whose pressure loop is linear), JOBS (2 in parallel), WORK (a
+# model is calibrated with besides `ideal`'s: `two_link,air` on sim2, whose shoulder and
+# elbow are coupled as on any serial arm and whose valves and muscles move compressible air;
+# none on pam's plant, whose joints are independent unless two_link is hidden and whose
+# pressure loop is linear), JOBS (2 in parallel), WORK (a
 # directory that keeps every case's files; cases with a result there are not rerun). Needs
 # python3 (for the JSON).
 set -euo pipefail
