@@ -208,9 +208,19 @@ fa = [r for r in ctrl if r["flagged"]]
 praw = [p for r in ctrl for p in r["p_raw"].values()]
 below = sum(1 for p in praw if p < 0.05)
 lo, hi = binom_ci(below, len(praw))
+# What the hidden effect leaves for a diagnosis to find: how much worse the calibrated base
+# predicts the test data than it predicts the control of the same seed (the same robot and
+# excitation with nothing hidden). An effect the base absorbs leaves nothing to name.
+control_of = {r["seed"]: r["before"] for r in ctrl}
+for r in single:
+    c = control_of.get(r["seed"])
+    r["excess"] = r["before"] / c - 1 if c else None
+visible = [r for r in single if r["excess"] is not None and r["excess"] >= 0.1]
+vhits = [r for r in visible if r["first"] == r["effect"]]
 L += ["## Acceptance", "",
       "| check | target | measured |", "| --- | --- | --- |",
       f"| single effect flagged first | >= 90 % | {len(hits)}/{len(single)} ({100 * len(hits) / max(1, len(single)):.0f} %) |",
+      f"| ... where it raises the base's held-out error by >= 10 % over its seed's control | - | {len(vhits)}/{len(visible)} ({100 * len(vhits) / max(1, len(visible)):.0f} %) |",
       f"| printed command lowers the held-out {''}horizon NRMSE by >= 20 % | every hit | {len(good)}/{len(hits)} |",
       f"| controls with any effect flagged | <= 5 % | {len(fa)}/{len(ctrl)} ({100 * len(fa) / max(1, len(ctrl)):.0f} %) |",
       f"| raw p < 0.05 under the null (controls x candidates) | 5 % | {below}/{len(praw)} ({100 * below / max(1, len(praw)):.1f} %, 95 % interval {100 * lo:.1f}-{100 * hi:.1f} %) |"]
@@ -242,14 +252,18 @@ if pairs:
 L += ["## Every case", "",
       "Hidden effect, strength, seed, every flagged effect (by gain), the hidden effect's "
       "validation gain and Holm p (for a control: the candidate with the smallest raw p), "
-      "the held-out horizon NRMSE before and after the printed command, and the seconds "
-      "spent calibrating and diagnosing.", "", "```"]
+      "the held-out horizon NRMSE before and after the printed command, how much higher the "
+      "error before is than on the control of the same seed (`+x %`: what the effect leaves "
+      "after the base is calibrated), and the seconds spent calibrating and diagnosing.",
+      "", "```"]
 for r in sorted(single + ctrl, key=lambda r: (order.index(r["effect"]), r["strength"], r["seed"])):
     name = r["effect"] if r["effect"] != "none" else (min(r["p_raw"], key=r["p_raw"].get) if r["p_raw"] else "-")
     after = f"{r['after']:.2e}" if "after" in r else "-"
     L.append(f"{r['effect']:10} {r['strength']:4} {r['seed']:3} -> {','.join(r['flagged']) or 'none':22} "
              f"{name:10} gain {r['gain'].get(name, float('nan')):7.3f} p {r['p_holm'].get(name, float('nan')):8.1e} "
-             f"NRMSE {r['before']:.2e} -> {after:8}  {r['calibrate_s']:3d}+{r['diagnose_s']:3d} s")
+             f"NRMSE {r['before']:.2e} -> {after:8} "
+             + (f"{100 * r['excess']:+5.0f} %" if r.get("excess") is not None else "      -")
+             + f"  {r['calibrate_s']:3d}+{r['diagnose_s']:3d} s")
 L.append("```")
 open(out, "w").write("\n".join(L) + "\n")
 print("\n".join(L[:30]))

@@ -445,7 +445,26 @@ pub fn free_run(
 ) -> Result<(Vec<JointScore>, Vec<Vec<f64>>), String> {
     let spec = model.spec();
     let n = table.nrows();
-    let lag = spec.max_lag().max(1);
+    let inputs: Vec<Vec<(String, usize)>> =
+        model.joints.iter().map(|m| spec.inputs(m.joint)).collect();
+    // A velocity the table lacks is the backward difference of the angle (of the data for
+    // a joint not predicted): it reads one row further back.
+    let derived: Vec<Vec<Option<Vec<f64>>>> = inputs
+        .iter()
+        .map(|inp| {
+            inp.iter()
+                .map(|(c, _)| {
+                    table
+                        .f64(c)
+                        .is_none()
+                        .then(|| crate::data::features::derived_velocity(table, c))
+                        .flatten()
+                })
+                .collect()
+        })
+        .collect();
+    let any_derived = derived.iter().flatten().any(|d| d.is_some());
+    let lag = spec.max_lag().max(1) + usize::from(any_derived);
     let rows = contiguous_rows(table, lag);
     let start = *rows.first().ok_or("no contiguous rows to roll out from")?;
     // The run lasts while rows stay contiguous.
@@ -466,11 +485,15 @@ pub fn free_run(
         })
         .collect();
     let predicted: Vec<usize> = model.joints.iter().map(|m| m.joint).collect();
-    let inputs: Vec<Vec<(String, usize)>> =
-        model.joints.iter().map(|m| spec.inputs(m.joint)).collect();
     let data_cols: Vec<Vec<Option<&[f64]>>> = inputs
         .iter()
-        .map(|inp| inp.iter().map(|(c, _)| table.f64(c)).collect())
+        .zip(&derived)
+        .map(|(inp, der)| {
+            inp.iter()
+                .zip(der)
+                .map(|((c, _), d)| table.f64(c).or(d.as_deref()))
+                .collect()
+        })
         .collect();
     for (k, inp) in inputs.iter().enumerate() {
         for (i, (c, _)) in inp.iter().enumerate() {

@@ -35,7 +35,9 @@ use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report}
 /// Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates. An effect is
 /// SIGNIFICANT when the corrected p-value of "it lowers the validation error by more than
 /// --min-gain" is at most --alpha; its fitted parameters are its
-/// size, with a 95 % interval. The test recording only reports. When nothing is significant
+/// size, with a 95 % interval. When two are significant, the first is tested against the
+/// second on the same rows: if it is not better, the report says the data do not tell the
+/// two apart. The test recording only reports. When nothing is significant
 /// but the residual is still structured, the report says the base model misfits and what
 /// would help. A fast screen (the held-out variance of the residual each effect's signature
 /// explains, against a circular-shift null) orders the candidates and is shown beside; it
@@ -339,6 +341,23 @@ fn render_refit(rep: &Report, r: &RefitReport) -> String {
              another effect; diagnose again after adding {} (or use --ladder) to tell",
             r.candidates[0].effect
         );
+    }
+    if let Some(u) = &r.runner_up {
+        let (first, p) = (&r.candidates[0].effect, u.test.p);
+        let _ = if p > r.alpha || p.is_nan() {
+            writeln!(
+                s,
+                "  not told apart: {first} does not predict the validation rows better than {} \
+                 (p {p:.2}); these data do not say which of the two is missing",
+                u.effect
+            )
+        } else {
+            writeln!(
+                s,
+                "  {first} predicts the validation rows better than {} (p {p:.1e})",
+                u.effect
+            )
+        };
     }
     if r.significant().next().is_none() {
         let _ = writeln!(s, "  nothing significant is missing");

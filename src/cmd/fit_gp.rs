@@ -28,6 +28,8 @@ use pam::gp::{FitOptions, Kernel};
 /// State compositions: s1 = q[t]; s2 = q[t..t-2]; s3 = q[t..t-2], p[t];
 /// s4 = q[t..t-2], p[t], p_des[t-1]; s5 = q[t], dq[t], p[t] (Table 3.1), or your own:
 /// terms NAME[LAGS] with NAME a joint-local group (q, dq, p, dp, p_des) or any column.
+/// A recording without dq_j columns (not from pam filter --derivatives) gets dq_j as the
+/// backward difference (q_j[t] - q_j[t-1]) / dt, causal as in the free run.
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = "Pipeline (Table 3.1, one cell):\n  pam record --excite mixed --duration 60 --seed 1 -o mixed.parquet\n  pam filter mixed.parquet --columns 'q_*' --order 10 --cutoff 4 --suffix _f -o mixed-f.parquet\n  pam fit-gp mixed-f.parquet --features s4 --select kmeans -n 100 --target-suffix _f --seed 1 -o s4.json\n  pam record --excite mixed --duration 60 --seed 2 | pam filter --columns 'q_*' --order 10 --cutoff 4 --suffix _f -o test.parquet\n  pam eval-nrmse test.parquet --model s4.json --against filtered"

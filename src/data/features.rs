@@ -4,7 +4,8 @@
 //! A spec is a comma-separated list of terms `NAME[LAGS]`:
 //! - `NAME` is a joint-local group — `q`, `dq`, `p`, `dp`, `p_des` — meaning, for the model
 //!   of joint j, `q_j` (`dq_j`) or the pair `p_{2j}, p_{2j+1}` (likewise `dp`, `p_des`), or
-//!   any column name of the table (`q_1`, `temp`).
+//!   any column name of the table (`q_1`, `temp`). A table without `dq_j` (a raw
+//!   recording) gets it as the backward difference of `q_j` ([`derived_velocity`]).
 //! - `LAGS` is `t`, `t-1`, or a range `t..t-2` (newest first).
 //!
 //! The input of the GP is `[s_t, a_t]` (Eq. 3.7): the state composition plus the action
@@ -14,6 +15,8 @@
 //!
 //! Presets (Table 3.1): s1 = `q[t]`; s2 = `q[t..t-2]`; s3 = `q[t..t-2], p[t]`;
 //! s4 = `q[t..t-2], p[t], p_des[t-1]`; s5 = `q[t], dq[t], p[t]`.
+
+use std::borrow::Cow;
 
 use serde::{Deserialize, Serialize};
 
@@ -128,6 +131,28 @@ impl FeatureSpec {
             .join(", ")
     }
 
+    /// The spec with the terms of `extra` added, each (name, lag) once: lags it already has
+    /// are left out, and what remains of a term is split into runs of consecutive lags
+    /// (`s4` plus `q[t-1..t-3]` adds `q[t-3]`).
+    pub fn extended(&self, extra: &str) -> Result<FeatureSpec, String> {
+        let mut out = self.clone();
+        for t in FeatureSpec::parse(extra)?.terms {
+            let has = |l: usize| {
+                out.terms
+                    .iter()
+                    .any(|o| o.name == t.name && o.lags.contains(&l))
+            };
+            let new: Vec<usize> = t.lags.iter().copied().filter(|&l| !has(l)).collect();
+            for run in new.chunk_by(|a, b| b == &(a + 1)) {
+                out.terms.push(Term {
+                    name: t.name.clone(),
+                    lags: run.to_vec(),
+                });
+            }
+        }
+        Ok(out)
+    }
+
     /// The largest lag used (including the action at lag 0).
     pub fn max_lag(&self) -> usize {
         self.terms
@@ -232,6 +257,28 @@ pub fn contiguous_rows(table: &Table, lag: usize) -> Vec<usize> {
     (lag..n - 1).filter(|&r| run[r + 1] > lag).collect()
 }
 
+/// `dq_j` for a table without that column: the backward difference of `q_j` over the
+/// median step, `(q_j[t] - q_j[t-1]) / dt` (NaN in the first row), as the free run feeds
+/// back a predicted velocity. Causal, so a model with velocity inputs can run online, and
+/// a raw recording needs no `pam filter --derivatives` first. `None` for any other column
+/// or without `q_j`.
+pub fn derived_velocity(table: &Table, name: &str) -> Option<Vec<f64>> {
+    let j: usize = name.strip_prefix("dq_")?.parse().ok()?;
+    let q = table.f64(&format!("q_{j}"))?;
+    let dt = table.dt()?;
+    Some(
+        (0..q.len())
+            .map(|i| {
+                if i == 0 {
+                    f64::NAN
+                } else {
+                    (q[i] - q[i - 1]) / dt
+                }
+            })
+            .collect(),
+    )
+}
+
 /// Builds the inputs and the target `target[t+1] - target[t]` for `joint`. `target` is the
 /// column whose change is predicted (default `q_j`; e.g. `q_j_f` for filtered targets).
 /// Only rows with a contiguous window are used (see [`contiguous_rows`]).
@@ -242,21 +289,29 @@ pub fn design(
     target: &str,
 ) -> Result<Design, String> {
     let inputs = spec.inputs(joint);
-    let mut cols = Vec::with_capacity(inputs.len());
+    let mut cols: Vec<(Cow<[f64]>, usize)> = Vec::with_capacity(inputs.len());
+    let mut derived = false;
     for (name, lag) in &inputs {
-        let c = table.f64(name).ok_or_else(|| {
-            format!(
-                "the model needs column `{name}` (state composition `{}`)",
-                spec.to_text()
-            )
-        })?;
+        let c = match table.f64(name) {
+            Some(c) => Cow::Borrowed(c),
+            None => {
+                derived = true;
+                Cow::Owned(derived_velocity(table, name).ok_or_else(|| {
+                    format!(
+                        "the model needs column `{name}` (state composition `{}`)",
+                        spec.to_text()
+                    )
+                })?)
+            }
+        };
         cols.push((c, *lag));
     }
     let y_col = table
         .f64(target)
         .ok_or_else(|| format!("the model needs the target column `{target}`"))?;
     let n = table.nrows();
-    let lag = spec.max_lag();
+    // A derived velocity at lag l reads the angle at t - l - 1 too.
+    let lag = spec.max_lag() + usize::from(derived);
     if n < lag + 2 {
         return Err(format!(
             "{n} rows are too few for lags up to t-{lag}: need at least {}",
@@ -359,5 +414,51 @@ mod tests {
             crate::data::ColumnData::U32(vec![0, 0, 0, 0, 1, 1, 1, 1, 1, 1]),
         );
         assert_eq!(contiguous_rows(&ep, 1), vec![1, 2, 5, 6, 7, 8]);
+    }
+
+    #[test]
+    fn extending_a_spec_adds_each_input_once() {
+        let s4 = FeatureSpec::parse("s4").unwrap();
+        let x = s4.extended("q[t-1..t-3]").unwrap();
+        assert_eq!(x.to_text(), "q[t..t-2], p[t], p_des[t-1], q[t-3]");
+        let x = s4.extended("p_des[t-1..t-3], dq[t]").unwrap();
+        assert_eq!(
+            x.to_text(),
+            "q[t..t-2], p[t], p_des[t-1], p_des[t-2..t-3], dq[t]"
+        );
+        // A gap in what is left splits the term into runs.
+        let x = FeatureSpec::parse("q[t-2]")
+            .unwrap()
+            .extended("q[t..t-4]")
+            .unwrap();
+        assert_eq!(x.to_text(), "q[t-2], q[t..t-1], q[t-3..t-4]");
+        assert_eq!(s4.extended("p[t]").unwrap(), s4);
+        let names = x.input_names(0);
+        let unique: std::collections::BTreeSet<_> = names.iter().collect();
+        assert_eq!(unique.len(), names.len(), "{names:?}");
+        assert!(s4.extended("q[").is_err());
+    }
+
+    #[test]
+    fn a_missing_velocity_is_the_backward_difference_of_the_angle() {
+        let t = sample(10);
+        let q = t.f64("q_1").unwrap();
+        // dq[t-1] reads q at t-1 and t-2: the first design row is t = 2.
+        let s = FeatureSpec::parse("q[t], dq[t-1]").unwrap();
+        let d = design(&t, &s, 1, "q_1").unwrap();
+        assert_eq!(d.rows, (2..9).collect::<Vec<_>>());
+        for (k, &r) in d.rows.iter().enumerate() {
+            let dq = d.x[k * d.d + 1];
+            assert!((dq - (q[r - 1] - q[r - 2]) / 0.01).abs() < 1e-9, "{dq}");
+        }
+        // A recording's own velocity column is used as it is.
+        let mut own = t.clone();
+        own.set_f64("dq_1", vec![7.0; 10]);
+        let d = design(&own, &s, 1, "q_1").unwrap();
+        assert_eq!(d.rows, (1..9).collect::<Vec<_>>());
+        assert!(d.x.chunks(d.d).all(|row| row[1] == 7.0));
+        // Nothing else is derived.
+        let err = design(&t, &FeatureSpec::parse("dp[t]").unwrap(), 0, "q_0").unwrap_err();
+        assert!(err.contains("`dp_0`"), "{err}");
     }
 }

@@ -4,6 +4,7 @@
 //! blocks (`Scoring`), against a circular-shift null. The screen orders the candidates; for a
 //! physics model the refit (`super::refit`) decides.
 
+use crate::data::features::FeatureSpec;
 use crate::data::N_JOINTS;
 use crate::physics::{rollout, rollout_mechanics, Prepared};
 use crate::plant::config::{effect_spec, Diagnosis, EFFECTS};
@@ -26,6 +27,13 @@ pub fn gp_terms(effect: &str) -> &'static str {
         Some(Diagnosis::Candidate { gp_terms, .. }) => gp_terms,
         _ => "q[t-1..t-3]",
     }
+}
+
+/// The GP features `base` with the terms that carry `effect` added, each input once.
+pub fn gp_features(base: &str, effect: &str) -> Result<String, String> {
+    Ok(FeatureSpec::parse(base)?
+        .extended(gp_terms(effect))?
+        .to_text())
 }
 
 /// Residual and its candidate signature families on the scored rows.
@@ -420,7 +428,6 @@ mod tests {
 
     #[test]
     fn every_effect_has_one_role_and_candidates_can_be_added() {
-        use crate::data::features::FeatureSpec;
         use crate::physics::{parse_free, sensor_effects};
         let mut cfg = PlantConfig::preset("realistic").unwrap();
         let mut seen = 0;

@@ -177,8 +177,8 @@ pub fn by_screen(
                     (Model::Physics(m), Some(fit))
                 }
                 Model::Gp(g) => {
-                    let text = format!("{},{}", g.features, gp_terms(&e));
-                    let refit = crate::data::features::FeatureSpec::parse(&text)
+                    let refit = crate::data::features::FeatureSpec::parse(&g.features)
+                        .and_then(|spec| spec.extended(gp_terms(&e)))
                         .and_then(|spec| DynamicsModel::fit(train, &g.fit_spec(spec)));
                     match refit {
                         Ok(mut m) => {

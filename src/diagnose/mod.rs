@@ -28,7 +28,7 @@ pub mod model;
 pub mod refit;
 pub mod regimes;
 
-pub use candidates::{candidates, gp_terms};
+pub use candidates::{candidates, gp_features, gp_terms};
 pub use ladder::LadderStep;
 pub use model::Model;
 pub use regimes::{Regime, RegimeBin, Window};
@@ -375,7 +375,8 @@ pub fn diagnose(
             refit: match model {
                 Model::Physics(_) => Refit::Calibrate,
                 Model::Gp(g) => Refit::FitGp {
-                    features: format!("{},{}", g.features, gp_terms(e)),
+                    features: gp_features(&g.features, e)
+                        .unwrap_or_else(|_| format!("{},{}", g.features, gp_terms(e))),
                     flags: g.fit_flags(),
                 },
             },

@@ -103,6 +103,17 @@ pub struct Refit {
     pub test_nrmse: Option<[f64; N_JOINTS]>,
 }
 
+/// The best significant candidate against the next one: two effects that explain the
+/// same misfit (joint friction and braid hysteresis both resist a reversal) are told apart
+/// only if the first's validation error is lower than the second's beyond chance.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunnerUp {
+    pub effect: String,
+    pub gain: f64,
+    /// Diebold-Mariano test that the first candidate predicts better than this one.
+    pub test: DmTest,
+}
+
 /// The refit check of every candidate.
 #[derive(Debug, Clone, Serialize)]
 pub struct RefitReport {
@@ -121,6 +132,9 @@ pub struct RefitReport {
     /// uncertainty as wide as the prior's): what a better fit would need.
     pub base_weak: Vec<String>,
     pub candidates: Vec<Refit>,
+    /// With two or more significant candidates: the second against the first, on the same
+    /// validation rows (whether the first predicts better than the second at all).
+    pub runner_up: Option<RunnerUp>,
     /// Candidates whose fit failed (effect, why): never significant, counted as p = 1 in
     /// the Holm correction.
     pub failed: Vec<(String, String)>,
@@ -286,6 +300,7 @@ pub fn refit_check(
     let (base_nrmse, base_loss, base_test) = evaluate(&base.0);
     let base_mse: f64 = mean_finite(&base_loss);
     let mut out = Vec::new();
+    let mut losses = Vec::new();
     let mut failed = Vec::new();
     for (k, &e) in candidates.iter().enumerate() {
         progress(2 + k, total, e);
@@ -321,6 +336,7 @@ pub fn refit_check(
                 .collect(),
             test_nrmse: t,
         });
+        losses.push(loss);
     }
     progress(total, total, "done");
     let mut ps: Vec<f64> = out.iter().map(|r| r.test_relevant.p).collect();
@@ -330,11 +346,7 @@ pub fn refit_check(
         r.p_holm = p;
         r.significant = p <= alpha && r.gain > min_gain;
     }
-    out.sort_by(|a, b| {
-        b.significant
-            .cmp(&a.significant)
-            .then(b.gain.total_cmp(&a.gain))
-    });
+    let (out, runner_up) = rank(out, &losses, h);
     Ok(RefitReport {
         fit_rows: fit_d.n,
         validation_rows: n - cut,
@@ -346,8 +358,40 @@ pub fn refit_check(
         base_test_nrmse: base_test,
         base_weak: weak_parameters(&base.1, budget.prior),
         candidates: out,
+        runner_up,
         failed,
     })
+}
+
+/// The candidates ordered significant first, then by gain, and the best significant one
+/// tested against the next (`losses[k]`: candidate k's validation loss per row).
+fn rank(out: Vec<Refit>, losses: &[Vec<f64>], h: usize) -> (Vec<Refit>, Option<RunnerUp>) {
+    let mut order: Vec<usize> = (0..out.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (a, b) = (&out[a], &out[b]);
+        b.significant
+            .cmp(&a.significant)
+            .then(b.gain.total_cmp(&a.gain))
+    });
+    let runner_up = match order[..] {
+        [i, k, ..] if out[i].significant && out[k].significant => {
+            // Positive where the first predicts better.
+            let d: Vec<f64> = losses[k]
+                .iter()
+                .zip(&losses[i])
+                .map(|(a, b)| a - b)
+                .collect();
+            Some(RunnerUp {
+                effect: out[k].effect.clone(),
+                gain: out[k].gain,
+                test: diebold_mariano(&d, h),
+            })
+        }
+        _ => None,
+    };
+    let mut slots: Vec<Option<Refit>> = out.into_iter().map(Some).collect();
+    let out = order.iter().filter_map(|&i| slots[i].take()).collect();
+    (out, runner_up)
 }
 
 /// NRMSE per joint of a rollout on the rows from `from` on (ranges of the whole data).
@@ -393,6 +437,25 @@ pub fn decide(rep: &mut Report, refit: &RefitReport) {
         .iter()
         .find(|e| e.name == "missing-state" && e.significant)
         .map(|e| e.score);
+    // When the next significant candidate predicts the validation rows about as well, the
+    // data do not tell the two apart: the named one says so.
+    let tie = refit
+        .runner_up
+        .as_ref()
+        .filter(|r| r.test.p > refit.alpha || r.test.p.is_nan())
+        .map(|r| {
+            format!(
+                "{} explains nearly as much (validation gain {:.3}; that {} predicts better: p \
+                 {:.2}): these data do not tell the two apart; diagnose again after adding \
+                 {} (or use --ladder) to see whether the other is still missing, or record \
+                 motions that excite them differently; ",
+                r.effect,
+                r.gain,
+                first.as_deref().unwrap_or("-"),
+                r.test.p,
+                first.as_deref().unwrap_or("-"),
+            )
+        });
     // A refitted candidate's score is its validation gain, its p the decision's, its size
     // the fitted parameters; the screen's numbers move to its note.
     for e in &mut rep.effects {
@@ -401,7 +464,9 @@ pub fn decide(rep: &mut Report, refit: &RefitReport) {
             let also = c.significant && !e.significant;
             e.note = Some(format!(
                 "{}screen: signature explains {:.3} (p {})",
-                if also {
+                if e.significant && tie.is_some() {
+                    tie.clone().unwrap_or_default()
+                } else if also {
                     format!(
                         "also significant alone: diagnose again after adding {} (or use \
                          --ladder) to see whether it is still missing; ",
@@ -481,4 +546,63 @@ pub fn undecided(rep: &mut Report) {
         e.significant = false;
     }
     rep.decided_by = "none".into();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn refit(effect: &str, gain: f64, significant: bool) -> Refit {
+        let t = diebold_mariano(&[0.0, 0.0], 1);
+        Refit {
+            effect: effect.into(),
+            nrmse: [0.0; N_JOINTS],
+            gain,
+            test: t,
+            test_relevant: t,
+            p_holm: 0.0,
+            significant,
+            params: Vec::new(),
+            test_nrmse: None,
+        }
+    }
+
+    #[test]
+    fn the_named_candidate_is_tested_against_the_next_significant_one() {
+        let n = 2000;
+        // Row losses: a common slow wave (autocorrelated), one candidate's a little and one
+        // much lower, plus noise from a fixed sequence.
+        let mut rng = crate::rng::Rng::new(3);
+        let wave: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 / 50.0).sin()).collect();
+        let noisy = |scale: f64, rng: &mut crate::rng::Rng| -> Vec<f64> {
+            wave.iter()
+                .map(|w| w * scale + 0.05 * rng.normal())
+                .collect()
+        };
+        let (a, b, c) = (
+            noisy(0.700, &mut rng),
+            noisy(0.701, &mut rng),
+            noisy(0.95, &mut rng),
+        );
+        // Listed out of order; `c` is not significant.
+        let out = vec![
+            refit("c", 0.05, false),
+            refit("b", 0.29, true),
+            refit("a", 0.30, true),
+        ];
+        let (ranked, up) = rank(out, &[c.clone(), b.clone(), a.clone()], 25);
+        let names: Vec<&str> = ranked.iter().map(|r| r.effect.as_str()).collect();
+        assert_eq!(names, ["a", "b", "c"]);
+        let up = up.expect("two significant candidates");
+        assert_eq!(up.effect, "b");
+        // `a` and `b` differ by 0.1 % of the loss, well within the noise: not told apart.
+        assert!(up.test.p > 0.05, "{:?}", up.test);
+        // Against a clearly worse second, the first wins.
+        let out = vec![refit("a", 0.30, true), refit("c", 0.05, true)];
+        let (_, up) = rank(out, &[a.clone(), noisy(0.95, &mut rng)], 25);
+        assert!(up.unwrap().test.p < 1e-3);
+        // One significant candidate: nothing to compare.
+        let out = vec![refit("a", 0.30, true), refit("c", 0.05, false)];
+        assert!(rank(out, &[a, c], 25).1.is_none());
+    }
 }

@@ -295,3 +295,59 @@ fn bad_models_and_data_are_one_line_errors() {
     );
     assert!(!d.path("x.json").exists() && !d.path("y.json").exists());
 }
+
+#[test]
+fn a_velocity_input_works_on_a_raw_recording() {
+    // The raw recording has no `dq_*` columns: `dq[t]` is the angle's backward difference,
+    // in the fit and in the evaluation, so s5 (Table 3.1) needs no `pam filter` first.
+    let d = Dir::new();
+    for (name, seed) in [("train.parquet", "1"), ("test.parquet", "2")] {
+        d.ok(&[
+            "record",
+            "--excite",
+            "mixed",
+            "--duration",
+            "20",
+            "--seed",
+            seed,
+            "-q",
+            "-o",
+            name,
+        ]);
+    }
+    let one_step = |features: &str, out: &str| {
+        d.ok(&[
+            "fit-gp",
+            "train.parquet",
+            "--features",
+            features,
+            "-n",
+            "150",
+            "--seed",
+            "1",
+            "-q",
+            "-o",
+            out,
+        ]);
+        let r = d.ok(&[
+            "eval-nrmse",
+            "test.parquet",
+            "--model",
+            out,
+            "--free-run",
+            "--format",
+            "csv",
+        ]);
+        assert_eq!(nrmse_column(&r.stdout, "free-run").len(), 4);
+        nrmse_column(&r.stdout, "one-step")
+    };
+    let with = one_step("s5", "s5.json");
+    let without = one_step("q[t], p[t]", "qp.json");
+    // The change of the angle over one step is mostly velocity times the step.
+    for j in 0..4 {
+        assert!(
+            with[j] < 0.5 * without[j],
+            "joint {j}: {with:?} against {without:?}"
+        );
+    }
+}
