@@ -124,6 +124,7 @@ row = dict(kind=kind, effect=e, strength=float(k), seed=int(s), flagged=flagged,
            first=flagged[0] if flagged else "none", calibrate_s=int(tcal), diagnose_s=int(tdiag),
            before=mean(d["nrmse_horizon"]), misfit=d.get("base_misfit"),
            p_raw={x["effect"]: x["test"]["p"] for x in r["candidates"]},
+           p_rel={x["effect"]: x["test_relevant"]["p"] for x in r["candidates"]},
            p_holm={x["effect"]: x["p_holm"] for x in r["candidates"]},
            gain={x["effect"]: x["gain"] for x in r["candidates"]})
 if os.path.exists(t + "-after.json"):
@@ -171,7 +172,7 @@ what = {
             "+-30 %, encoder quantisation and pressure noise on)",
 }[sim]
 env = f"SIM={sim}" + (f" RATE={rate}" if sim == "sim2" and rate != "100" else "")
-default_base = "two_link" if sim == "sim2" else ""
+default_base = "two_link,air" if sim == "sim2" else ""
 if base != default_base:
     env += " BASE=" + (base or '""')
 
@@ -208,6 +209,10 @@ fa = [r for r in ctrl if r["flagged"]]
 praw = [p for r in ctrl for p in r["p_raw"].values()]
 below = sum(1 for p in praw if p < 0.05)
 lo, hi = binom_ci(below, len(praw))
+# The decision's test ("lowers the error by more than 5 %") before Holm's correction.
+prel = [p for r in ctrl for p in r.get("p_rel", {}).values()]
+rbelow = sum(1 for p in prel if p < 0.05)
+rlo, rhi = binom_ci(rbelow, len(prel))
 # What the hidden effect leaves for a diagnosis to find: how much worse the calibrated base
 # predicts the test data than it predicts the control of the same seed (the same robot and
 # excitation with nothing hidden). An effect the base absorbs leaves nothing to name.
@@ -223,7 +228,8 @@ L += ["## Acceptance", "",
       f"| ... where it raises the base's held-out error by >= 10 % over its seed's control | - | {len(vhits)}/{len(visible)} ({100 * len(vhits) / max(1, len(visible)):.0f} %) |",
       f"| printed command lowers the held-out {''}horizon NRMSE by >= 20 % | every hit | {len(good)}/{len(hits)} |",
       f"| controls with any effect flagged | <= 5 % | {len(fa)}/{len(ctrl)} ({100 * len(fa) / max(1, len(ctrl)):.0f} %) |",
-      f"| raw p < 0.05 under the null (controls x candidates) | 5 % | {below}/{len(praw)} ({100 * below / max(1, len(praw)):.1f} %, 95 % interval {100 * lo:.1f}-{100 * hi:.1f} %) |"]
+      f"| raw p < 0.05 under the null (controls x candidates) | 5 % | {below}/{len(praw)} ({100 * below / max(1, len(praw)):.1f} %, 95 % interval {100 * lo:.1f}-{100 * hi:.1f} %) |",
+      f"| ... of the decision's test (gain > 5 %), before Holm | <= 5 % | {rbelow}/{len(prel)} ({100 * rbelow / max(1, len(prel)):.1f} %, 95 % interval {100 * rlo:.1f}-{100 * rhi:.1f} %) |"]
 if pairs:
     both = [r for r in pairs if set(r["added"][:2]) == set(r["effect"].split("+"))]
     L.append(f"| two hidden effects: the ladder adds both first | every pair | {len(both)}/{len(pairs)} |")
