@@ -344,7 +344,7 @@ fn render_refit(rep: &Report, r: &RefitReport) -> String {
     }
     if let Some(u) = &r.runner_up {
         let (first, p) = (&r.candidates[0].effect, u.test.p);
-        let _ = if p > r.alpha || p.is_nan() {
+        let _ = if !u.told_apart {
             writeln!(
                 s,
                 "  not told apart: {first} does not predict the validation rows better than {} \

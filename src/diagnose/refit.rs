@@ -112,6 +112,8 @@ pub struct RunnerUp {
     pub gain: f64,
     /// Diebold-Mariano test that the first candidate predicts better than this one.
     pub test: DmTest,
+    /// Whether it does at `alpha`: if not, the data do not say which of the two is missing.
+    pub told_apart: bool,
 }
 
 /// The refit check of every candidate.
@@ -346,7 +348,7 @@ pub fn refit_check(
         r.p_holm = p;
         r.significant = p <= alpha && r.gain > min_gain;
     }
-    let (out, runner_up) = rank(out, &losses, h);
+    let (out, runner_up) = rank(out, &losses, h, alpha);
     Ok(RefitReport {
         fit_rows: fit_d.n,
         validation_rows: n - cut,
@@ -364,8 +366,13 @@ pub fn refit_check(
 }
 
 /// The candidates ordered significant first, then by gain, and the best significant one
-/// tested against the next (`losses[k]`: candidate k's validation loss per row).
-fn rank(out: Vec<Refit>, losses: &[Vec<f64>], h: usize) -> (Vec<Refit>, Option<RunnerUp>) {
+/// tested against the next at `alpha` (`losses[k]`: candidate k's validation loss per row).
+fn rank(
+    out: Vec<Refit>,
+    losses: &[Vec<f64>],
+    h: usize,
+    alpha: f64,
+) -> (Vec<Refit>, Option<RunnerUp>) {
     let mut order: Vec<usize> = (0..out.len()).collect();
     order.sort_by(|&a, &b| {
         let (a, b) = (&out[a], &out[b]);
@@ -381,10 +388,12 @@ fn rank(out: Vec<Refit>, losses: &[Vec<f64>], h: usize) -> (Vec<Refit>, Option<R
                 .zip(&losses[i])
                 .map(|(a, b)| a - b)
                 .collect();
+            let test = diebold_mariano(&d, h);
             Some(RunnerUp {
                 effect: out[k].effect.clone(),
                 gain: out[k].gain,
-                test: diebold_mariano(&d, h),
+                told_apart: test.p <= alpha,
+                test,
             })
         }
         _ => None,
@@ -439,23 +448,19 @@ pub fn decide(rep: &mut Report, refit: &RefitReport) {
         .map(|e| e.score);
     // When the next significant candidate predicts the validation rows about as well, the
     // data do not tell the two apart: the named one says so.
-    let tie = refit
-        .runner_up
-        .as_ref()
-        .filter(|r| r.test.p > refit.alpha || r.test.p.is_nan())
-        .map(|r| {
-            format!(
-                "{} explains nearly as much (validation gain {:.3}; that {} predicts better: p \
+    let tie = refit.runner_up.as_ref().filter(|r| !r.told_apart).map(|r| {
+        format!(
+            "{} explains nearly as much (validation gain {:.3}; that {} predicts better: p \
                  {:.2}): these data do not tell the two apart; diagnose again after adding \
                  {} (or use --ladder) to see whether the other is still missing, or record \
                  motions that excite them differently; ",
-                r.effect,
-                r.gain,
-                first.as_deref().unwrap_or("-"),
-                r.test.p,
-                first.as_deref().unwrap_or("-"),
-            )
-        });
+            r.effect,
+            r.gain,
+            first.as_deref().unwrap_or("-"),
+            r.test.p,
+            first.as_deref().unwrap_or("-"),
+        )
+    });
     // A refitted candidate's score is its validation gain, its p the decision's, its size
     // the fitted parameters; the screen's numbers move to its note.
     for e in &mut rep.effects {
@@ -590,19 +595,20 @@ mod tests {
             refit("b", 0.29, true),
             refit("a", 0.30, true),
         ];
-        let (ranked, up) = rank(out, &[c.clone(), b.clone(), a.clone()], 25);
+        let (ranked, up) = rank(out, &[c.clone(), b.clone(), a.clone()], 25, 0.01);
         let names: Vec<&str> = ranked.iter().map(|r| r.effect.as_str()).collect();
         assert_eq!(names, ["a", "b", "c"]);
         let up = up.expect("two significant candidates");
         assert_eq!(up.effect, "b");
         // `a` and `b` differ by 0.1 % of the loss, well within the noise: not told apart.
-        assert!(up.test.p > 0.05, "{:?}", up.test);
+        assert!(up.test.p > 0.05 && !up.told_apart, "{:?}", up.test);
         // Against a clearly worse second, the first wins.
         let out = vec![refit("a", 0.30, true), refit("c", 0.05, true)];
-        let (_, up) = rank(out, &[a.clone(), noisy(0.95, &mut rng)], 25);
-        assert!(up.unwrap().test.p < 1e-3);
+        let (_, up) = rank(out, &[a.clone(), noisy(0.95, &mut rng)], 25, 0.01);
+        let up = up.unwrap();
+        assert!(up.test.p < 1e-3 && up.told_apart, "{:?}", up.test);
         // One significant candidate: nothing to compare.
         let out = vec![refit("a", 0.30, true), refit("c", 0.05, false)];
-        assert!(rank(out, &[a, c], 25).1.is_none());
+        assert!(rank(out, &[a, c], 25, 0.01).1.is_none());
     }
 }

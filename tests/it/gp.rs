@@ -2,8 +2,8 @@
 
 use crate::common::Dir;
 
-fn recording(d: &Dir, name: &str, seed: &str) {
-    let raw = format!("raw-{name}");
+/// 20 s of mixed excitation, raw.
+fn raw_recording(d: &Dir, name: &str, seed: &str) {
     d.ok(&[
         "record",
         "--excite",
@@ -14,8 +14,13 @@ fn recording(d: &Dir, name: &str, seed: &str) {
         seed,
         "-q",
         "-o",
-        &raw,
+        name,
     ]);
+}
+
+fn recording(d: &Dir, name: &str, seed: &str) {
+    let raw = format!("raw-{name}");
+    raw_recording(d, &raw, seed);
     d.ok(&[
         "filter",
         &raw,
@@ -301,20 +306,8 @@ fn a_velocity_input_works_on_a_raw_recording() {
     // The raw recording has no `dq_*` columns: `dq[t]` is the angle's backward difference,
     // in the fit and in the evaluation, so s5 (Table 3.1) needs no `pam filter` first.
     let d = Dir::new();
-    for (name, seed) in [("train.parquet", "1"), ("test.parquet", "2")] {
-        d.ok(&[
-            "record",
-            "--excite",
-            "mixed",
-            "--duration",
-            "20",
-            "--seed",
-            seed,
-            "-q",
-            "-o",
-            name,
-        ]);
-    }
+    raw_recording(&d, "train.parquet", "1");
+    raw_recording(&d, "test.parquet", "2");
     let one_step = |features: &str, out: &str| {
         d.ok(&[
             "fit-gp",
