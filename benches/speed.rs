@@ -589,30 +589,43 @@ fn perturbed_recording(secs: f64, seed: u64) -> pam::data::Table {
 
 fn bench_diagnosis() {
     use pam::diagnose::refit::refit_check;
-    use pam::physics::{calibrate_staged, default_free, CalibrateOptions, PhysicsModel, Prepared};
+    use pam::physics::{calibrate_starts, default_free, CalibrateOptions, PhysicsModel, Prepared};
     let start_cfg = pam::physics::model_config(&PlantConfig::preset("ideal").unwrap());
     let opts = CalibrateOptions::default();
-    let fit = |t: &pam::data::Table| {
+    // `pam calibrate`'s default: three starts (the first two stages from each).
+    let fit = |t: &pam::data::Table, starts: usize| {
         let data = Prepared::from_table(t, 10.0).unwrap();
         let mut free = default_free(&start_cfg);
         let t0 = Instant::now();
-        let (cfg, rep) = calibrate_staged(&start_cfg, &data, &mut free, &opts, |_, _| {}).unwrap();
+        let (cfg, rep) = calibrate_starts(
+            &start_cfg,
+            &data,
+            &mut free,
+            &opts,
+            starts,
+            0,
+            true,
+            |_, _, _| {},
+        )
+        .unwrap();
         let s = t0.elapsed().as_secs_f64();
         let mut m = PhysicsModel::new(&cfg, free, 10.0, opts.horizon);
         m.fit = Some(rep);
         (m, s)
     };
     let long = perturbed_recording(120.0, 1);
-    let (m, s) = fit(&long);
-    println!(
-        "calibrate_default: {} rows at 100 Hz, {} free parameters, staged, in {s:.1} s (target <= 60 s); 25-step NRMSE {:.2e}",
-        long.nrows(),
-        m.free.len(),
-        m.fit.as_ref().unwrap().nrmse_horizon.iter().sum::<f64>() / 4.0
-    );
+    for starts in [1, pam::physics::DEFAULT_STARTS] {
+        let (m, s) = fit(&long, starts);
+        println!(
+            "calibrate_default: {} rows at 100 Hz, {} free parameters, staged, {starts} start(s), in {s:.1} s (target <= 60 s); 25-step NRMSE {:.2e}",
+            long.nrows(),
+            m.free.len(),
+            m.fit.as_ref().unwrap().nrmse_horizon.iter().sum::<f64>() / 4.0
+        );
+    }
     let train = perturbed_recording(60.0, 1);
     let test = perturbed_recording(30.0, 101);
-    let (m, s_cal) = fit(&train);
+    let (m, s_cal) = fit(&train, pam::physics::DEFAULT_STARTS);
     let cands = pam::diagnose::refit::missing(&m);
     let t0 = Instant::now();
     let model = pam::diagnose::Model::Physics(m.clone());

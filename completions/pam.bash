@@ -115,7 +115,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__calibrate)
-            opts="-o -q -h -V --plant --preset --with --without --perturb-arm --arm-seed --model --free --fix --horizon --cutoff --max-iter --no-robust --one-stage --prior-std --no-prior --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
+            opts="-o -q -h -V --plant --preset --with --without --perturb-arm --arm-seed --model --free --fix --horizon --cutoff --max-iter --starts --seed --no-robust --one-stage --prior-std --no-prior --format --output --input-format --pressure-range --max-angle --max-gap --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -166,6 +166,14 @@ _pam() {
                     return 0
                     ;;
                 --max-iter)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --starts)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --seed)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -186,6 +186,8 @@ complete -c pam -n "__fish_pam_using_subcommand calibrate" -l fix -d 'Parameters
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l horizon -d 'Rows between re-anchoring to the measurement (1 = one-step error)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l cutoff -d 'Low-pass cut-off (Hz) of the angles the anchoring velocities come from' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-iter -d 'Levenberg-Marquardt iterations at most' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l starts -d 'Starting points: the given values, and each further one with every free parameter (but the refinements) times its own factor in [0.7, 1.3], drawn with --seed. Every start runs the pneumatic and mechanical stages; the one that then predicts the recording best at the horizon runs the last stages, as does the given start, and the better end is kept, so more starts never fit worse than one (with --one-stage, every start is fitted whole and the best end kept). The model file lists every start (`fit.starts`). A fit can stop in a minimum far from the best (an inertia at its bound, force-velocity doing the damping\'s work); 1 fits once' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l seed -d 'Seed of the further starts\' draw' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l prior-std -d 'The prior\'s standard deviation, relative to each parameter\'s starting value' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l format -d 'Report on stderr as text (default) or json on stdout' -r -f -a "text\t''
 json\t''"

@@ -505,6 +505,32 @@ pub struct FitReport {
     pub horizon: usize,
     pub rows: usize,
     pub converged: bool,
+    /// Every start of [`calibrate_starts`] and where it got, the chosen one marked; empty for
+    /// a single start (and in model files from before).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub starts: Vec<StartFit>,
+}
+
+/// Where one start of [`calibrate_starts`] ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartFit {
+    /// 0: the given start; k > 0: the k-th drawn one.
+    pub start: usize,
+    /// Staged: per joint, the horizon NRMSE after the first two stages, which chooses the
+    /// start that runs the last ones (`None` in one stage).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub screen: Option<[f64; N_JOINTS]>,
+    /// Per joint on the calibration data at the horizon, where the fit ended: for the start
+    /// that ran every stage (all of them in one stage; `None` for the others, and when a
+    /// start ended without a model, `error` saying why).
+    pub nrmse_horizon: Option<[f64; N_JOINTS]>,
+    pub iterations: usize,
+    pub converged: bool,
+    /// The start kept.
+    pub chosen: bool,
+    /// Why it ended without a model (a plant the draw made invalid, a non-finite fit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 /// A calibrated physics model: the plant configuration it simulates, which parameters were
@@ -959,46 +985,49 @@ pub fn calibrate_staged(
     mut progress: impl FnMut(usize, f64),
 ) -> Result<(PlantConfig, FitReport), String> {
     enough_data(data, free.len(), opts.horizon)?;
-    let late: Vec<bool> = free.iter().map(is_refinement).collect();
-    if !late.iter().any(|&l| l) || late.iter().all(|&l| l) {
-        return three_stages(base, data, free, opts, progress);
-    }
-    let mut early: Vec<FreeParam> = free
-        .iter()
-        .zip(&late)
-        .filter(|(_, &l)| !l)
-        .map(|(f, _)| f.clone())
-        .collect();
-    let (cfg, first) = three_stages(base, data, &mut early, opts, &mut progress)?;
-    let mut early = early.into_iter();
-    for (f, &l) in free.iter_mut().zip(&late) {
-        if !l {
-            *f = early.next().expect("one per early parameter");
-        }
-    }
-    let done = first.iterations;
-    let (cfg, mut rep) = calibrate(&cfg, data, free, opts, |it, c| progress(done + it, c))?;
-    rep.iterations += done;
-    rep.simulations += first.simulations;
-    Ok((cfg, rep))
+    let warm = warm_stages(base, data, free, opts, &mut progress)?;
+    finish_stages(warm, data, free, opts, progress)
 }
 
-/// The three stages of [`calibrate_staged`].
-fn three_stages(
+/// Which of `free` the first three stages fit: all but the refinements (all of them when
+/// every one or none is a refinement).
+fn early_params(free: &[FreeParam]) -> Vec<bool> {
+    let late: Vec<bool> = free.iter().map(is_refinement).collect();
+    if !late.iter().any(|&l| l) || late.iter().all(|&l| l) {
+        vec![true; free.len()]
+    } else {
+        late.iter().map(|l| !l).collect()
+    }
+}
+
+/// Where the first two stages of [`calibrate_staged`] ended.
+struct Warm {
+    cfg: PlantConfig,
+    iterations: usize,
+    sims: usize,
+}
+
+/// The first two stages of [`calibrate_staged`] (pneumatics on the pressures, then the
+/// mechanics with the pressures forced) over the early parameters, whose values `free`
+/// then holds.
+fn warm_stages(
     base: &PlantConfig,
     data: &Prepared,
     free: &mut [FreeParam],
     opts: &CalibrateOptions,
-    mut progress: impl FnMut(usize, f64),
-) -> Result<(PlantConfig, FitReport), String> {
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<Warm, String> {
     let mut base = model_config(base);
+    let early = early_params(free);
     let h = opts.horizon.max(1);
     let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
     let mut sims = 0;
     let mut done = 0;
     for pneumatic in [true, false] {
         let idx: Vec<usize> = (0..free.len())
-            .filter(|&k| PNEUMATIC_EFFECTS.contains(&free[k].effect.as_str()) == pneumatic)
+            .filter(|&k| {
+                early[k] && PNEUMATIC_EFFECTS.contains(&free[k].effect.as_str()) == pneumatic
+            })
             .collect();
         if idx.is_empty() {
             continue;
@@ -1027,10 +1056,216 @@ fn three_stages(
         // The next stage starts from this one's values.
         set_all(&mut base, free);
     }
-    let (cfg, mut rep) = calibrate(&base, data, free, opts, |it, c| progress(done + it, c))?;
+    Ok(Warm {
+        cfg: base,
+        iterations: done,
+        sims,
+    })
+}
+
+/// The last stages of [`calibrate_staged`] from where [`warm_stages`] ended: the early
+/// parameters together on the angle error, then, with refinements, all of them.
+fn finish_stages(
+    warm: Warm,
+    data: &Prepared,
+    free: &mut [FreeParam],
+    opts: &CalibrateOptions,
+    mut progress: impl FnMut(usize, f64),
+) -> Result<(PlantConfig, FitReport), String> {
+    let early = early_params(free);
+    let done = warm.iterations;
+    let mut sub: Vec<FreeParam> = free
+        .iter()
+        .zip(&early)
+        .filter(|(_, &e)| e)
+        .map(|(f, _)| f.clone())
+        .collect();
+    let (cfg, mut rep) = calibrate(&warm.cfg, data, &mut sub, opts, |it, c| {
+        progress(done + it, c)
+    })?;
+    let mut fitted = sub.into_iter();
+    for (f, _) in free.iter_mut().zip(&early).filter(|(_, &e)| e) {
+        *f = fitted.next().expect("one per early parameter");
+    }
     rep.iterations += done;
-    rep.simulations += sims;
+    rep.simulations += warm.sims;
+    if early.iter().all(|&e| e) {
+        return Ok((cfg, rep));
+    }
+    let done = rep.iterations;
+    let (cfg, mut last) = calibrate(&cfg, data, free, opts, |it, c| progress(done + it, c))?;
+    last.iterations += done;
+    last.simulations += rep.simulations;
+    Ok((cfg, last))
+}
+
+/// How far [`calibrate_starts`] draws its other starts from the given one: each free
+/// parameter times its own factor in `[1 - START_SPREAD, 1 + START_SPREAD]`, the spread of
+/// robots of one design that `--perturb-arm 0.3` draws.
+pub const START_SPREAD: f64 = 0.3;
+
+/// How many starts `pam calibrate` runs by default ([`calibrate_starts`]).
+pub const DEFAULT_STARTS: usize = 3;
+
+/// [`calibrate_staged`] (or [`calibrate`] in one stage, `staged` false) from `starts`
+/// starting points: the given values, and `starts - 1` more with every free parameter that
+/// is not a refinement multiplied by its own factor in `[1 - START_SPREAD, 1 +
+/// START_SPREAD]` (seeded by `seed`, clamped to its bounds; a parameter at zero stays
+/// there). A staged fit can stop in a minimum far from the best one (on sim2 with tendon
+/// play, the mechanics stage from the nominal arm stops after a few iterations at a hundred
+/// times the cost another start reaches, with an inertia at its bound); another start of a
+/// plausible size finds the better one.
+///
+/// Staged, every start runs the first two stages, and the one whose model then predicts the
+/// data best at the horizon (mean NRMSE of the anchored rollout) runs the last ones, as does
+/// the given start if that is another; the better end is kept, so that more starts never
+/// end worse than one, and the draws cost the cheap stages only. In one stage, every start
+/// is fitted whole and the best end kept. Each start centres its prior on its own values, so starts are compared on the
+/// data's error alone. The report lists every start's screen and end. `progress` gets the
+/// start, the iteration and the cost.
+#[allow(clippy::too_many_arguments)]
+pub fn calibrate_starts(
+    base: &PlantConfig,
+    data: &Prepared,
+    free: &mut [FreeParam],
+    opts: &CalibrateOptions,
+    starts: usize,
+    seed: u64,
+    staged: bool,
+    mut progress: impl FnMut(usize, usize, f64),
+) -> Result<(PlantConfig, FitReport), String> {
+    // Not enough data fails every start alike.
+    enough_data(data, free.len(), opts.horizon)?;
+    let starts = starts.max(1);
+    let h = Some(opts.horizon.max(1));
+    let mut rng = crate::rng::Rng::stream(seed, 0x57a7);
+    let mut ends: Vec<StartFit> = Vec::with_capacity(starts);
+    let mut warm_sims = vec![0; starts];
+    // Per start: its parameters and where it got (warm stages or a whole fit).
+    let mut tried: Vec<(Vec<FreeParam>, Result<Stage, String>)> = Vec::with_capacity(starts);
+    enum Stage {
+        Warm(Warm),
+        Done(PlantConfig, FitReport),
+    }
+    for k in 0..starts {
+        let mut trial = free.to_vec();
+        let mut start = model_config(base);
+        if k > 0 {
+            for f in trial.iter_mut().filter(|f| !is_refinement(f)) {
+                let factor = 1.0 + START_SPREAD * (2.0 * rng.uniform() - 1.0);
+                f.value = (f.value * factor).clamp(f.min, f.max);
+            }
+            set_all(&mut start, &trial);
+        }
+        let mut show = |it: usize, c: f64| progress(k, it, c);
+        let got = match start.validate() {
+            Err(e) => Err(format!("the drawn start is not a valid plant: {e}")),
+            Ok(()) if staged && starts > 1 => {
+                warm_stages(&start, data, &mut trial, opts, &mut show).map(Stage::Warm)
+            }
+            Ok(()) if staged => calibrate_staged(&start, data, &mut trial, opts, show)
+                .map(|(c, r)| Stage::Done(c, r)),
+            Ok(()) => {
+                calibrate(&start, data, &mut trial, opts, show).map(|(c, r)| Stage::Done(c, r))
+            }
+        };
+        let (screen, nrmse_horizon, iterations, converged, error) = match &got {
+            Ok(Stage::Warm(w)) => {
+                warm_sims[k] = w.sims + 1;
+                let v = nrmse(data, &rollout(&w.cfg, data, h));
+                (
+                    v.iter().all(|x| x.is_finite()).then_some(v),
+                    None,
+                    w.iterations,
+                    false,
+                    None,
+                )
+            }
+            Ok(Stage::Done(_, r)) => (None, Some(r.nrmse_horizon), r.iterations, r.converged, None),
+            Err(e) => (None, None, 0, false, Some(e.clone())),
+        };
+        ends.push(StartFit {
+            start: k,
+            screen,
+            nrmse_horizon,
+            iterations,
+            converged,
+            chosen: false,
+            error,
+        });
+        tried.push((trial, got));
+    }
+    let score = |e: &StartFit| e.nrmse_horizon.or(e.screen).map(|v| mean_nrmse(&v));
+    let best = ends
+        .iter()
+        .filter_map(|e| score(e).map(|m| (e.start, m)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(k, _)| k);
+    let Some(best) = best else {
+        let why = ends.iter().find_map(|e| e.error.clone());
+        return Err(why
+            .unwrap_or_else(|| "no start ended in a model with a finite prediction error".into()));
+    };
+    // Staged, the given start runs the last stages too (when its warm model is scored), so
+    // that more starts never end worse than one: the screen orders close starts only
+    // roughly.
+    let mut finish: Vec<usize> = vec![best];
+    if best != 0 && ends[0].screen.is_some() {
+        finish.insert(0, 0);
+    }
+    let mut done: Vec<(usize, PlantConfig, FitReport, Vec<FreeParam>)> = Vec::new();
+    let mut last_err = None;
+    for &k in &finish {
+        let (fitted, got) = std::mem::replace(&mut tried[k], (Vec::new(), Err(String::new())));
+        let mut fitted = fitted;
+        match got.expect("a start to finish has a score") {
+            Stage::Done(c, r) => done.push((k, c, r, fitted)),
+            Stage::Warm(w) => {
+                match finish_stages(w, data, &mut fitted, opts, |it, c| progress(k, it, c)) {
+                    Ok((c, r)) => {
+                        warm_sims[k] = r.simulations + 1;
+                        ends[k].nrmse_horizon = Some(r.nrmse_horizon);
+                        ends[k].iterations = r.iterations;
+                        ends[k].converged = r.converged;
+                        done.push((k, c, r, fitted));
+                    }
+                    Err(e) => {
+                        ends[k].error = Some(e.clone());
+                        last_err = Some(e);
+                    }
+                }
+            }
+        }
+    }
+    let Some(kept) = done
+        .iter()
+        .enumerate()
+        .min_by(|a, b| {
+            mean_nrmse(&a.1 .2.nrmse_horizon).total_cmp(&mean_nrmse(&b.1 .2.nrmse_horizon))
+        })
+        .map(|(i, _)| i)
+    else {
+        return Err(last_err.unwrap_or_else(|| "no start ended in a model".into()));
+    };
+    let (k, cfg, mut rep, fitted) = done.swap_remove(kept);
+    if staged && starts > 1 {
+        // Every start's work counts: the warm stages of those not finished, the whole fit
+        // of the other finished one.
+        let others =
+            |f: &dyn Fn(usize) -> usize| (0..starts).filter(|&i| i != k).map(f).sum::<usize>();
+        rep.iterations += others(&|i| ends[i].iterations);
+        rep.simulations += others(&|i| warm_sims[i]);
+    }
+    free.clone_from_slice(&fitted);
+    if starts > 1 {
+        ends[k].chosen = true;
+        rep.starts = ends;
+    }
     Ok((cfg, rep))
+}
+
+fn mean_nrmse(v: &[f64; N_JOINTS]) -> f64 {
+    v.iter().sum::<f64>() / N_JOINTS as f64
 }
 
 /// Enough data for `np` free parameters and the horizon, or no model at all: the number of
@@ -1182,6 +1417,7 @@ pub fn calibrate(
             horizon: opts.horizon,
             rows,
             converged,
+            starts: Vec::new(),
         },
     ))
 }
@@ -1281,6 +1517,109 @@ mod tests {
             );
         }
         assert!(rep.iterations > 2 && rep.cost < rep.cost_start);
+    }
+
+    #[test]
+    fn several_starts_keep_the_best_end_and_record_every_one() {
+        // The true arm has heavier links; the fit may take two iterations a stage, so the
+        // starts end at different places.
+        let mut truth = PlantConfig::preset("ideal").unwrap();
+        truth.arm.get_mut("inertia").unwrap()[1] *= 1.25;
+        truth.arm.get_mut("inertia").unwrap()[2] *= 0.8;
+        let data = Prepared::from_table(&record(&truth, 6.0, 5), 10.0).unwrap();
+        let start = PlantConfig::preset("ideal").unwrap();
+        let free0 = parse_free(&start, "arm.inertia").unwrap();
+        let opts = CalibrateOptions {
+            max_iter: 2,
+            ..CalibrateOptions::default()
+        };
+        let fit = |starts: usize, seed: u64| {
+            let mut free = free0.clone();
+            let (_, rep) = calibrate_starts(
+                &start,
+                &data,
+                &mut free,
+                &opts,
+                starts,
+                seed,
+                true,
+                |_, _, _| {},
+            )
+            .unwrap();
+            (free, rep)
+        };
+        // One start is the staged fit itself, with no list of starts.
+        let (one, rep1) = fit(1, 7);
+        let mut staged = free0.clone();
+        let (_, rep_s) = calibrate_staged(&start, &data, &mut staged, &opts, |_, _| {}).unwrap();
+        assert_eq!(rep1.nrmse_horizon, rep_s.nrmse_horizon);
+        assert!(one.iter().zip(&staged).all(|(a, b)| a.value == b.value));
+        assert!(rep1.starts.is_empty());
+        // Four: the first two stages from every start; the draws get elsewhere; the start
+        // whose warm model predicts best runs the last stages, and so does the first (then
+        // ending where the single fit ends); the better end is kept, its report and values.
+        let screen = |e: &StartFit| e.screen.unwrap().iter().sum::<f64>();
+        let best_screen = |ends: &[StartFit]| {
+            (0..ends.len())
+                .min_by(|&a, &b| screen(&ends[a]).total_cmp(&screen(&ends[b])))
+                .unwrap()
+        };
+        // A seed whose draws include one that screens better than the given start.
+        let seed = (7..20)
+            .find(|&s| best_screen(&fit(4, s).1.starts) != 0)
+            .expect("a draw screens best for some seed");
+        let (four, rep4) = fit(4, seed);
+        let ends = &rep4.starts;
+        assert_eq!(ends.len(), 4);
+        assert!(ends[1..].iter().all(|e| screen(e) != screen(&ends[0])));
+        let b = best_screen(ends);
+        for (k, e) in ends.iter().enumerate() {
+            assert_eq!(e.nrmse_horizon.is_some(), k == 0 || k == b, "{ends:?}");
+        }
+        assert_eq!(ends[0].nrmse_horizon, Some(rep1.nrmse_horizon));
+        let end = |e: &StartFit| e.nrmse_horizon.map_or(f64::INFINITY, |v| v.iter().sum());
+        let kept = if end(&ends[b]) < end(&ends[0]) { b } else { 0 };
+        assert_eq!(ends.iter().filter(|e| e.chosen).count(), 1);
+        assert!(ends[kept].chosen, "{ends:?}");
+        assert_eq!(Some(rep4.nrmse_horizon), ends[kept].nrmse_horizon);
+        // More starts never end worse than one.
+        assert!(end(&ends[kept]) <= rep1.nrmse_horizon.iter().sum::<f64>());
+        let chosen_fit = nrmse(
+            &data,
+            &rollout(
+                &config_at(
+                    &model_config(&start),
+                    &four,
+                    &four.iter().map(|f| f.value).collect::<Vec<_>>(),
+                ),
+                &data,
+                Some(25),
+            ),
+        );
+        assert_eq!(chosen_fit, rep4.nrmse_horizon);
+        // In one stage every start is fitted whole and the best end kept.
+        let mut whole = free0.clone();
+        let (_, rep_w) =
+            calibrate_starts(&start, &data, &mut whole, &opts, 3, 7, false, |_, _, _| {}).unwrap();
+        let kept = rep_w
+            .starts
+            .iter()
+            .min_by(|a, b| end(a).total_cmp(&end(b)))
+            .unwrap();
+        assert!(kept.chosen && rep_w.starts.iter().all(|e| e.screen.is_none()));
+        assert_eq!(Some(rep_w.nrmse_horizon), kept.nrmse_horizon);
+        // The work of every start counts.
+        assert!(
+            rep4.iterations
+                > ends
+                    .iter()
+                    .filter(|e| !e.chosen)
+                    .map(|e| e.iterations)
+                    .sum::<usize>()
+        );
+        // Same seed, same ends; another seed draws other starts.
+        assert_eq!(fit(4, seed).1.starts, rep4.starts);
+        assert_ne!(fit(4, seed + 1).1.starts[1], rep4.starts[1]);
     }
 
     #[test]

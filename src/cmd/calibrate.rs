@@ -16,8 +16,8 @@ use crate::cli::{command_line, LimitArgs, PlantArgs};
 use crate::cmd::{check_outputs, input_name};
 use pam::data::{read_series, Format};
 use pam::physics::{
-    calibrate, calibrate_staged, default_free, default_free_of, parse_free, CalibrateOptions,
-    FreeParam, PhysicsModel, Prepared,
+    calibrate_starts, default_free, default_free_of, parse_free, CalibrateOptions, FreeParam,
+    PhysicsModel, Prepared,
 };
 
 /// Calibrate a physics model to measured data.
@@ -38,7 +38,10 @@ use pam::physics::{
 /// error with the measured pressures driving the arm; then all of them on the angle error.
 /// Refinements (mckibben.threshold, mckibben.braid_angle) are held through these and join in
 /// a fourth stage from the third's optimum, so a model with them never fits worse than one
-/// without.
+/// without. The first two stages run from --starts starting points (the given values and
+/// draws around them within ±30 %); the start that then predicts the recording best runs
+/// the last ones, and so does the given start, for one start can stop in a minimum far from
+/// the best; the better end is kept.
 /// The model is anchored to the measured state (filtered angles and velocities, measured
 /// pressures) every --horizon rows and steps with the recorded commands; --horizon 1 fits the
 /// one-step error. Every free parameter has a weak Gaussian prior around its starting value
@@ -83,6 +86,19 @@ pub struct Args {
     /// Levenberg-Marquardt iterations at most.
     #[arg(long, default_value_t = 40, value_parser = crate::cli::count)]
     pub max_iter: usize,
+    /// Starting points: the given values, and each further one with every free parameter
+    /// (but the refinements) times its own factor in [0.7, 1.3], drawn with --seed. Every
+    /// start runs the pneumatic and mechanical stages; the one that then predicts the
+    /// recording best at the horizon runs the last stages, as does the given start, and the
+    /// better end is kept, so more starts never fit worse than one (with --one-stage, every
+    /// start is fitted whole and the best end kept). The model file lists every start (`fit.starts`).
+    /// A fit can stop in a minimum far from the best (an inertia at its bound,
+    /// force-velocity doing the damping's work); 1 fits once.
+    #[arg(long, default_value_t = pam::physics::DEFAULT_STARTS as u32, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub starts: u32,
+    /// Seed of the further starts' draw.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
     /// Plain least squares instead of Huber-weighted.
     #[arg(long)]
     pub no_robust: bool,
@@ -218,14 +234,27 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         prior: (!args.no_prior).then_some(args.prior_std),
     };
     let bar = crate::progress::spinner(quiet, "calibrating");
-    let show = |it: usize, cost: f64| {
-        bar.set_message(format!("calibrating: iteration {it}, cost {cost:.4e}"));
+    let starts = args.starts as usize;
+    let show = |k: usize, it: usize, cost: f64| {
+        bar.set_message(if starts > 1 {
+            format!(
+                "calibrating: start {}/{starts}, iteration {it}, cost {cost:.4e}",
+                k + 1
+            )
+        } else {
+            format!("calibrating: iteration {it}, cost {cost:.4e}")
+        });
     };
-    let (fitted, report) = if args.one_stage {
-        calibrate(&cfg, &data, &mut free, &opts, show)
-    } else {
-        calibrate_staged(&cfg, &data, &mut free, &opts, show)
-    }
+    let (fitted, report) = calibrate_starts(
+        &cfg,
+        &data,
+        &mut free,
+        &opts,
+        starts,
+        args.seed,
+        !args.one_stage,
+        show,
+    )
     .map_err(|e| anyhow!("{name}: {e}"))?;
     bar.finish_and_clear();
     let mut model = PhysicsModel::new(&fitted, free, cutoff, horizon);
@@ -256,6 +285,40 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             report.horizon,
             fmt4(&report.nrmse_horizon)
         );
+        if !report.starts.is_empty() {
+            let mean = |v: &[f64; 4]| format!("{:.4e}", v.iter().sum::<f64>() / 4.0);
+            let staged = report.starts[0].screen.is_some();
+            let ends: Vec<String> = report
+                .starts
+                .iter()
+                .map(|e| {
+                    let mut t = format!("{}: ", e.start + 1);
+                    match (e.screen, e.nrmse_horizon) {
+                        (Some(a), Some(b)) => t += &format!("{} -> {}", mean(&a), mean(&b)),
+                        (Some(a), None) | (None, Some(a)) => t += &mean(&a),
+                        (None, None) => {}
+                    }
+                    if let Some(err) = &e.error {
+                        t += &format!(" failed ({err})");
+                    }
+                    if e.chosen {
+                        t += " (kept)";
+                    }
+                    t
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "starts (mean {}-step NRMSE{}): {}",
+                report.horizon,
+                if staged {
+                    " after the pneumatic and mechanical stages -> at the end"
+                } else {
+                    ""
+                },
+                ends.join(", ")
+            );
+        }
         eprint!("{s}");
     }
     Ok(())

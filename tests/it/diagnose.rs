@@ -33,7 +33,9 @@ fn setup(d: &Dir, extra: &str, seed: u64, model_flags: &[&str]) {
             name,
         ]);
     }
-    let mut args = vec!["-q", "calibrate", "train.parquet"];
+    // One start: on pam's own arm the first ends at the best (the starts are tested on
+    // the second simulator, where it does not).
+    let mut args = vec!["-q", "calibrate", "train.parquet", "--starts", "1"];
     args.extend_from_slice(model_flags);
     args.extend_from_slice(&["-o", "model.json"]);
     d.ok(&args);
@@ -562,6 +564,53 @@ fn sim2_arm_is_found_to_be_a_two_link_arm() {
     let d = Dir::new();
     setup_sim2(&d, &[], 1, "40", IDEAL);
     named_alone_and_added(&d, "two_link", 0.5);
+}
+
+/// One staged fit can stop far from the best: on the second simulator with tendon play
+/// (seed 2, 60 s), the mechanics stage from the nominal arm stops after a few iterations,
+/// and the fit ends with an inertia at its bound and force-velocity doing the damping's
+/// work, at ten times the 25-step error another start of a plausible size reaches. `pam
+/// calibrate` (three starts by default) finishes the start that predicts best after the
+/// first stages and the nominal one, keeps the better, and the model file records every
+/// start.
+#[test]
+fn sim2_a_stranded_start_is_left_for_a_better_one() {
+    let d = Dir::new();
+    setup_sim2(
+        &d,
+        &["slack"],
+        2,
+        "60",
+        &["--preset", "ideal", "--with", "two_link,air"],
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path("model.json")).unwrap()).unwrap();
+    let starts = m["fit"]["starts"].as_array().unwrap();
+    assert_eq!(starts.len(), 3);
+    let mean = |v: &serde_json::Value| {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .sum::<f64>()
+            / 4.0
+    };
+    // After the pneumatic and mechanical stages, the nominal start predicts several times
+    // worse than the best; both ran the last stages, the nominal one ending (as one start
+    // alone would) at several times the kept model's error.
+    let screens: Vec<f64> = starts.iter().map(|s| mean(&s["screen"])).collect();
+    let kept = mean(&m["fit"]["nrmse_horizon"]);
+    let chosen: Vec<usize> = (0..3)
+        .filter(|&k| starts[k]["chosen"].as_bool().unwrap())
+        .collect();
+    assert_eq!(chosen.len(), 1, "{starts:?}");
+    let best = screens[chosen[0]];
+    assert!(screens.iter().all(|&e| e >= best), "{screens:?}");
+    assert!(screens[0] > 4.0 * best && chosen[0] != 0, "{screens:?}");
+    assert_eq!(mean(&starts[chosen[0]]["nrmse_horizon"]), kept);
+    assert!(mean(&starts[0]["nrmse_horizon"]) > 4.0 * kept, "{starts:?}");
+    // Its end is as good as on this robot without the play (about 7e-3 at 25 steps).
+    assert!(kept < 1.2e-2, "{kept}");
 }
 
 /// `name` is the one effect flagged on `model.json`, and its printed command lowers the

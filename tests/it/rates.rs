@@ -48,6 +48,8 @@ fn mean_horizon_nrmse(d: &Dir, data: &str, horizon: u32) -> f64 {
         data,
         "--preset",
         "ideal",
+        "--starts",
+        "1",
         "--horizon",
         &horizon.to_string(),
         "--format",
@@ -248,4 +250,58 @@ fn default_calibration_learns_the_arm_in_stages() {
         "--permutations",
         "19",
     ]);
+    // Three starts by default, each one's end in the report and the model, the kept one the
+    // best, and the printed summary lists them.
+    let starts = v["starts"].as_array().unwrap();
+    assert_eq!(starts.len(), 3);
+    assert_eq!(m["fit"]["starts"], v["starts"]);
+    let mean = |v: &serde_json::Value| {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .sum::<f64>()
+            / 4.0
+    };
+    // Every start's model after the first two stages is scored; the best ran the last ones,
+    // and the given start too; the better end is the model's.
+    let screens: Vec<f64> = starts.iter().map(|e| mean(&e["screen"])).collect();
+    let b = (0..3)
+        .min_by(|&x, &y| screens[x].total_cmp(&screens[y]))
+        .unwrap();
+    let kept: Vec<bool> = starts.iter().map(|e| e["chosen"] == true).collect();
+    assert_eq!(kept.iter().filter(|&&k| k).count(), 1);
+    for (k, e) in starts.iter().enumerate() {
+        assert_eq!(e["nrmse_horizon"].is_array(), k == 0 || k == b, "{e}");
+        if e["nrmse_horizon"].is_array() {
+            assert!(mean(&e["nrmse_horizon"]) >= staged);
+        }
+        if kept[k] {
+            assert_eq!(mean(&e["nrmse_horizon"]), staged);
+        }
+    }
+    let r = d.ok(&[
+        "calibrate",
+        "r.parquet",
+        "--preset",
+        "ideal",
+        "--starts",
+        "2",
+        "--max-iter",
+        "1",
+        "-o",
+        "m2.json",
+    ]);
+    let line = r.stderr.lines().find(|l| l.starts_with("starts")).unwrap();
+    assert!(
+        line.starts_with(
+            "starts (mean 25-step NRMSE after the pneumatic and mechanical stages -> at the end): 1: "
+        ) && line.contains(", 2: ")
+            && line.contains(" -> "),
+        "{line}"
+    );
+    assert_eq!(line.matches("(kept)").count(), 1, "{line}");
+    let r = d.run(&["calibrate", "r.parquet", "--starts", "0", "-o", "m3.json"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(!d.path("m3.json").exists());
 }
