@@ -91,9 +91,9 @@ pub struct Args {
     /// start runs the pneumatic and mechanical stages; the one that then predicts the
     /// recording best at the horizon runs the last stages, as does the given start, and the
     /// better end is kept, so more starts never fit worse than one (with --one-stage, every
-    /// start is fitted whole and the best end kept). The model file lists every start (`fit.starts`).
-    /// A fit can stop in a minimum far from the best (an inertia at its bound,
-    /// force-velocity doing the damping's work); 1 fits once.
+    /// start is fitted whole and the best end kept). The model file lists every start
+    /// (`fit.starts`). A fit can stop in a minimum far from the best (an inertia at its
+    /// bound, force-velocity doing the damping's work); 1 fits once.
     #[arg(long, default_value_t = pam::physics::DEFAULT_STARTS as u32, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub starts: u32,
     /// Seed of the further starts' draw.
@@ -287,7 +287,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         );
         if !report.starts.is_empty() {
             let mean = |v: &[f64; 4]| format!("{:.4e}", v.iter().sum::<f64>() / 4.0);
-            let staged = report.starts[0].screen.is_some();
+            let staged = !args.one_stage;
             let ends: Vec<String> = report
                 .starts
                 .iter()
