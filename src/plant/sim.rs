@@ -493,6 +493,8 @@ pub struct SimArm {
     /// Pressures forced along a line over the current control step (start, end, substep
     /// index), instead of the pneumatics: for predicting the mechanics from measured pressures.
     forced: Option<([f64; N_MUSCLES], [f64; N_MUSCLES], usize)>,
+    /// No measurements ([`SimArm::unobserved`]).
+    unobserved: bool,
 }
 
 impl SimArm {
@@ -520,6 +522,7 @@ impl SimArm {
             obs: Observation::default(),
             substep_count: 0,
             forced: None,
+            unobserved: false,
         };
         let settle = (1.0 / arm.par.period).round() as usize;
         for _ in 0..settle * arm.par.substeps {
@@ -530,6 +533,14 @@ impl SimArm {
         arm.cmds = VecDeque::from([(f64::NEG_INFINITY, mid)]);
         arm.measure();
         arm
+    }
+
+    /// The same plant without its sensors: `step` takes no measurement (`observe` keeps
+    /// the one at rest, the noise stream stays where it was). For model rollouts, which
+    /// read `true_state`; the trajectory is the same bit for bit.
+    pub fn unobserved(mut self) -> SimArm {
+        self.unobserved = true;
+        self
     }
 
     pub fn true_state(&self) -> &TrueState {
@@ -802,7 +813,9 @@ impl Plant for SimArm {
         for _ in 0..self.par.substeps {
             self.substep();
         }
-        self.measure();
+        if !self.unobserved {
+            self.measure();
+        }
         applied
     }
 }
@@ -981,6 +994,24 @@ mod tests {
             b.step(&u);
         }
         assert_eq!(a.true_state(), b.true_state());
+    }
+
+    #[test]
+    fn an_unobserved_arm_moves_as_the_observed_one_and_measures_nothing() {
+        let mut c = PlantConfig::preset("realistic").unwrap();
+        c.set_enabled("pressure_noise", true).unwrap();
+        c.set_enabled("quantization", true).unwrap();
+        let (mut a, mut b) = (SimArm::new(&c, 4), SimArm::new(&c, 4).unobserved());
+        let rest = b.observe().clone();
+        for i in 0..80 {
+            let u: [f64; N_MUSCLES] = std::array::from_fn(|m| 0.5 + ((i + m) % 5) as f64 * 0.4);
+            a.step(&u);
+            b.step(&u);
+            assert_eq!(a.true_state(), b.true_state());
+        }
+        // The observed arm's measurement moved with it; the unobserved one kept its first.
+        assert_eq!(b.observe(), &rest);
+        assert_ne!(a.observe(), &rest);
     }
 
     #[test]
