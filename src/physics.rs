@@ -784,25 +784,6 @@ struct Lm {
     jac: Vec<Vec<f64>>,
 }
 
-/// A Levenberg-Marquardt run has converged when its cost fell by less than `STALL_TOL`
-/// (relative) over the last `STALL_WINDOW` iterations, or by less than 1e-6 in one step.
-pub const STALL_TOL: f64 = 1e-3;
-/// See [`STALL_TOL`].
-pub const STALL_WINDOW: usize = 5;
-
-/// Whether a cost history (one entry per iteration, the start first) has stalled: the
-/// lowest of the last [`STALL_WINDOW`] entries is less than [`STALL_TOL`] (relative) below
-/// the entry before them.
-fn stalled(history: &[f64]) -> bool {
-    let Some(&before) = history.iter().rev().nth(STALL_WINDOW) else {
-        return false;
-    };
-    let recent = history[history.len() - STALL_WINDOW..]
-        .iter()
-        .fold(f64::INFINITY, |a, &b| a.min(b));
-    before - recent < STALL_TOL * before
-}
-
 /// Robust Levenberg-Marquardt over the parameters `free` (their bounds and typical sizes)
 /// from `u0`, minimising the (Huber-)weighted squares of the residuals `eval(u)` (`None`: not
 /// a valid plant). Forward-difference Jacobian, columns evaluated in parallel, box bounds by
@@ -848,7 +829,6 @@ fn levenberg_marquardt(
     let mut iterations = 0;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut jac: Vec<Vec<f64>> = Vec::new();
-    let mut history = vec![cost];
     while iterations < opts.max_iter && np > 0 {
         iterations += 1;
         progress(iterations, cost);
@@ -947,13 +927,6 @@ fn levenberg_marquardt(
             w = huber_weights(&r);
             cost = cost_of(&r, &w);
         }
-        // Stalled: the Huber weights move with the residuals, so near the optimum the
-        // reweighted cost wanders by a few 1e-4 while single steps still improve it; what
-        // the last STALL_WINDOW iterations gained together decides.
-        history.push(cost);
-        if stalled(&history) {
-            converged = true;
-        }
         if converged {
             break;
         }
@@ -1003,11 +976,7 @@ fn pressure_residuals(data: &Prepared, r: &Rollout) -> Vec<f64> {
 /// ([`is_refinement`]) stay at their values through the three stages and join in a fourth,
 /// all parameters on the angle error from the third's optimum: a model with them then ends
 /// at most at the error of the model without them (the fit is monotone), where freeing them
-/// from the start can end in a worse minimum. `opts.max_iter` bounds each of the last stages,
-/// half of it each of the first two: they only bring the start near the optimum, which the
-/// third reaches with every parameter free (on 2 min of a perturbed arm, the mechanics stage
-/// creeps on for 40 iterations at under 1 % per five, and the third ends at the same error
-/// from where 20 leave it).
+/// from the start can end in a worse minimum. `opts.max_iter` bounds each stage.
 pub fn calibrate_staged(
     base: &PlantConfig,
     data: &Prepared,
@@ -1051,10 +1020,6 @@ fn warm_stages(
     let mut base = model_config(base);
     let early = early_params(free);
     let h = opts.horizon.max(1);
-    let warm_opts = CalibrateOptions {
-        max_iter: opts.max_iter.div_ceil(2),
-        ..opts.clone()
-    };
     let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
     let mut sims = 0;
     let mut done = 0;
@@ -1082,9 +1047,7 @@ fn warm_stages(
             })
         };
         let u0: Vec<f64> = sub.iter().map(|f| f.value.clamp(f.min, f.max)).collect();
-        let lm = levenberg_marquardt(&sub, u0, &eval, &warm_opts, &mut |it, c| {
-            progress(done + it, c)
-        })?;
+        let lm = levenberg_marquardt(&sub, u0, &eval, opts, &mut |it, c| progress(done + it, c))?;
         sims += lm.sims;
         done += lm.iterations;
         for (&k, &x) in idx.iter().zip(&lm.u) {
@@ -1705,20 +1668,6 @@ mod tests {
             without.nrmse_horizon
         );
     }
-    #[test]
-    fn a_fit_has_stalled_when_five_iterations_gained_less_than_a_tenth_of_a_percent() {
-        // Too short to tell.
-        assert!(!stalled(&[1.0, 1.0, 1.0, 1.0, 1.0]));
-        // Six entries: the five after the first gained 0.05 % (wandering up and down).
-        assert!(stalled(&[1.0, 0.9999, 1.0002, 0.9995, 1.0001, 0.9998]));
-        // 0.2 % in the last five: still improving.
-        assert!(!stalled(&[1.0, 0.9996, 0.9992, 0.9988, 0.9984, 0.998]));
-        // Only the last window counts: a large early fall does not keep it going.
-        assert!(stalled(&[5.0, 2.0, 1.0, 1.0, 0.9999, 1.0, 1.0, 0.9998]));
-        // A rise is no gain.
-        assert!(stalled(&[1.0, 1.1, 1.2, 1.3, 1.4, 1.5]));
-    }
-
     #[test]
     fn every_predicted_row_counts_in_the_nrmse() {
         // One-step prediction scores all rows but each segment's first (it once scored only

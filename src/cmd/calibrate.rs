@@ -83,9 +83,7 @@ pub struct Args {
     /// Low-pass cut-off (Hz) of the angles the anchoring velocities come from.
     #[arg(long, default_value_t = 10.0, value_parser = crate::cli::positive)]
     pub cutoff: f64,
-    /// Levenberg-Marquardt iterations at most, per stage (half of them in the pneumatic and
-    /// mechanical stages). A stage also ends when its cost fell by less than 0.1 % over five
-    /// iterations.
+    /// Levenberg-Marquardt iterations at most.
     #[arg(long, default_value_t = 40, value_parser = crate::cli::count)]
     pub max_iter: usize,
     /// Starting points: the given values, and each further one with every free parameter

@@ -334,6 +334,14 @@ fn render_refit(rep: &Report, r: &RefitReport) -> String {
             format!(" (not converged after {} fits)", r.base_fits)
         }
     );
+    if r.base_starts == 1 {
+        let _ = writeln!(
+            s,
+            "  base calibrated from one start: had it stopped far from its best fit, a \
+             candidate would gain by finishing it; `pam calibrate --starts 3` (the default) \
+             guards against that"
+        );
+    }
     if r.significant().nth(1).is_some() {
         let _ = writeln!(
             s,

@@ -127,6 +127,11 @@ pub struct RefitReport {
     /// Fits of the base until it was converged, and whether it was.
     pub base_fits: usize,
     pub base_converged: bool,
+    /// Starts the model was calibrated from (`pam calibrate --starts`): 1 for one start or a
+    /// model from before starts were recorded, 0 for a model without a fit report. The base
+    /// is refitted from the model's values alone, so a one-start base that stopped far from
+    /// its best fit would let every candidate gain by finishing it.
+    pub base_starts: usize,
     /// The base refitted with the candidates' budget: validation and test NRMSE.
     pub base_nrmse: [f64; N_JOINTS],
     pub base_test_nrmse: Option<[f64; N_JOINTS]>,
@@ -356,6 +361,7 @@ pub fn refit_check(
         min_gain,
         base_fits: fits,
         base_converged: converged,
+        base_starts: model.fit.as_ref().map_or(0, |f| f.starts.len().max(1)),
         base_nrmse,
         base_test_nrmse: base_test,
         base_weak: weak_parameters(&base.1, budget.prior),

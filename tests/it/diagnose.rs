@@ -104,6 +104,8 @@ fn hidden(
     let before = diagnose_json(&d, "model.json");
     assert_eq!(before["decided_by"], "refit");
     assert_eq!(significant(&before), [name], "{:?}", before["refit"]);
+    // `setup` calibrates from one start, which the report says.
+    assert_eq!(before["refit"]["base_starts"], 1);
     let top = &before["effects"][0];
     assert_eq!(top["name"], name);
     assert!(top["p_value"].as_f64().unwrap() <= 0.01);
@@ -618,6 +620,8 @@ fn sim2_a_stranded_start_is_left_for_a_better_one() {
 fn named_alone_and_added(d: &Dir, name: &str, keep: f64) -> serde_json::Value {
     let before = diagnose_json(d, "model.json");
     assert_eq!(significant(&before), [name], "{:?}", before["refit"]);
+    // `setup_sim2` calibrates with pam's default starts.
+    assert_eq!(before["refit"]["base_starts"], 3);
     run_printed(d, before["effects"][0]["command"].as_str().unwrap());
     let after = diagnose_json_with(d, &format!("model+{name}.json"), &["--no-refit"]);
     let (b, a) = (mean_nrmse(&before), mean_nrmse(&after));
