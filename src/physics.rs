@@ -210,25 +210,48 @@ pub fn model_config(cfg: &PlantConfig) -> PlantConfig {
 /// the start of each segment, a free run). `horizon = Some(1)` is the one-step prediction of
 /// the whole model; its `p` is the one-step prediction of the pneumatics.
 pub fn rollout(cfg: &PlantConfig, data: &Prepared, horizon: Option<usize>) -> Rollout {
-    run_anchored(cfg, data, horizon.unwrap_or(usize::MAX).max(1), false)
+    run_anchored(
+        cfg,
+        data,
+        horizon.unwrap_or(usize::MAX).max(1),
+        Stepping::Whole,
+    )
 }
 
 /// One-step predictions of the mechanics alone: anchored at every row, with the pressures
 /// forced along the measured ones over the step (the pneumatics play no part).
 pub fn rollout_mechanics(cfg: &PlantConfig, data: &Prepared) -> Rollout {
-    run_anchored(cfg, data, 1, true)
+    run_anchored(cfg, data, 1, Stepping::Forced)
 }
 
 /// Anchored rollout of the mechanics alone over `horizon` rows: the pressures forced along the
 /// measured ones, so that the pneumatics play no part (the mechanics stage of
 /// [`calibrate_staged`]).
 pub fn rollout_forced(cfg: &PlantConfig, data: &Prepared, horizon: usize) -> Rollout {
-    run_anchored(cfg, data, horizon.max(1), true)
+    run_anchored(cfg, data, horizon.max(1), Stepping::Forced)
 }
 
-/// The loop behind both: per segment a fresh model, anchored every `every` rows, stepped
-/// with the recorded commands (and, if `forced`, the measured pressures).
-fn run_anchored(cfg: &PlantConfig, data: &Prepared, every: usize, forced: bool) -> Rollout {
+/// [`rollout`]'s pressures alone (the pneumatics stage of [`calibrate_staged`]): `p` is the
+/// same bit for bit, at a fraction of the cost where the pneumatics do not depend on the
+/// motion ([`SimArm::pressures_only`]); `q` and `dq` are not predicted (NaN).
+pub fn rollout_pressures(cfg: &PlantConfig, data: &Prepared, horizon: usize) -> Rollout {
+    run_anchored(cfg, data, horizon.max(1), Stepping::Pressures)
+}
+
+/// What [`run_anchored`] steps.
+#[derive(Clone, Copy, PartialEq)]
+enum Stepping {
+    /// The whole model with the recorded commands.
+    Whole,
+    /// The mechanics, with the measured pressures forced.
+    Forced,
+    /// The pneumatics, with the recorded commands; the angles are not predicted.
+    Pressures,
+}
+
+/// The loop behind them: per segment a fresh model, anchored every `every` rows, stepped
+/// with the recorded commands (and, if forced, the measured pressures).
+fn run_anchored(cfg: &PlantConfig, data: &Prepared, every: usize, stepping: Stepping) -> Rollout {
     let mut cfg = model_config(cfg);
     // One model step per row: the recording's period, whatever rate the file was made at
     // (kept as configured when it agrees to rounding: a median of differences of float
@@ -249,20 +272,28 @@ fn run_anchored(cfg: &PlantConfig, data: &Prepared, every: usize, forced: bool) 
     };
     for &(s, e) in &data.segments {
         let mut sim = SimArm::new(&cfg, 0).unobserved();
+        if stepping == Stepping::Pressures {
+            sim = sim.pressures_only();
+        }
+        // With the volume change on, the pneumatics step the whole arm and its angles are
+        // a prediction like any other.
+        let angles = !sim.steps_pressures_only();
         sim.reset_commands(&data.p_des[s]);
         for i in s..e - 1 {
             if (i - s) % every == 0 {
                 sim.anchor(&data.qf[i], &data.dqf[i], &data.p[i]);
                 out.anchored[i] = true;
             }
-            if forced {
+            if stepping == Stepping::Forced {
                 sim.step_with_pressures(&data.p_des[i], &data.p[i], &data.p[i + 1]);
             } else {
                 sim.step(&data.p_des[i]);
             }
             let st = sim.true_state();
-            out.q[i + 1] = st.q;
-            out.dq[i + 1] = st.dq;
+            if angles {
+                out.q[i + 1] = st.q;
+                out.dq[i + 1] = st.dq;
+            }
             out.p[i + 1] = st.p;
             out.valid[i + 1] = true;
         }
@@ -784,6 +815,25 @@ struct Lm {
     jac: Vec<Vec<f64>>,
 }
 
+/// A Levenberg-Marquardt run has converged when its cost fell by less than `STALL_TOL`
+/// (relative) over the last `STALL_WINDOW` iterations, or by less than 1e-6 in one step.
+pub const STALL_TOL: f64 = 1e-3;
+/// See [`STALL_TOL`].
+pub const STALL_WINDOW: usize = 5;
+
+/// Whether a cost history (one entry per iteration, the start first) has stalled: the
+/// lowest of the last [`STALL_WINDOW`] entries is less than [`STALL_TOL`] (relative) below
+/// the entry before them.
+fn stalled(history: &[f64]) -> bool {
+    let Some(&before) = history.iter().rev().nth(STALL_WINDOW) else {
+        return false;
+    };
+    let recent = history[history.len() - STALL_WINDOW..]
+        .iter()
+        .fold(f64::INFINITY, |a, &b| a.min(b));
+    before - recent < STALL_TOL * before
+}
+
 /// Robust Levenberg-Marquardt over the parameters `free` (their bounds and typical sizes)
 /// from `u0`, minimising the (Huber-)weighted squares of the residuals `eval(u)` (`None`: not
 /// a valid plant). Forward-difference Jacobian, columns evaluated in parallel, box bounds by
@@ -829,6 +879,7 @@ fn levenberg_marquardt(
     let mut iterations = 0;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut jac: Vec<Vec<f64>> = Vec::new();
+    let mut history = vec![cost];
     while iterations < opts.max_iter && np > 0 {
         iterations += 1;
         progress(iterations, cost);
@@ -927,6 +978,13 @@ fn levenberg_marquardt(
             w = huber_weights(&r);
             cost = cost_of(&r, &w);
         }
+        // Stalled: the Huber weights move with the residuals, so near the optimum the
+        // reweighted cost wanders by a few 1e-4 while single steps still improve it; what
+        // the last STALL_WINDOW iterations gained together decides.
+        history.push(cost);
+        if stalled(&history) {
+            converged = true;
+        }
         if converged {
             break;
         }
@@ -976,7 +1034,11 @@ fn pressure_residuals(data: &Prepared, r: &Rollout) -> Vec<f64> {
 /// ([`is_refinement`]) stay at their values through the three stages and join in a fourth,
 /// all parameters on the angle error from the third's optimum: a model with them then ends
 /// at most at the error of the model without them (the fit is monotone), where freeing them
-/// from the start can end in a worse minimum. `opts.max_iter` bounds each stage.
+/// from the start can end in a worse minimum. `opts.max_iter` bounds each of the last stages,
+/// half of it each of the first two: they only bring the start near the optimum, which the
+/// third reaches with every parameter free (on 2 min of a perturbed arm, the mechanics stage
+/// creeps on for 40 iterations at under 1 % per five, and the third ends at the same error
+/// from where 20 leave it).
 pub fn calibrate_staged(
     base: &PlantConfig,
     data: &Prepared,
@@ -1020,6 +1082,10 @@ fn warm_stages(
     let mut base = model_config(base);
     let early = early_params(free);
     let h = opts.horizon.max(1);
+    let warm_opts = CalibrateOptions {
+        max_iter: opts.max_iter.div_ceil(2),
+        ..opts.clone()
+    };
     let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
     let mut sims = 0;
     let mut done = 0;
@@ -1041,13 +1107,15 @@ fn warm_stages(
         let eval = |u: &[f64]| -> Option<Vec<f64>> {
             let c = cfg_of(u)?;
             Some(if pneumatic {
-                pressure_residuals(data, &rollout(&c, data, Some(h)))
+                pressure_residuals(data, &rollout_pressures(&c, data, h))
             } else {
                 residuals(data, &rollout_forced(&c, data, h), &ranges)
             })
         };
         let u0: Vec<f64> = sub.iter().map(|f| f.value.clamp(f.min, f.max)).collect();
-        let lm = levenberg_marquardt(&sub, u0, &eval, opts, &mut |it, c| progress(done + it, c))?;
+        let lm = levenberg_marquardt(&sub, u0, &eval, &warm_opts, &mut |it, c| {
+            progress(done + it, c)
+        })?;
         sims += lm.sims;
         done += lm.iterations;
         for (&k, &x) in idx.iter().zip(&lm.u) {
@@ -1120,9 +1188,10 @@ pub const DEFAULT_STARTS: usize = 3;
 /// data best at the horizon (mean NRMSE of the anchored rollout) runs the last ones, as does
 /// the given start if that is another; the better end is kept, so that more starts never
 /// end worse than one, and the draws cost the cheap stages only. In one stage, every start
-/// is fitted whole and the best end kept. Each start centres its prior on its own values, so starts are compared on the
-/// data's error alone. The report lists every start's screen and end. `progress` gets the
-/// start, the iteration and the cost.
+/// is fitted whole and the best end kept. Each start centres its prior on its own values, so
+/// starts are compared on the data's error alone. The starts (and the finishes) run side by
+/// side, each the fit it would be alone, bit for bit. The report lists every start's screen
+/// and end. `progress` gets the start, the iteration and the cost, from the starts' threads.
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate_starts(
     base: &PlantConfig,
@@ -1132,7 +1201,7 @@ pub fn calibrate_starts(
     starts: usize,
     seed: u64,
     staged: bool,
-    mut progress: impl FnMut(usize, usize, f64),
+    progress: impl Fn(usize, usize, f64) + Sync,
 ) -> Result<(PlantConfig, FitReport), String> {
     // Not enough data fails every start alike.
     enough_data(data, free.len(), opts.horizon)?;
@@ -1141,12 +1210,12 @@ pub fn calibrate_starts(
     let mut rng = crate::rng::Rng::stream(seed, 0x57a7);
     let mut ends: Vec<StartFit> = Vec::with_capacity(starts);
     let mut warm_sims = vec![0; starts];
-    // Per start: its parameters and where it got (warm stages or a whole fit).
-    let mut tried: Vec<(Vec<FreeParam>, Result<Stage, String>)> = Vec::with_capacity(starts);
     enum Stage {
         Warm(Warm),
         Done(PlantConfig, FitReport),
     }
+    // The starts, drawn in order.
+    let mut drawn: Vec<(Vec<FreeParam>, PlantConfig)> = Vec::with_capacity(starts);
     for k in 0..starts {
         let mut trial = free.to_vec();
         let mut start = model_config(base);
@@ -1157,18 +1226,41 @@ pub fn calibrate_starts(
             }
             set_all(&mut start, &trial);
         }
+        drawn.push((trial, start));
+    }
+    let progress = &progress;
+    let run = |k: usize, trial: &mut Vec<FreeParam>, start: &PlantConfig| {
         let mut show = |it: usize, c: f64| progress(k, it, c);
-        let got = match start.validate() {
+        match start.validate() {
             Err(e) => Err(format!("the drawn start is not a valid plant: {e}")),
             Ok(()) if staged && starts > 1 => {
-                warm_stages(&start, data, &mut trial, opts, &mut show).map(Stage::Warm)
+                warm_stages(start, data, trial, opts, &mut show).map(Stage::Warm)
             }
-            Ok(()) if staged => calibrate_staged(&start, data, &mut trial, opts, show)
-                .map(|(c, r)| Stage::Done(c, r)),
-            Ok(()) => {
-                calibrate(&start, data, &mut trial, opts, show).map(|(c, r)| Stage::Done(c, r))
+            Ok(()) if staged => {
+                calibrate_staged(start, data, trial, opts, show).map(|(c, r)| Stage::Done(c, r))
             }
-        };
+            Ok(()) => calibrate(start, data, trial, opts, show).map(|(c, r)| Stage::Done(c, r)),
+        }
+    };
+    // Side by side: each start's fit is the one it makes alone, bit for bit (its Jacobian's
+    // threads share the cores with the other starts', which fills what each leaves idle).
+    let gots: Vec<Result<Stage, String>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = drawn
+            .iter_mut()
+            .enumerate()
+            .map(|(k, (trial, start))| {
+                let run = &run;
+                scope.spawn(move || run(k, trial, start))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("calibration thread panicked"))
+            .collect()
+    });
+    // Per start: its parameters and where it got (warm stages or a whole fit).
+    let mut tried: Vec<(Vec<FreeParam>, Result<Stage, String>)> = Vec::with_capacity(starts);
+    for (k, ((trial, _), got)) in drawn.into_iter().zip(gots).enumerate() {
         let (screen, nrmse_horizon, iterations, converged, error) = match &got {
             Ok(Stage::Warm(w)) => {
                 warm_sims[k] = w.sims + 1;
@@ -1213,27 +1305,49 @@ pub fn calibrate_starts(
     if best != 0 && ends[0].screen.is_some() {
         finish.insert(0, 0);
     }
+    // The finishes side by side too, each the same as alone.
+    let picked: Vec<(usize, Vec<FreeParam>, Stage)> = finish
+        .iter()
+        .map(|&k| {
+            let (fitted, got) = std::mem::replace(&mut tried[k], (Vec::new(), Err(String::new())));
+            (k, fitted, got.expect("a start to finish has a score"))
+        })
+        .collect();
+    let finished: Vec<_> = std::thread::scope(|scope| {
+        let handles: Vec<_> = picked
+            .into_iter()
+            .map(|(k, mut fitted, got)| {
+                scope.spawn(move || match got {
+                    Stage::Done(c, r) => (k, Ok((c, r, false)), fitted),
+                    Stage::Warm(w) => {
+                        let end =
+                            finish_stages(w, data, &mut fitted, opts, |it, c| progress(k, it, c));
+                        (k, end.map(|(c, r)| (c, r, true)), fitted)
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("calibration thread panicked"))
+            .collect()
+    });
     let mut done: Vec<(usize, PlantConfig, FitReport, Vec<FreeParam>)> = Vec::new();
     let mut last_err = None;
-    for &k in &finish {
-        let (fitted, got) = std::mem::replace(&mut tried[k], (Vec::new(), Err(String::new())));
-        let mut fitted = fitted;
-        match got.expect("a start to finish has a score") {
-            Stage::Done(c, r) => done.push((k, c, r, fitted)),
-            Stage::Warm(w) => {
-                match finish_stages(w, data, &mut fitted, opts, |it, c| progress(k, it, c)) {
-                    Ok((c, r)) => {
-                        warm_sims[k] = r.simulations + 1;
-                        ends[k].nrmse_horizon = Some(r.nrmse_horizon);
-                        ends[k].iterations = r.iterations;
-                        ends[k].converged = r.converged;
-                        done.push((k, c, r, fitted));
-                    }
-                    Err(e) => {
-                        ends[k].error = Some(e.clone());
-                        last_err = Some(e);
-                    }
+    for (k, end, fitted) in finished {
+        match end {
+            Ok((c, r, warm)) => {
+                if warm {
+                    warm_sims[k] = r.simulations + 1;
+                    ends[k].nrmse_horizon = Some(r.nrmse_horizon);
+                    ends[k].iterations = r.iterations;
+                    ends[k].converged = r.converged;
                 }
+                done.push((k, c, r, fitted));
+            }
+            Err(e) => {
+                ends[k].error = Some(e.clone());
+                last_err = Some(e);
             }
         }
     }
@@ -1669,6 +1783,20 @@ mod tests {
         );
     }
     #[test]
+    fn a_fit_has_stalled_when_five_iterations_gained_less_than_a_tenth_of_a_percent() {
+        // Too short to tell.
+        assert!(!stalled(&[1.0, 1.0, 1.0, 1.0, 1.0]));
+        // Six entries: the five after the first gained 0.05 % (wandering up and down).
+        assert!(stalled(&[1.0, 0.9999, 1.0002, 0.9995, 1.0001, 0.9998]));
+        // 0.2 % in the last five: still improving.
+        assert!(!stalled(&[1.0, 0.9996, 0.9992, 0.9988, 0.9984, 0.998]));
+        // Only the last window counts: a large early fall does not keep it going.
+        assert!(stalled(&[5.0, 2.0, 1.0, 1.0, 0.9999, 1.0, 1.0, 0.9998]));
+        // A rise is no gain.
+        assert!(stalled(&[1.0, 1.1, 1.2, 1.3, 1.4, 1.5]));
+    }
+
+    #[test]
     fn every_predicted_row_counts_in_the_nrmse() {
         // One-step prediction scores all rows but each segment's first (it once scored only
         // the rows that were not anchored: one per segment at horizon 1).
@@ -1696,6 +1824,41 @@ mod tests {
                 one[j] < h25[j] && h25[j] <= free[j] * 1.5,
                 "{one:?} {h25:?} {free:?}"
             );
+        }
+    }
+
+    #[test]
+    fn the_pneumatics_alone_give_the_whole_models_pressures_bit_for_bit() {
+        // A model with a delay and cross-talk (the delay line and the supply shared by the
+        // muscles) and a mechanical state (the braid's hysteresis) that the pneumatics skip.
+        let mut truth = PlantConfig::preset("ideal").unwrap();
+        for e in ["delay", "crosstalk", "friction", "hysteresis"] {
+            truth.set_enabled(e, true).unwrap();
+        }
+        let data = Prepared::from_table(&record(&truth, 3.0, 8), 10.0).unwrap();
+        let mut model = PlantConfig::preset("ideal").unwrap();
+        for e in ["delay", "crosstalk", "hysteresis"] {
+            model.set_enabled(e, true).unwrap();
+        }
+        for h in [1, 25] {
+            let whole = rollout(&model, &data, Some(h));
+            let alone = rollout_pressures(&model, &data, h);
+            assert_eq!(alone.valid, whole.valid);
+            assert_eq!(alone.anchored, whole.anchored);
+            for i in 1..data.n {
+                assert_eq!(alone.p[i], whole.p[i], "h {h} row {i}");
+                assert!(alone.q[i].iter().all(|x| x.is_nan()));
+            }
+            // The pressures move (the test would pass on a model that never steps them).
+            assert!((1..data.n).any(|i| alone.p[i] != data.p[i - 1]));
+        }
+        // With the volume change the pressures follow the motion: the whole arm is stepped.
+        model.set_enabled("air", true).unwrap();
+        let whole = rollout(&model, &data, Some(25));
+        let alone = rollout_pressures(&model, &data, 25);
+        for i in 1..data.n {
+            assert_eq!(alone.p[i], whole.p[i]);
+            assert_eq!(alone.q[i], whole.q[i]);
         }
     }
 

@@ -83,7 +83,9 @@ pub struct Args {
     /// Low-pass cut-off (Hz) of the angles the anchoring velocities come from.
     #[arg(long, default_value_t = 10.0, value_parser = crate::cli::positive)]
     pub cutoff: f64,
-    /// Levenberg-Marquardt iterations at most.
+    /// Levenberg-Marquardt iterations at most, per stage (half of them in the pneumatic and
+    /// mechanical stages). A stage also ends when its cost fell by less than 0.1 % over five
+    /// iterations.
     #[arg(long, default_value_t = 40, value_parser = crate::cli::count)]
     pub max_iter: usize,
     /// Starting points: the given values, and each further one with every free parameter
@@ -93,7 +95,8 @@ pub struct Args {
     /// better end is kept, so more starts never fit worse than one (with --one-stage, every
     /// start is fitted whole and the best end kept). The model file lists every start
     /// (`fit.starts`). A fit can stop in a minimum far from the best (an inertia at its
-    /// bound, force-velocity doing the damping's work); 1 fits once.
+    /// bound, force-velocity doing the damping's work); 1 fits once. The starts run side by
+    /// side, each fitting as it would alone, so they fill the cores one fit leaves idle.
     #[arg(long, default_value_t = pam::physics::DEFAULT_STARTS as u32, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub starts: u32,
     /// Seed of the further starts' draw.

@@ -457,9 +457,10 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         },
         Model::Gp(_) => Default::default(),
     };
-    let bar = std::cell::RefCell::new(None::<indicatif::ProgressBar>);
+    // Candidates are refitted side by side: their progress comes from several threads.
+    let bar = std::sync::Mutex::new(None::<indicatif::ProgressBar>);
     let mut progress = |done: usize, total: usize, what: &str| {
-        let mut b = bar.borrow_mut();
+        let mut b = bar.lock().unwrap_or_else(|e| e.into_inner());
         let pb = b.get_or_insert_with(|| crate::progress::bar(total as u64, quiet, "refitting"));
         pb.set_length(total as u64);
         pb.set_position(done as u64);
@@ -467,7 +468,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     };
     let mut log = |m: &str| {
         if !quiet {
-            match bar.borrow().as_ref() {
+            match bar.lock().unwrap_or_else(|e| e.into_inner()).as_ref() {
                 Some(pb) => pb.suspend(|| eprintln!("{m}")),
                 None => eprintln!("{m}"),
             }
@@ -546,7 +547,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             (rep, Vec::new(), None)
         }
     };
-    if let Some(pb) = bar.borrow().as_ref() {
+    if let Some(pb) = bar.lock().unwrap_or_else(|e| e.into_inner()).as_ref() {
         pb.finish_and_clear();
     }
     let out = match args.format.as_str() {

@@ -257,7 +257,7 @@ pub fn by_refit(
     min_gain: f64,
     budget: &CalibrateOptions,
     max_steps: usize,
-    progress: &mut dyn FnMut(usize, usize, &str),
+    progress: &mut (dyn FnMut(usize, usize, &str) + Send),
     log: &mut dyn FnMut(&str),
 ) -> Result<(Vec<LadderStep>, PhysicsModel, Vec<RefitReport>), String> {
     let test_d = Prepared::from_table(test, model.cutoff_hz)?;

@@ -256,7 +256,7 @@ pub fn refit_check(
     alpha: f64,
     min_gain: f64,
     budget: &CalibrateOptions,
-    progress: &mut dyn FnMut(usize, usize, &str),
+    progress: &mut (dyn FnMut(usize, usize, &str) + Send),
 ) -> Result<RefitReport, String> {
     let n = train.nrows();
     let cut = (n as f64 * FIT_FRACTION).round() as usize;
@@ -306,21 +306,58 @@ pub fn refit_check(
     };
     let (base_nrmse, base_loss, base_test) = evaluate(&base.0);
     let base_mse: f64 = mean_finite(&base_loss);
+    // The candidates side by side, one per core, taken in order; each fit is the one it
+    // makes alone, bit for bit, and the results are gathered in the candidates' order.
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(candidates.len())
+        .max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let shown = std::sync::Mutex::new(&mut *progress);
+    let start_cfg = &start.0;
+    let refit_one = |e: &str| {
+        fit(start_cfg, model, Some(e), &fit_d, budget).map(|(cfg, free, _)| {
+            let (v, loss, t) = evaluate(&cfg);
+            (free, v, loss, t)
+        })
+    };
+    let mut slots: Vec<_> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                let (next, shown, refit_one) = (&next, &shown, &refit_one);
+                scope.spawn(move || {
+                    let mut got = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        let Some(&e) = candidates.get(k) else { break };
+                        if let Ok(mut show) = shown.lock() {
+                            show(2 + k, total, e);
+                        }
+                        got.push((k, refit_one(e)));
+                    }
+                    got
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("refit thread panicked"))
+            .collect()
+    });
+    slots.sort_by_key(|(k, _)| *k);
     let mut out = Vec::new();
     let mut losses = Vec::new();
     let mut failed = Vec::new();
-    for (k, &e) in candidates.iter().enumerate() {
-        progress(2 + k, total, e);
+    for ((_, got), &e) in slots.into_iter().zip(candidates) {
         // A candidate whose fit fails (e.g. its rollout diverges) is reported as such; the
         // others are still judged.
-        let (cfg, free, _) = match fit(&start.0, model, Some(e), &fit_d, budget) {
+        let (free, v, loss, t) = match got {
             Ok(f) => f,
             Err(why) => {
                 failed.push((e.to_string(), why));
                 continue;
             }
         };
-        let (v, loss, t) = evaluate(&cfg);
         let d: Vec<f64> = base_loss.iter().zip(&loss).map(|(a, b)| a - b).collect();
         // Relevance: the candidate's loss against the base's less `min_gain` of it.
         let dr: Vec<f64> = base_loss

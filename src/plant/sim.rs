@@ -495,6 +495,8 @@ pub struct SimArm {
     forced: Option<([f64; N_MUSCLES], [f64; N_MUSCLES], usize)>,
     /// No measurements ([`SimArm::unobserved`]).
     unobserved: bool,
+    /// Only the pneumatics are stepped ([`SimArm::pressures_only`]).
+    pressures_only: bool,
 }
 
 impl SimArm {
@@ -523,6 +525,7 @@ impl SimArm {
             substep_count: 0,
             forced: None,
             unobserved: false,
+            pressures_only: false,
         };
         let settle = (1.0 / arm.par.period).round() as usize;
         for _ in 0..settle * arm.par.substeps {
@@ -541,6 +544,21 @@ impl SimArm {
     pub fn unobserved(mut self) -> SimArm {
         self.unobserved = true;
         self
+    }
+
+    /// The same plant stepping its pneumatics alone, where they do not depend on the motion
+    /// (without `air`'s volume change; with it the plant is returned as it was): the
+    /// pressures follow the same path bit for bit, while the angles, velocities and every
+    /// mechanical state stay where they are. For fitting the pneumatics to the measured
+    /// pressures (the first stage of a calibration) at a fraction of a full step's cost.
+    pub fn pressures_only(mut self) -> SimArm {
+        self.pressures_only = self.par.polytropic == 0.0;
+        self
+    }
+
+    /// Whether [`SimArm::pressures_only`] took effect.
+    pub fn steps_pressures_only(&self) -> bool {
+        self.pressures_only
     }
 
     pub fn true_state(&self) -> &TrueState {
@@ -684,6 +702,12 @@ impl SimArm {
             }
         } else {
             s.p = u;
+        }
+        if self.pressures_only {
+            // Nothing above read the motion (the volume change is off).
+            self.substep_count += 1;
+            s.t = self.substep_count as f64 * h;
+            return;
         }
 
         let mut torque = [0.0; N_JOINTS];

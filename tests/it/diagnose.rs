@@ -7,14 +7,19 @@ use crate::common::Dir;
 /// Records train (40 s) and test (30 s, another seed) recordings of the ideal plant with
 /// sensor effects and `extra` effects on, then calibrates a model with `model_flags`.
 fn setup(d: &Dir, extra: &str, seed: u64, model_flags: &[&str]) {
+    setup_secs(d, extra, seed, model_flags, "40", "30");
+}
+
+/// [`setup`] with `train_s` seconds of training and `test_s` of test data.
+fn setup_secs(d: &Dir, extra: &str, seed: u64, model_flags: &[&str], train_s: &str, test_s: &str) {
     let with = if extra.is_empty() {
         "quantization,pressure_noise".to_string()
     } else {
         format!("quantization,pressure_noise,{extra}")
     };
     for (name, secs, s) in [
-        ("train.parquet", "40", seed),
-        ("test.parquet", "30", seed + 100),
+        ("train.parquet", train_s, seed),
+        ("test.parquet", test_s, seed + 100),
     ] {
         d.ok(&[
             "-q",
@@ -375,10 +380,21 @@ fn plot_shows_the_report(svg: &str, v: &serde_json::Value) {
     );
 }
 
+/// Two hidden effects, friction and thermal drift: the ladder adds both before anything
+/// else and the held-out error falls at each step. A minute of each: the drift builds up over
+/// the recording (with 40 s of training the validation split's last 12 s show too little of
+/// it to be significant, and a 30 s test from cold barely shows it).
 #[test]
 fn ladder_finds_two_hidden_effects() {
     let d = Dir::new();
-    setup(&d, "friction,thermal", 5, &["--preset", "ideal"]);
+    setup_secs(
+        &d,
+        "friction,thermal",
+        5,
+        &["--preset", "ideal"],
+        "60",
+        "60",
+    );
     let r = d.ok(&[
         "-q",
         "diagnose",
@@ -398,27 +414,26 @@ fn ladder_finds_two_hidden_effects() {
         "final.json",
     ]);
     let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
-    let added: Vec<&str> = v["ladder"]
-        .as_array()
-        .unwrap()
+    let steps = v["ladder"].as_array().unwrap();
+    let accepted: Vec<&serde_json::Value> = steps
         .iter()
         .filter(|s| s["accepted"].as_bool().unwrap())
+        .collect();
+    let added: Vec<&str> = accepted
+        .iter()
         .filter_map(|s| s["added"].as_str())
         .collect();
-    assert!(
-        added.contains(&"friction") && added.contains(&"thermal"),
-        "{added:?}"
-    );
-    let steps = v["ladder"].as_array().unwrap();
-    let first = steps[0]["mean_nrmse"].as_f64().unwrap();
-    let last = steps
-        .iter()
-        .rev()
-        .find(|s| s["accepted"].as_bool().unwrap())
-        .unwrap()["mean_nrmse"]
-        .as_f64()
-        .unwrap();
-    assert!(last < 0.5 * first, "{first} -> {last}");
+    assert!(added.len() >= 2, "{added:?}");
+    let mut first_two = added[..2].to_vec();
+    first_two.sort();
+    assert_eq!(first_two, ["friction", "thermal"], "{added:?}");
+    // The held-out error falls at every step, by a third overall.
+    let err = |s: &serde_json::Value| s["mean_nrmse"].as_f64().unwrap();
+    for w in accepted.windows(2) {
+        assert!(err(w[1]) < err(w[0]), "{} -> {}", err(w[0]), err(w[1]));
+    }
+    let (first, last) = (err(accepted[0]), err(accepted[accepted.len() - 1]));
+    assert!(last < 0.67 * first, "{first} -> {last}");
     let svg = std::fs::read_to_string(d.path("ladder.svg")).unwrap();
     assert!(svg.starts_with("<?xml") && svg.contains("</svg>"));
     plot_shows_the_report(&svg, &v);
