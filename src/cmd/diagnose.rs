@@ -338,8 +338,9 @@ fn render_refit(rep: &Report, r: &RefitReport) -> String {
         let _ = writeln!(
             s,
             "  base calibrated from one start: had it stopped far from its best fit, a \
-             candidate would gain by finishing it; `pam calibrate --starts 3` (the default) \
-             guards against that"
+             candidate would gain by finishing it; `pam calibrate --starts {}` (the default) \
+             guards against that",
+            pam::physics::DEFAULT_STARTS
         );
     }
     if r.significant().nth(1).is_some() {
