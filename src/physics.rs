@@ -1242,22 +1242,42 @@ pub fn calibrate_starts(
             Ok(()) => calibrate(start, data, trial, opts, show).map(|(c, r)| Stage::Done(c, r)),
         }
     };
-    // Side by side: each start's fit is the one it makes alone, bit for bit (its Jacobian's
-    // threads share the cores with the other starts', which fills what each leaves idle).
-    let gots: Vec<Result<Stage, String>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = drawn
-            .iter_mut()
-            .enumerate()
-            .map(|(k, (trial, start))| {
-                let run = &run;
-                scope.spawn(move || run(k, trial, start))
+    // Side by side, as many at once as the machine has cores (at least the default number
+    // of starts): each start's fit is the one it makes alone, bit for bit (its Jacobian's
+    // threads share the cores with the other starts', which fills what each leaves idle),
+    // and many starts take the memory of a few.
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .max(DEFAULT_STARTS)
+        .min(starts);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<&mut (Vec<FreeParam>, PlantConfig)>> =
+        drawn.iter_mut().map(std::sync::Mutex::new).collect();
+    let mut gots: Vec<(usize, Result<Stage, String>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                let (run, next, slots) = (&run, &next, &slots);
+                scope.spawn(move || {
+                    let mut got = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        let Some(slot) = slots.get(k) else { break };
+                        let mut slot = slot.lock().unwrap_or_else(|e| e.into_inner());
+                        let (trial, start) = &mut **slot;
+                        got.push((k, run(k, trial, start)));
+                    }
+                    got
+                })
             })
             .collect();
         handles
             .into_iter()
-            .map(|h| h.join().expect("calibration thread panicked"))
+            .flat_map(|h| h.join().expect("calibration thread panicked"))
             .collect()
     });
+    drop(slots);
+    gots.sort_by_key(|(k, _)| *k);
+    let gots = gots.into_iter().map(|(_, g)| g);
     // Per start: its parameters and where it got (warm stages or a whole fit).
     let mut tried: Vec<(Vec<FreeParam>, Result<Stage, String>)> = Vec::with_capacity(starts);
     for (k, ((trial, _), got)) in drawn.into_iter().zip(gots).enumerate() {

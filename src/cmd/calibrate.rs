@@ -96,7 +96,8 @@ pub struct Args {
     /// start is fitted whole and the best end kept). The model file lists every start
     /// (`fit.starts`). A fit can stop in a minimum far from the best (an inertia at its
     /// bound, force-velocity doing the damping's work); 1 fits once. The starts run side by
-    /// side, each fitting as it would alone, so they fill the cores one fit leaves idle.
+    /// side (as many at once as there are cores, at least three), each fitting as it would
+    /// alone, so they fill the cores one fit leaves idle.
     #[arg(long, default_value_t = pam::physics::DEFAULT_STARTS as u32, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub starts: u32,
     /// Seed of the further starts' draw.
