@@ -13,6 +13,7 @@ pub mod diagnose;
 pub mod dynamics;
 pub mod gp;
 pub mod linalg;
+pub mod par;
 pub mod pareto;
 pub mod physics;
 pub mod plant;

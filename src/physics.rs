@@ -877,7 +877,7 @@ fn levenberg_marquardt(
     let mut lambda = 1e-3;
     let mut converged = np == 0;
     let mut iterations = 0;
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = crate::par::cores();
     let mut jac: Vec<Vec<f64>> = Vec::new();
     let mut history = vec![cost];
     while iterations < opts.max_iter && np > 0 {
@@ -895,29 +895,11 @@ fn levenberg_marquardt(
                 }
             })
             .collect();
-        let cols: Vec<Option<Vec<f64>>> = std::thread::scope(|scope| {
-            let chunk = np.div_ceil(threads);
-            let handles: Vec<_> = (0..np)
-                .collect::<Vec<_>>()
-                .chunks(chunk)
-                .map(|ks| {
-                    let ks = ks.to_vec();
-                    let (u, steps) = (&u, &steps);
-                    scope.spawn(move || {
-                        ks.into_iter()
-                            .map(|k| {
-                                let mut v = u.clone();
-                                v[k] += steps[k];
-                                eval(&v)
-                            })
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().expect("calibration thread panicked"))
-                .collect()
+        // One column a rollout, taken in turn by the next free core.
+        let cols: Vec<Option<Vec<f64>>> = crate::par::map((0..np).collect(), threads, |_, k| {
+            let mut v = u.clone();
+            v[k] += steps[k];
+            eval(&v)
         });
         sims += np;
         jac = cols
@@ -1246,38 +1228,11 @@ pub fn calibrate_starts(
     // of starts): each start's fit is the one it makes alone, bit for bit (its Jacobian's
     // threads share the cores with the other starts', which fills what each leaves idle),
     // and many starts take the memory of a few.
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .max(DEFAULT_STARTS)
-        .min(starts);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<&mut (Vec<FreeParam>, PlantConfig)>> =
-        drawn.iter_mut().map(std::sync::Mutex::new).collect();
-    let mut gots: Vec<(usize, Result<Stage, String>)> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                let (run, next, slots) = (&run, &next, &slots);
-                scope.spawn(move || {
-                    let mut got = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                        let Some(slot) = slots.get(k) else { break };
-                        let mut slot = slot.lock().unwrap_or_else(|e| e.into_inner());
-                        let (trial, start) = &mut **slot;
-                        got.push((k, run(k, trial, start)));
-                    }
-                    got
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("calibration thread panicked"))
-            .collect()
+    let workers = crate::par::cores().max(DEFAULT_STARTS).min(starts);
+    let gots = crate::par::map(drawn.iter_mut().collect(), workers, |k, slot| {
+        let (trial, start) = slot;
+        run(k, trial, start)
     });
-    drop(slots);
-    gots.sort_by_key(|(k, _)| *k);
-    let gots = gots.into_iter().map(|(_, g)| g);
     // Per start: its parameters and where it got (warm stages or a whole fit).
     let mut tried: Vec<(Vec<FreeParam>, Result<Stage, String>)> = Vec::with_capacity(starts);
     for (k, ((trial, _), got)) in drawn.into_iter().zip(gots).enumerate() {
@@ -1333,24 +1288,12 @@ pub fn calibrate_starts(
             (k, fitted, got.expect("a start to finish has a score"))
         })
         .collect();
-    let finished: Vec<_> = std::thread::scope(|scope| {
-        let handles: Vec<_> = picked
-            .into_iter()
-            .map(|(k, mut fitted, got)| {
-                scope.spawn(move || match got {
-                    Stage::Done(c, r) => (k, Ok((c, r, false)), fitted),
-                    Stage::Warm(w) => {
-                        let end =
-                            finish_stages(w, data, &mut fitted, opts, |it, c| progress(k, it, c));
-                        (k, end.map(|(c, r)| (c, r, true)), fitted)
-                    }
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("calibration thread panicked"))
-            .collect()
+    let finished = crate::par::map(picked, finish.len(), |_, (k, mut fitted, got)| match got {
+        Stage::Done(c, r) => (k, Ok((c, r, false)), fitted),
+        Stage::Warm(w) => {
+            let end = finish_stages(w, data, &mut fitted, opts, |it, c| progress(k, it, c));
+            (k, end.map(|(c, r)| (c, r, true)), fitted)
+        }
     });
     let mut done: Vec<(usize, PlantConfig, FitReport, Vec<FreeParam>)> = Vec::new();
     let mut last_err = None;

@@ -308,47 +308,21 @@ pub fn refit_check(
     let base_mse: f64 = mean_finite(&base_loss);
     // The candidates side by side, one per core, taken in order; each fit is the one it
     // makes alone, bit for bit, and the results are gathered in the candidates' order.
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(candidates.len())
-        .max(1);
-    let next = std::sync::atomic::AtomicUsize::new(0);
     let shown = std::sync::Mutex::new(&mut *progress);
     let start_cfg = &start.0;
-    let refit_one = |e: &str| {
+    let slots = crate::par::map(candidates.to_vec(), crate::par::cores(), |k, e| {
+        if let Ok(mut show) = shown.lock() {
+            show(2 + k, total, e);
+        }
         fit(start_cfg, model, Some(e), &fit_d, budget).map(|(cfg, free, _)| {
             let (v, loss, t) = evaluate(&cfg);
             (free, v, loss, t)
         })
-    };
-    let mut slots: Vec<_> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                let (next, shown, refit_one) = (&next, &shown, &refit_one);
-                scope.spawn(move || {
-                    let mut got = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                        let Some(&e) = candidates.get(k) else { break };
-                        if let Ok(mut show) = shown.lock() {
-                            show(2 + k, total, e);
-                        }
-                        got.push((k, refit_one(e)));
-                    }
-                    got
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("refit thread panicked"))
-            .collect()
     });
-    slots.sort_by_key(|(k, _)| *k);
     let mut out = Vec::new();
     let mut losses = Vec::new();
     let mut failed = Vec::new();
-    for ((_, got), &e) in slots.into_iter().zip(candidates) {
+    for (got, &e) in slots.into_iter().zip(candidates) {
         // A candidate whose fit fails (e.g. its rollout diverges) is reported as such; the
         // others are still judged.
         let (free, v, loss, t) = match got {

@@ -78,7 +78,7 @@ fn pool() -> Option<&'static rayon::ThreadPool> {
     static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
     POOL.get_or_init(|| {
         rayon::ThreadPoolBuilder::new()
-            .num_threads(super::lml::available_threads())
+            .num_threads(crate::par::cores())
             .thread_name(|i| format!("pam-gp-{i}"))
             .start_handler(|_| std::mem::forget(Flushed::new()))
             .build()

@@ -47,11 +47,6 @@ pub(crate) fn faer_par(n: usize, threads: usize) -> Par {
     }
 }
 
-/// Hardware threads (at least 1).
-pub(crate) fn available_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |t| t.get())
-}
-
 /// Column blocks `[c0, c1)` of the lower triangle of equal work (`n - j` per column), their
 /// number and boundaries a function of `n` alone.
 fn column_blocks(n: usize) -> Vec<(usize, usize)> {

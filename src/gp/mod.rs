@@ -53,8 +53,9 @@ use serde::{Deserialize, Serialize};
 
 pub use kernel::Kernel;
 
+use crate::par::cores as available_threads;
 use crate::rng::Rng;
-use lml::{available_threads, evaluate, Workspace};
+use lml::{evaluate, Workspace};
 
 /// Errors of fitting, loading and evaluating a GP.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
