@@ -212,7 +212,7 @@ json\t''"
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s o -l output -d 'Write the report here instead of stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l plot -d 'Also write a plot: the ranked missing effects, measured against predicted per joint with worst windows shaded, the prediction error under each joint (and the ladder\'s error after each step); SVG, or PNG for a name ending in .png' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training recording for the refits and the ladder (default: the recording the model was calibrated or fitted on, if it is still there)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Ladder steps at most' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Effects the ladder adds at most (a removal follows the addition it answers)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Write the ladder\'s final model here' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l permutations -d 'Shifts of the null distribution per effect' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l alpha -d 'Significance level, in (0, 1)' -r

@@ -131,6 +131,11 @@ if os.path.exists(t + "-after.json"):
     row["after"] = mean(json.load(open(t + "-after.json"))["nrmse_horizon"])
 if kind == "pair":
     row["added"] = [st["added"] for st in d["ladder"] if st.get("added")]
+    # The whole path: "+e" for an addition, "-e" for a removal (an effect added before
+    # that no longer passes once later ones are in).
+    row["path"] = [f"+{st['added']}" if st.get("added") else f"-{st['removed']}"
+                   for st in d["ladder"] if st.get("added") or st.get("removed")]
+    row["final"] = sorted(set(row["added"]) - {st["removed"] for st in d["ladder"] if st.get("removed")})
     row["ladder"] = [st["mean_nrmse"] for st in d["ladder"]]
 print(json.dumps(row))
 PY
@@ -233,6 +238,8 @@ L += ["## Acceptance", "",
 if pairs:
     both = [r for r in pairs if set(r["added"][:2]) == set(r["effect"].split("+"))]
     L.append(f"| two hidden effects: the ladder adds both first | every pair | {len(both)}/{len(pairs)} |")
+    exact = [r for r in pairs if sorted(r.get("final", r["added"])) == sorted(r["effect"].split("+"))]
+    L.append(f"| ... and its final model has the two and nothing else | - | {len(exact)}/{len(pairs)} |")
 L += ["", "## First flagged effect", "",
       "| hidden | strength | " + " | ".join(labels) + " | correct | any flagged (also) |",
       "| --- | --- | " + " | ".join("---" for _ in labels) + " | --- | --- |"]
@@ -252,7 +259,7 @@ L += ["", f"Base misfit reported in {sum(1 for r in rows if r.get('misfit'))} of
 if pairs:
     L += ["## Pairs (the ladder)", "", "```"]
     for r in pairs:
-        L.append(f"{r['effect']:18} seed {r['seed']}: added {' -> '.join(r['added']) or 'nothing'}; "
+        L.append(f"{r['effect']:18} seed {r['seed']}: {' -> '.join(r.get('path', r['added'])) or 'nothing added'}; "
                  f"held-out NRMSE {' -> '.join(f'{x:.2e}' for x in r['ladder'])}")
     L += ["```", ""]
 L += ["## Every case", "",

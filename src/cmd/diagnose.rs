@@ -44,9 +44,11 @@ use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report}
 /// decides nothing for a physics model, and --no-refit shows the screen alone. For a GP the
 /// screen decides (p <= --alpha, explained fraction >= --min-score).
 ///
-/// --ladder adds effects one at a time by forward selection on the training recording
-/// (physics: the refit check at each step; GP: refitted with the features that carry it),
-/// printing the held-out error after each step, and stops when nothing significant is left.
+/// --ladder adds effects one at a time by selection on the training recording (physics:
+/// the refit check at each step, and after each addition every effect it added before is
+/// tested again as if added back, a step removing the weakest one that no longer passes;
+/// GP: refitted with the features that carry it), printing the held-out error after each
+/// step, and stops when nothing significant is left.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:
   pam diagnose test.parquet --model model.json --plot diagnosis.svg
@@ -83,7 +85,7 @@ pub struct Args {
     /// The screen alone (fast): candidates ordered by their signatures, none decided.
     #[arg(long, conflicts_with = "ladder")]
     pub no_refit: bool,
-    /// Ladder steps at most.
+    /// Effects the ladder adds at most (a removal follows the addition it answers).
     #[arg(long, default_value_t = 4)]
     pub max_steps: usize,
     /// Write the ladder's final model here.
@@ -198,11 +200,18 @@ fn render_text(
                 s,
                 "  {}. {:<22} mean NRMSE {:.4e}  {}{}",
                 st.step,
-                st.added
-                    .as_deref()
-                    .map_or("start".to_string(), |a| format!("+ {a}")),
+                match (&st.added, &st.removed) {
+                    (Some(a), _) => format!("+ {a}"),
+                    (None, Some(r)) => format!("- {r}"),
+                    (None, None) => "start".to_string(),
+                },
                 st.mean_nrmse,
-                st.p_value.map_or(String::new(), |p| format!("p {p:.1e}  ")),
+                match (st.p_value, &st.removed) {
+                    // A removal's p is that of adding the effect back: no longer significant.
+                    (Some(p), Some(_)) => format!("p back {p:.2}  "),
+                    (Some(p), None) => format!("p {p:.1e}  "),
+                    (None, _) => String::new(),
+                },
                 if st.accepted { "" } else { "rejected" }
             );
         }

@@ -145,9 +145,11 @@ pub fn figure(rep: &Report, ladder: &[LadderStep], name: &str) -> Figure {
             "NRMSE",
         );
         for st in ladder {
-            let label = st.added.as_deref().map_or("start".to_string(), |a| {
-                format!("+{a}{}", if st.accepted { "" } else { " (rejected)" })
-            });
+            let label = match (&st.added, &st.removed) {
+                (Some(a), _) => format!("+{a}{}", if st.accepted { "" } else { " (rejected)" }),
+                (None, Some(r)) => format!("-{r}"),
+                (None, None) => "start".to_string(),
+            };
             p.bars.push(Bar::new(&label, st.mean_nrmse));
         }
         fig.panels.push(p);

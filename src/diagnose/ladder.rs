@@ -1,5 +1,5 @@
 //! The ladder: add the missing effects one at a time and show the held-out error falling.
-//! A physics model's ladder is forward selection by refitting ([`by_refit`]); a GP's adds
+//! A physics model's ladder is stepwise selection by refitting ([`by_refit`]); a GP's adds
 //! what its screen finds significant ([`by_screen`]).
 
 use serde::Serialize;
@@ -20,8 +20,12 @@ use crate::rng::Rng;
 #[derive(Debug, Clone, Serialize)]
 pub struct LadderStep {
     pub step: usize,
-    /// The effect added (None for the starting model).
+    /// The effect added (None for the starting model and for a removal).
     pub added: Option<String>,
+    /// The effect removed: added at an earlier step, it no longer lowers the error once
+    /// the effects added since are in the model (None for every other step).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub removed: Option<String>,
     pub effects: Vec<String>,
     /// Held-out horizon NRMSE per joint and its mean.
     pub nrmse: [f64; N_JOINTS],
@@ -115,6 +119,7 @@ pub fn by_screen(
     let mut steps = vec![LadderStep {
         step: 0,
         added: None,
+        removed: None,
         effects: effects_of(&current, &added),
         nrmse: first,
         mean_nrmse: mean_of(&first),
@@ -213,6 +218,7 @@ pub fn by_screen(
             steps.push(LadderStep {
                 step: steps.len(),
                 added: Some(e.clone()),
+                removed: None,
                 effects,
                 nrmse: after,
                 mean_nrmse: mean_of(&after),
@@ -242,12 +248,17 @@ pub fn by_screen(
     Ok((steps, current, reports))
 }
 
-/// The ladder of a physics model by forward selection: at each step every remaining
+/// The ladder of a physics model by stepwise selection: at each step every remaining
 /// candidate is refitted and tested on the training recording's validation split
 /// ([`refit_check`]), the significant one with the largest gain is added and the model
 /// recalibrated on the whole training recording, and the held-out test error is reported;
-/// it stops when no candidate's Holm-corrected gain is significant. Returns the steps, the
-/// final model and each step's refit check.
+/// it stops when no candidate's Holm-corrected gain is significant. After each addition,
+/// every effect the ladder added before is tested by the same rule as if it were added
+/// back to the model without it ([`backward_check`]); the weakest one that no longer
+/// passes is removed (a step of its own) and not offered again. Forward selection alone
+/// keeps an effect that stood in for one found later (a delay that took up part of a
+/// drift). `max_steps` bounds the additions (a removal follows the addition it answers).
+/// Returns the steps, the final model and each forward step's refit check.
 #[allow(clippy::too_many_arguments)]
 pub fn by_refit(
     model: &PhysicsModel,
@@ -270,6 +281,7 @@ pub fn by_refit(
     let mut steps = vec![LadderStep {
         step: 0,
         added: None,
+        removed: None,
         effects: model.effects(),
         nrmse: first,
         mean_nrmse: mean_of(&first),
@@ -279,8 +291,16 @@ pub fn by_refit(
     }];
     let mut current = model.clone();
     let mut checks = Vec::new();
-    for step in 1..=max_steps {
-        let cands = missing(&current);
+    // What the ladder added (in order) and removed (never offered again).
+    let mut added: Vec<String> = Vec::new();
+    let mut removed: Vec<String> = Vec::new();
+    let mut step = 0;
+    while added.len() + removed.len() < max_steps {
+        step += 1;
+        let cands: Vec<&str> = missing(&current)
+            .into_iter()
+            .filter(|c| !removed.iter().any(|r| r == c))
+            .collect();
         if cands.is_empty() {
             log("ladder: every candidate is in the model; stop");
             break;
@@ -328,7 +348,8 @@ pub fn by_refit(
         effects.sort();
         steps.push(LadderStep {
             step,
-            added: Some(e),
+            added: Some(e.clone()),
+            removed: None,
             effects,
             nrmse: after,
             mean_nrmse: mean_of(&after),
@@ -337,6 +358,187 @@ pub fn by_refit(
             fit: Some(rep),
         });
         current = next;
+        added.push(e);
+        if added.len() < 2 {
+            continue;
+        }
+        let earlier = &added[..added.len() - 1];
+        log(&format!(
+            "ladder step {step}: checking that {} still lower{} the error",
+            earlier.join(", "),
+            if earlier.len() == 1 { "s" } else { "" }
+        ));
+        let Some((a, p, without)) = backward_check(
+            &current, earlier, train, test, alpha, min_gain, budget, progress,
+        )?
+        else {
+            continue;
+        };
+        step += 1;
+        log(&format!(
+            "ladder step {step}: removing {a} (added back, p Holm {p:.2}: no longer \
+             significant), recalibrating on the whole training recording"
+        ));
+        let (fitted, free, rep) = match fit(&without.config()?, &without, None, &train_d, budget) {
+            Ok(f) => f,
+            Err(why) => {
+                log(&format!(
+                    "ladder: the model without {a} cannot be fitted on the whole recording \
+                     ({why}); stop"
+                ));
+                break;
+            }
+        };
+        let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
+        next.fit = Some(rep.clone());
+        next.data = current.data.clone();
+        next.provenance = current.provenance.clone();
+        let after = test_nrmse(&next)?;
+        let mut effects = next.effects();
+        effects.sort();
+        steps.push(LadderStep {
+            step,
+            added: None,
+            removed: Some(a.clone()),
+            effects,
+            nrmse: after,
+            mean_nrmse: mean_of(&after),
+            p_value: Some(p),
+            accepted: true,
+            fit: Some(rep),
+        });
+        current = next;
+        added.retain(|x| *x != a);
+        removed.push(a);
     }
     Ok((steps, current, checks))
+}
+
+/// `model` without the effect `e`: switched off, its free parameters dropped.
+fn without_effect(model: &PhysicsModel, e: &str) -> Result<PhysicsModel, String> {
+    let mut cfg = model.config()?;
+    if let Some(spec) = cfg.effects.get_mut(e) {
+        spec.enabled = false;
+    }
+    let free = model
+        .free
+        .iter()
+        .filter(|f| f.effect != e)
+        .cloned()
+        .collect();
+    let mut m = PhysicsModel::new(&cfg, free, model.cutoff_hz, model.horizon);
+    m.fit = model.fit.clone();
+    m.data = model.data.clone();
+    m.provenance = model.provenance.clone();
+    Ok(m)
+}
+
+/// The backward half of a stepwise step: each of `earlier` (effects in `model`) is added
+/// back to the model without it by [`refit_check`], the rule it was added by. Returns the
+/// one with the largest corrected p-value among those no longer significant (with that
+/// p-value and the model without it), or None when every one still is.
+#[allow(clippy::too_many_arguments)]
+fn backward_check(
+    model: &PhysicsModel,
+    earlier: &[String],
+    train: &Table,
+    test: &Table,
+    alpha: f64,
+    min_gain: f64,
+    budget: &CalibrateOptions,
+    progress: &mut (dyn FnMut(usize, usize, &str) + Send),
+) -> Result<Option<(String, f64, PhysicsModel)>, String> {
+    let mut weakest: Option<(String, f64, PhysicsModel)> = None;
+    for a in earlier {
+        let without = without_effect(model, a)?;
+        let back = refit_check(
+            &without,
+            train,
+            Some(test),
+            &[a.as_str()],
+            alpha,
+            min_gain,
+            budget,
+            progress,
+        )?;
+        // A failed fit counts as not significant (p = 1), as in the forward check.
+        let (significant, p) = back
+            .candidates
+            .first()
+            .map_or((false, 1.0), |c| (c.significant, c.p_holm));
+        if !significant && weakest.as_ref().is_none_or(|w| p > w.1) {
+            weakest = Some((a.clone(), p, without));
+        }
+    }
+    Ok(weakest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{run, Driver, Excitation};
+    use crate::physics::default_free_of;
+    use crate::plant::{PlantConfig, SimArm};
+
+    fn record(cfg: &PlantConfig, secs: f64, seed: u64) -> Table {
+        let ex = Excitation::new("random", secs, seed).unwrap();
+        let mut plant = SimArm::new(cfg, seed);
+        run(
+            &mut plant,
+            &mut Driver::OpenLoop(ex),
+            (secs * 100.0) as usize,
+            |_| {},
+        )
+    }
+
+    #[test]
+    fn the_backward_check_removes_the_effect_that_is_not_there_and_keeps_the_one_that_is() {
+        // The arm has Coulomb friction and no delay; the model has both (as a ladder that
+        // took a delay for part of the friction would), each with its own free parameters.
+        let mut truth = PlantConfig::preset("ideal").unwrap();
+        enable(&mut truth, "friction");
+        truth.effects.get_mut("friction").unwrap().scale = 2.0;
+        let (train, test) = (record(&truth, 16.0, 3), record(&truth, 8.0, 4));
+        let mut cfg = truth.clone();
+        enable(&mut cfg, "delay");
+        let mut free = default_free_of(&cfg, "friction");
+        free.extend(default_free_of(&cfg, "delay"));
+        let model = PhysicsModel::new(&cfg, free, 10.0, 25);
+        let budget = CalibrateOptions {
+            max_iter: 8,
+            ..CalibrateOptions::default()
+        };
+        let earlier = ["friction".to_string(), "delay".to_string()];
+        let got = backward_check(
+            &model,
+            &earlier,
+            &train,
+            &test,
+            0.01,
+            0.05,
+            &budget,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
+        let (removed, p, without) = got.expect("the delay is not needed");
+        assert_eq!(removed, "delay");
+        assert!(p > 0.01, "p {p}");
+        assert!(!without.effects().iter().any(|e| e == "delay"));
+        assert!(without.free.iter().all(|f| f.effect != "delay"));
+        assert!(without.effects().iter().any(|e| e == "friction"));
+        // Friction alone: it is still needed, nothing is removed.
+        let only = without_effect(&model, "delay").unwrap();
+        let kept = backward_check(
+            &only,
+            &earlier[..1],
+            &train,
+            &test,
+            0.01,
+            0.05,
+            &budget,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
+        assert!(kept.is_none(), "friction removed");
+    }
 }

@@ -381,7 +381,8 @@ fn plot_shows_the_report(svg: &str, v: &serde_json::Value) {
 }
 
 /// Two hidden effects, friction and thermal drift: the ladder adds both before anything
-/// else and the held-out error falls at each step. A minute of each: the drift builds up over
+/// else (and checks the first again after the second) and the held-out error falls at each
+/// step. A minute of each: the drift builds up over
 /// the recording (with 40 s of training the validation split's last 12 s show too little of
 /// it to be significant, and a 30 s test from cold barely shows it).
 #[test]
@@ -405,7 +406,7 @@ fn ladder_finds_two_hidden_effects() {
         "--train",
         "train.parquet",
         "--max-steps",
-        "3",
+        "2",
         "--format",
         "json",
         "--plot",
@@ -427,10 +428,18 @@ fn ladder_finds_two_hidden_effects() {
     let mut first_two = added[..2].to_vec();
     first_two.sort();
     assert_eq!(first_two, ["friction", "thermal"], "{added:?}");
-    // The held-out error falls at every step, by a third overall.
+    // The held-out error falls at every addition, by a third overall; a removal (an
+    // effect added before that no longer passes) names one the ladder added, and is not
+    // offered again.
     let err = |s: &serde_json::Value| s["mean_nrmse"].as_f64().unwrap();
     for w in accepted.windows(2) {
-        assert!(err(w[1]) < err(w[0]), "{} -> {}", err(w[0]), err(w[1]));
+        if w[1]["added"].is_string() {
+            assert!(err(w[1]) < err(w[0]), "{} -> {}", err(w[0]), err(w[1]));
+        } else {
+            let r = w[1]["removed"].as_str().expect("an addition or a removal");
+            assert!(added.contains(&r), "{r} removed, {added:?} added");
+            assert_eq!(added.iter().filter(|a| **a == r).count(), 1, "{added:?}");
+        }
     }
     let (first, last) = (err(accepted[0]), err(accepted[accepted.len() - 1]));
     assert!(last < 0.67 * first, "{first} -> {last}");
