@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::candidates::{candidates, enable, gp_terms};
 use super::model::{gp_errors, GP_CUTOFF_HZ};
-use super::refit::{fit, missing, refit_check, RefitReport};
+use super::refit::{fit, missing, refit_check, Fit, RefitReport};
 use super::{diagnose, mean_of, Model, Options, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::dynamics::DynamicsModel;
@@ -289,6 +289,35 @@ pub fn by_refit(
         accepted: true,
         fit: model.fit.clone(),
     }];
+    // A step's model (fitted on the whole training recording, `current`'s data and
+    // provenance) and its row with the held-out error.
+    let settle = |current: &PhysicsModel,
+                  (fitted, free, rep): Fit,
+                  step: usize,
+                  added: Option<String>,
+                  removed: Option<String>,
+                  p_value: Option<f64>|
+     -> Result<(PhysicsModel, LadderStep), String> {
+        let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
+        next.fit = Some(rep.clone());
+        next.data = current.data.clone();
+        next.provenance = current.provenance.clone();
+        let after = test_nrmse(&next)?;
+        let mut effects = next.effects();
+        effects.sort();
+        let row = LadderStep {
+            step,
+            added,
+            removed,
+            effects,
+            nrmse: after,
+            mean_nrmse: mean_of(&after),
+            p_value,
+            accepted: true,
+            fit: Some(rep),
+        };
+        Ok((next, row))
+    };
     let mut current = model.clone();
     let mut checks = Vec::new();
     // What the ladder added (in order) and removed (never offered again).
@@ -339,24 +368,15 @@ pub fn by_refit(
                     break;
                 }
             };
-        let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
-        next.fit = Some(rep.clone());
-        next.data = current.data.clone();
-        next.provenance = current.provenance.clone();
-        let after = test_nrmse(&next)?;
-        let mut effects = next.effects();
-        effects.sort();
-        steps.push(LadderStep {
+        let (next, done) = settle(
+            &current,
+            (fitted, free, rep),
             step,
-            added: Some(e.clone()),
-            removed: None,
-            effects,
-            nrmse: after,
-            mean_nrmse: mean_of(&after),
-            p_value: p,
-            accepted: true,
-            fit: Some(rep),
-        });
+            Some(e.clone()),
+            None,
+            p,
+        )?;
+        steps.push(done);
         current = next;
         added.push(e);
         if added.len() < 2 {
@@ -389,24 +409,15 @@ pub fn by_refit(
                 break;
             }
         };
-        let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
-        next.fit = Some(rep.clone());
-        next.data = current.data.clone();
-        next.provenance = current.provenance.clone();
-        let after = test_nrmse(&next)?;
-        let mut effects = next.effects();
-        effects.sort();
-        steps.push(LadderStep {
+        let (next, done) = settle(
+            &current,
+            (fitted, free, rep),
             step,
-            added: None,
-            removed: Some(a.clone()),
-            effects,
-            nrmse: after,
-            mean_nrmse: mean_of(&after),
-            p_value: Some(p),
-            accepted: true,
-            fit: Some(rep),
-        });
+            None,
+            Some(a.clone()),
+            Some(p),
+        )?;
+        steps.push(done);
         current = next;
         added.retain(|x| *x != a);
         removed.push(a);
@@ -509,36 +520,27 @@ mod tests {
             ..CalibrateOptions::default()
         };
         let earlier = ["friction".to_string(), "delay".to_string()];
-        let got = backward_check(
-            &model,
-            &earlier,
-            &train,
-            &test,
-            0.01,
-            0.05,
-            &budget,
-            &mut |_, _, _| {},
-        )
-        .unwrap();
-        let (removed, p, without) = got.expect("the delay is not needed");
+        let check = |m: &PhysicsModel, earlier: &[String]| {
+            backward_check(
+                m,
+                earlier,
+                &train,
+                &test,
+                0.01,
+                0.05,
+                &budget,
+                &mut |_, _, _| {},
+            )
+            .unwrap()
+        };
+        let (removed, p, without) = check(&model, &earlier).expect("the delay is not needed");
         assert_eq!(removed, "delay");
         assert!(p > 0.01, "p {p}");
         assert!(!without.effects().iter().any(|e| e == "delay"));
         assert!(without.free.iter().all(|f| f.effect != "delay"));
         assert!(without.effects().iter().any(|e| e == "friction"));
         // Friction alone: it is still needed, nothing is removed.
-        let only = without_effect(&model, "delay").unwrap();
-        let kept = backward_check(
-            &only,
-            &earlier[..1],
-            &train,
-            &test,
-            0.01,
-            0.05,
-            &budget,
-            &mut |_, _, _| {},
-        )
-        .unwrap();
+        let kept = check(&without_effect(&model, "delay").unwrap(), &earlier[..1]);
         assert!(kept.is_none(), "friction removed");
     }
 }

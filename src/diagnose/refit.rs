@@ -171,7 +171,7 @@ fn row_losses(data: &Prepared, r: &Rollout) -> Vec<f64> {
 }
 
 /// A fit: the configuration, its free parameters with values and uncertainties, the report.
-type Fit = (PlantConfig, Vec<FreeParam>, FitReport);
+pub(super) type Fit = (PlantConfig, Vec<FreeParam>, FitReport);
 
 /// Calibrates `cfg` on `data` with `budget`: the model's free parameters (at `cfg`'s values)
 /// and, with `extra`, that effect switched on with its default free parameters.
