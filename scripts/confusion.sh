@@ -127,6 +127,9 @@ row = dict(kind=kind, effect=e, strength=float(k), seed=int(s), flagged=flagged,
            p_rel={x["effect"]: x["test_relevant"]["p"] for x in r["candidates"]},
            p_holm={x["effect"]: x["p_holm"] for x in r["candidates"]},
            gain={x["effect"]: x["gain"] for x in r["candidates"]})
+# The next significant candidate, when the data do not tell it from the named one.
+ru = r.get("runner_up")
+row["tied_with"] = ru["effect"] if ru and not ru["told_apart"] else None
 if os.path.exists(t + "-after.json"):
     row["after"] = mean(json.load(open(t + "-after.json"))["nrmse_horizon"])
 if kind == "pair":
@@ -208,6 +211,7 @@ def binom_ci(k, n):
     return (max(0.0, p - h), min(1.0, p + h))
 # Acceptance figures.
 hits = [r for r in single if r["first"] == r["effect"]]
+tied = [r for r in single if r["first"] == r["effect"] or r.get("tied_with") == r["effect"]]
 gains = [r for r in hits if "after" in r]
 good = [r for r in gains if r["after"] <= 0.8 * r["before"]]
 fa = [r for r in ctrl if r["flagged"]]
@@ -230,7 +234,8 @@ vhits = [r for r in visible if r["first"] == r["effect"]]
 L += ["## Acceptance", "",
       "| check | target | measured |", "| --- | --- | --- |",
       f"| single effect flagged first | >= 90 % | {len(hits)}/{len(single)} ({100 * len(hits) / max(1, len(single)):.0f} %) |",
-      f"| ... where it raises the base's held-out error by >= 10 % over its seed's control | - | {len(vhits)}/{len(visible)} ({100 * len(vhits) / max(1, len(visible)):.0f} %) |",
+      f"| ... or flagged beside the first and not told apart from it (the first against it: p > alpha) | - | {len(tied)}/{len(single)} ({100 * len(tied) / max(1, len(single)):.0f} %) |",
+      f"| flagged first, where it raises the base's held-out error by >= 10 % over its seed's control | - | {len(vhits)}/{len(visible)} ({100 * len(vhits) / max(1, len(visible)):.0f} %) |",
       f"| printed command lowers the held-out {''}horizon NRMSE by >= 20 % | every hit | {len(good)}/{len(hits)} |",
       f"| controls with any effect flagged | <= 5 % | {len(fa)}/{len(ctrl)} ({100 * len(fa) / max(1, len(ctrl)):.0f} %) |",
       f"| raw p < 0.05 under the null (controls x candidates) | 5 % | {below}/{len(praw)} ({100 * below / max(1, len(praw)):.1f} %, 95 % interval {100 * lo:.1f}-{100 * hi:.1f} %) |",
