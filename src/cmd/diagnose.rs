@@ -46,7 +46,8 @@ use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report}
 ///
 /// --ladder adds effects one at a time by selection on the training recording (physics:
 /// the refit check at each step, and after each addition every effect it added before is
-/// tested again as if added back, a step removing the weakest one that no longer passes;
+/// tested again as if added back, a step removing the weakest one that no longer passes
+/// and whose gain is below --min-gain;
 /// GP: refitted with the features that carry it), printing the held-out error after each
 /// step, and stops when nothing significant is left.
 #[derive(Debug, clap::Args)]
@@ -200,15 +201,15 @@ fn render_text(
                 s,
                 "  {}. {:<22} mean NRMSE {:.4e}  {}{}",
                 st.step,
-                match (&st.added, &st.removed) {
-                    (Some(a), _) => format!("+ {a}"),
-                    (None, Some(r)) => format!("- {r}"),
-                    (None, None) => "start".to_string(),
-                },
+                st.label(" "),
                 st.mean_nrmse,
                 match (st.p_value, &st.removed) {
-                    // A removal's p is that of adding the effect back: no longer significant.
-                    (Some(p), Some(_)) => format!("p back {p:.2}  "),
+                    // A removal's gain and p are those of adding the effect back: below the
+                    // margin, and no longer significant.
+                    (Some(p), Some(_)) => format!(
+                        "back: gain {:.1} %, p {p:.2}  ",
+                        100.0 * st.gain_back.unwrap_or(f64::NAN)
+                    ),
                     (Some(p), None) => format!("p {p:.1e}  "),
                     (None, _) => String::new(),
                 },

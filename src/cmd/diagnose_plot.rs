@@ -145,11 +145,12 @@ pub fn figure(rep: &Report, ladder: &[LadderStep], name: &str) -> Figure {
             "NRMSE",
         );
         for st in ladder {
-            let label = match (&st.added, &st.removed) {
-                (Some(a), _) => format!("+{a}{}", if st.accepted { "" } else { " (rejected)" }),
-                (None, Some(r)) => format!("-{r}"),
-                (None, None) => "start".to_string(),
-            };
+            let rejected = st.added.is_some() && !st.accepted;
+            let label = format!(
+                "{}{}",
+                st.label(""),
+                if rejected { " (rejected)" } else { "" }
+            );
             p.bars.push(Bar::new(&label, st.mean_nrmse));
         }
         fig.panels.push(p);

@@ -32,8 +32,24 @@ pub struct LadderStep {
     pub mean_nrmse: f64,
     /// Paired sign-flip test of the fall against the previous step.
     pub p_value: Option<f64>,
+    /// For a removal: the validation gain of adding the effect back to the model without it
+    /// (below the margin an addition must clear).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gain_back: Option<f64>,
     pub accepted: bool,
     pub fit: Option<FitReport>,
+}
+
+impl LadderStep {
+    /// What the step changed: `+effect`, `-effect` or `start`, with `gap` between the sign
+    /// and the name (the text report writes `+ friction`, the plot `+friction`).
+    pub fn label(&self, gap: &str) -> String {
+        match (&self.added, &self.removed) {
+            (Some(a), _) => format!("+{gap}{a}"),
+            (None, Some(r)) => format!("-{gap}{r}"),
+            (None, None) => "start".to_string(),
+        }
+    }
 }
 
 /// Mean squared range-normalised horizon error per block of the held-out data.
@@ -124,6 +140,7 @@ pub fn by_screen(
         nrmse: first,
         mean_nrmse: mean_of(&first),
         p_value: None,
+        gain_back: None,
         accepted: true,
         fit: match &current {
             Model::Physics(pm) => pm.fit.clone(),
@@ -223,6 +240,7 @@ pub fn by_screen(
                 nrmse: after,
                 mean_nrmse: mean_of(&after),
                 p_value: Some(p),
+                gain_back: None,
                 accepted,
                 fit,
             });
@@ -255,9 +273,10 @@ pub fn by_screen(
 /// it stops when no candidate's Holm-corrected gain is significant. After each addition,
 /// every effect the ladder added before is tested by the same rule as if it were added
 /// back to the model without it ([`backward_check`]); the weakest one that no longer
-/// passes is removed (a step of its own) and not offered again. Forward selection alone
-/// keeps an effect that stood in for one found later (a delay that took up part of a
-/// drift). `max_steps` bounds the additions (a removal follows the addition it answers).
+/// passes, with an estimated gain below the margin, is removed (a step of its own) and not
+/// offered again. Forward selection alone keeps an effect that stood in for one found later
+/// (a delay that took up part of a drift). `max_steps` bounds the additions (a removal
+/// follows the addition it answers).
 /// Returns the steps, the final model and each forward step's refit check.
 #[allow(clippy::too_many_arguments)]
 pub fn by_refit(
@@ -286,6 +305,7 @@ pub fn by_refit(
         nrmse: first,
         mean_nrmse: mean_of(&first),
         p_value: None,
+        gain_back: None,
         accepted: true,
         fit: model.fit.clone(),
     }];
@@ -296,7 +316,8 @@ pub fn by_refit(
                   step: usize,
                   added: Option<String>,
                   removed: Option<String>,
-                  p_value: Option<f64>|
+                  p_value: Option<f64>,
+                  gain_back: Option<f64>|
      -> Result<(PhysicsModel, LadderStep), String> {
         let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
         next.fit = Some(rep.clone());
@@ -313,6 +334,7 @@ pub fn by_refit(
             nrmse: after,
             mean_nrmse: mean_of(&after),
             p_value,
+            gain_back,
             accepted: true,
             fit: Some(rep),
         };
@@ -375,6 +397,7 @@ pub fn by_refit(
             Some(e.clone()),
             None,
             p,
+            None,
         )?;
         steps.push(done);
         current = next;
@@ -388,7 +411,7 @@ pub fn by_refit(
             earlier.join(", "),
             if earlier.len() == 1 { "s" } else { "" }
         ));
-        let Some((a, p, without)) = backward_check(
+        let Some((a, p, gain, without)) = backward_check(
             &current, earlier, train, test, alpha, min_gain, budget, progress,
         )?
         else {
@@ -396,8 +419,11 @@ pub fn by_refit(
         };
         step += 1;
         log(&format!(
-            "ladder step {step}: removing {a} (added back, p Holm {p:.2}: no longer \
-             significant), recalibrating on the whole training recording"
+            "ladder step {step}: removing {a} (added back, it lowers the validation error \
+             by {:.1} %, p Holm {p:.2}: no longer significant, and below the {:.0} % an \
+             addition must clear), recalibrating on the whole training recording",
+            100.0 * gain,
+            100.0 * min_gain
         ));
         let (fitted, free, rep) = match fit(&without.config()?, &without, None, &train_d, budget) {
             Ok(f) => f,
@@ -416,6 +442,7 @@ pub fn by_refit(
             None,
             Some(a.clone()),
             Some(p),
+            Some(gain),
         )?;
         steps.push(done);
         current = next;
@@ -445,9 +472,13 @@ fn without_effect(model: &PhysicsModel, e: &str) -> Result<PhysicsModel, String>
 }
 
 /// The backward half of a stepwise step: each of `earlier` (effects in `model`) is added
-/// back to the model without it by [`refit_check`], the rule it was added by. Returns the
-/// one with the largest corrected p-value among those no longer significant (with that
-/// p-value and the model without it), or None when every one still is.
+/// back to the model without it by [`refit_check`], the rule it was added by. An effect is
+/// dropped when it no longer passes that rule and its estimated validation gain is below
+/// the margin `min_gain` an addition must prove: the burden of proof is on an addition,
+/// and a removal needs the estimate itself to say the effect is not worth it (an effect
+/// that stood in for one found later has lost its gain; a true one whose gain the shorter
+/// validation split cannot prove keeps it). Returns the one with the smallest gain among
+/// those (with its corrected p-value, its gain and the model without it), or None.
 #[allow(clippy::too_many_arguments)]
 fn backward_check(
     model: &PhysicsModel,
@@ -458,8 +489,9 @@ fn backward_check(
     min_gain: f64,
     budget: &CalibrateOptions,
     progress: &mut (dyn FnMut(usize, usize, &str) + Send),
-) -> Result<Option<(String, f64, PhysicsModel)>, String> {
-    let mut weakest: Option<(String, f64, PhysicsModel)> = None;
+) -> Result<Option<(String, f64, f64, PhysicsModel)>, String> {
+    let mut backs = Vec::new();
+    let mut withouts = Vec::new();
     for a in earlier {
         let without = without_effect(model, a)?;
         let back = refit_check(
@@ -472,16 +504,49 @@ fn backward_check(
             budget,
             progress,
         )?;
-        // A failed fit counts as not significant (p = 1), as in the forward check.
-        let (significant, p) = back
-            .candidates
-            .first()
-            .map_or((false, 1.0), |c| (c.significant, c.p_holm));
-        if !significant && weakest.as_ref().is_none_or(|w| p > w.1) {
-            weakest = Some((a.clone(), p, without));
-        }
+        // A failed fit counts as not significant (p = 1) and no gain, as in the forward
+        // check.
+        backs.push(back.candidates.first().map_or(
+            Back {
+                significant: false,
+                p: 1.0,
+                gain: f64::NEG_INFINITY,
+            },
+            |c| Back {
+                significant: c.significant,
+                p: c.p_holm,
+                gain: c.gain,
+            },
+        ));
+        withouts.push(without);
     }
-    Ok(weakest)
+    Ok(weakest(&backs, min_gain).map(|k| {
+        let without = withouts.swap_remove(k);
+        (earlier[k].clone(), backs[k].p, backs[k].gain, without)
+    }))
+}
+
+/// An effect added back to the model without it: significant by the addition's rule, its
+/// corrected p-value and its validation gain.
+struct Back {
+    significant: bool,
+    p: f64,
+    gain: f64,
+}
+
+/// Which of `backs` to drop: among those not significant whose gain is below `min_gain`
+/// (a NaN gain counts as none), the one with the smallest gain.
+fn weakest(backs: &[Back], min_gain: f64) -> Option<usize> {
+    let gain = |b: &Back| {
+        if b.gain.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            b.gain
+        }
+    };
+    (0..backs.len())
+        .filter(|&k| !backs[k].significant && gain(&backs[k]) < min_gain)
+        .min_by(|&a, &b| gain(&backs[a]).total_cmp(&gain(&backs[b])))
 }
 
 #[cfg(test)]
@@ -500,6 +565,29 @@ mod tests {
             (secs * 100.0) as usize,
             |_| {},
         )
+    }
+
+    #[test]
+    fn a_removal_needs_the_gain_below_the_margin_not_only_a_failed_test() {
+        let b = |significant, p, gain| Back {
+            significant,
+            p,
+            gain,
+        };
+        // A delay whose 19 % gain the validation split cannot prove (p 0.18) stays; of two
+        // below the margin the one with less gain goes; a significant one never does.
+        assert_eq!(weakest(&[b(false, 0.18, 0.19)], 0.05), None);
+        assert_eq!(weakest(&[b(true, 0.001, 0.01)], 0.05), None);
+        let two = [
+            b(false, 0.18, 0.19),
+            b(false, 0.9, 0.02),
+            b(false, 1.0, -0.01),
+        ];
+        assert_eq!(weakest(&two, 0.05), Some(2));
+        assert_eq!(weakest(&two[..2], 0.05), Some(1));
+        // A fit that failed or gave no number counts as no gain.
+        let failed = [b(false, 1.0, 0.01), b(false, 1.0, f64::NAN)];
+        assert_eq!(weakest(&failed, 0.05), Some(1));
     }
 
     #[test]
@@ -533,9 +621,9 @@ mod tests {
             )
             .unwrap()
         };
-        let (removed, p, without) = check(&model, &earlier).expect("the delay is not needed");
+        let (removed, p, gain, without) = check(&model, &earlier).expect("the delay is not needed");
         assert_eq!(removed, "delay");
-        assert!(p > 0.01, "p {p}");
+        assert!(p > 0.01 && gain < 0.05, "p {p}, gain {gain}");
         assert!(!without.effects().iter().any(|e| e == "delay"));
         assert!(without.free.iter().all(|f| f.effect != "delay"));
         assert!(without.effects().iter().any(|e| e == "friction"));
