@@ -17,11 +17,14 @@
 # `sim2` (`pam-sim2`, the second simulator written apart from pam's plant: other equations
 # for the arm and every effect, its arm drawn per seed within +-30 %; train --seed s, test
 # --seed s+100 --arm-seed s; pam's `drag` is its `viscous_extra`). RATE (sim2 only,
-# default 100 Hz), STRENGTHS (default "1 2", times the simulator's default), SEEDS ("1 2
+# default 100 Hz), STRENGTHS (default "1 2", times the simulator's default; an entry of
+# EFFECTS may carry its own as `effect=k1,k2`), SEEDS ("1 2
 # 3"), CONTROLS (30 control recordings, seeds 1..N), PAIRS ("delay+hysteresis
 # friction+thermal", strength 1, seeds 1..2; empty for none), TRAIN/TEST seconds (60/30),
 # EFFECTS (all eight on pam's plant; on sim2 all but two_link, whose arm is always a
-# two-link arm, and viscous, whose linear damping is always on), BASE (effects the base
+# two-link arm, and viscous, whose linear damping is always on; drag and slack at 5 and 8,
+# since at 1 and 2 the calibrated base absorbs them: its held-out error is no higher than
+# on the control of the same seed), BASE (effects the base
 # model is calibrated with besides `ideal`'s: `two_link,air` on sim2, whose shoulder and
 # elbow are coupled as on any serial arm and whose valves and muscles move compressible air;
 # none on pam's plant, whose joints are independent unless two_link is hidden and whose
@@ -40,7 +43,7 @@ pairs="${PAIRS-delay+hysteresis friction+thermal}"
 train_s="${TRAIN:-60}"
 test_s="${TEST:-30}"
 if [ "$sim" = sim2 ]; then
-  effects="${EFFECTS:-delay hysteresis friction drag slack thermal}"
+  effects="${EFFECTS:-delay hysteresis friction drag=5,8 slack=5,8 thermal}"
   base="${BASE-two_link,air}"
 else
   effects="${EFFECTS:-delay hysteresis friction viscous drag slack thermal two_link}"
@@ -148,8 +151,10 @@ export pam sim2 work sim rate train_s test_s base
 
 {
   for s in $(seq 1 "$controls"); do echo "control none 0 $s"; done
-  for e in $effects; do
-    for k in $strengths; do
+  for item in $effects; do
+    e="${item%%=*}" ks="$strengths"
+    [ "$e" != "$item" ] && ks="${item#*=}" && ks="${ks//,/ }"
+    for k in $ks; do
       for s in $seeds; do echo "single $e $k $s"; done
     done
   done
@@ -165,9 +170,9 @@ if [ "${#failed[@]}" -gt 0 ]; then
   exit 1
 fi
 cat "$work"/*.row > "$work/all.rows"
-python3 - "$out" "$work/all.rows" "$sim" "$rate" "$strengths" "$seeds" "$controls" "$train_s" "$test_s" $(( $(date +%s) - started )) "$base" <<'PY'
+python3 - "$out" "$work/all.rows" "$sim" "$rate" "$strengths" "$seeds" "$controls" "$train_s" "$test_s" $(( $(date +%s) - started )) "$base" "$effects" <<'PY'
 import json, math, os, sys, collections
-out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, wall, base = sys.argv[1:]
+out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, wall, base, effects = sys.argv[1:]
 rows = [json.loads(l) for l in open(rows_f)]
 labels = ["delay", "hysteresis", "friction", "viscous", "drag", "slack", "thermal", "two_link", "none"]
 what = {
@@ -188,7 +193,8 @@ title = {"perturbed": "pam's plant with its arm drawn anew per seed", "pam": "pa
          "sim2": f"the second simulator (`pam-sim2`, {rate} Hz)"}[sim]
 L = [f"# Confusion matrix of `pam diagnose` on {title}",
      "",
-     f"Made by `{env} scripts/confusion.sh` (strengths `{strengths}`, seeds `{seeds}`, "
+     f"Made by `{env} scripts/confusion.sh` (effects `{' '.join(effects.split())}` at strengths "
+     f"`{strengths}` unless named with their own, seeds `{seeds}`, "
      f"{controls} controls; {sum(r['calibrate_s'] + r['diagnose_s'] for r in rows) // 60} min of "
      "calibration and diagnosis summed over the cases, run "
      f"{os.environ.get('JOBS', '2')} at a time on this machine). Data: {what}. Each case records "
