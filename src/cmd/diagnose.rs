@@ -203,21 +203,26 @@ fn render_text(
                 st.step,
                 st.label(" "),
                 st.mean_nrmse,
-                match (st.p_value, &st.removed) {
-                    // A removal's gain and p are those of adding the effect back: below the
-                    // margin, and no longer significant.
-                    (Some(p), Some(_)) => format!(
-                        "back: gain {:.1} %, p {p:.2}  ",
-                        100.0 * st.gain_back.unwrap_or(f64::NAN)
-                    ),
-                    (Some(p), None) => format!("p {p:.1e}  "),
-                    (None, _) => String::new(),
-                },
+                step_evidence(st),
                 if st.accepted { "" } else { "rejected" }
             );
         }
     }
     s
+}
+
+/// A ladder step's evidence after its error: an addition's corrected p; for a removal the
+/// gain and p of adding the effect back (below the margin, and no longer significant; a
+/// refit that failed gained nothing).
+fn step_evidence(st: &LadderStep) -> String {
+    match (st.p_value, &st.removed) {
+        (Some(p), Some(_)) => match st.gain_back.filter(|g| g.is_finite()) {
+            Some(g) => format!("back: gain {:.1} %, p {p:.2}  ", 100.0 * g),
+            None => format!("back: no fit, p {p:.2}  "),
+        },
+        (Some(p), None) => format!("p {p:.1e}  "),
+        (None, _) => String::new(),
+    }
 }
 
 /// The screen: every effect's signature evidence (it decides for a GP model only).
@@ -624,5 +629,28 @@ mod tests {
             "pam fit-gp TRAIN.parquet --features 's4,q[t-1..t-3]' --select random -n 300 \
              -o gp+missing-state"
         );
+    }
+
+    #[test]
+    fn a_removal_whose_refit_failed_reads_no_fit() {
+        let mut st = LadderStep {
+            step: 4,
+            added: None,
+            removed: Some("delay".into()),
+            effects: vec!["friction".into()],
+            nrmse: [0.0; pam::data::N_JOINTS],
+            mean_nrmse: 0.0,
+            p_value: Some(1.0),
+            gain_back: Some(-0.008),
+            accepted: true,
+            fit: None,
+        };
+        assert_eq!(step_evidence(&st), "back: gain -0.8 %, p 1.00  ");
+        st.gain_back = Some(f64::NEG_INFINITY);
+        assert_eq!(step_evidence(&st), "back: no fit, p 1.00  ");
+        st.removed = None;
+        st.added = Some("friction".into());
+        st.p_value = Some(0.0032);
+        assert_eq!(step_evidence(&st), "p 3.2e-3  ");
     }
 }

@@ -33,7 +33,7 @@ pub struct LadderStep {
     /// Paired sign-flip test of the fall against the previous step.
     pub p_value: Option<f64>,
     /// For a removal: the validation gain of adding the effect back to the model without it
-    /// (below the margin an addition must clear).
+    /// (below the margin an addition must clear; -inf, and JSON null, when that refit failed).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gain_back: Option<f64>,
     pub accepted: bool,
