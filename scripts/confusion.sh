@@ -16,12 +16,13 @@
 # 0.3 --arm-seed s`, the same robot for training and test), `pam` (pam's nominal arm) or
 # `sim2` (`pam-sim2`, the second simulator written apart from pam's plant: other equations
 # for the arm and every effect, its arm drawn per seed within +-30 %; train --seed s, test
-# --seed s+100 --arm-seed s; pam's `drag` is its `viscous_extra`). RATE (sim2 only,
+# --seed s+100 --arm-seed s; pam's `drag` is its `viscous_extra`, `encoder_delay` its
+# `sensor_delay`). RATE (sim2 only,
 # default 100 Hz), STRENGTHS (default "1 2", times the simulator's default; an entry of
 # EFFECTS may carry its own as `effect=k1,k2`), SEEDS ("1 2
 # 3"), CONTROLS (30 control recordings, seeds 1..N), PAIRS ("delay+hysteresis
 # friction+thermal", strength 1, seeds 1..2; empty for none), TRAIN/TEST seconds (60/30),
-# EFFECTS (all eight on pam's plant; on sim2 all but two_link, whose arm is always a
+# EFFECTS (all eight candidates on pam's plant; on sim2 all but two_link, whose arm is always a
 # two-link arm, and viscous, whose linear damping is always on; drag and slack at 5 and 8,
 # since at 1 and 2 the calibrated base absorbs them: its held-out error is no higher than
 # on the control of the same seed), BASE (effects the base
@@ -75,8 +76,11 @@ case_run() {
   for x in "${list[@]}"; do
     [ "$x" = none ] && continue
     if [ "$sim" = sim2 ]; then
-      if [ "$x" = drag ]; then hidden+=(--hidden "viscous_extra=$k")
-      else hidden+=(--hidden "$x=$k"); fi
+      case "$x" in
+        drag) hidden+=(--hidden "viscous_extra=$k") ;;
+        encoder_delay) hidden+=(--hidden "sensor_delay=$k") ;;
+        *) hidden+=(--hidden "$x=$k") ;;
+      esac
     else
       # `ideal` has viscous damping: the hidden one is a model without it.
       with="$with,$x=$k"
@@ -174,7 +178,10 @@ python3 - "$out" "$work/all.rows" "$sim" "$rate" "$strengths" "$seeds" "$control
 import json, math, os, sys, collections
 out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, wall, base, effects = sys.argv[1:]
 rows = [json.loads(l) for l in open(rows_f)]
-labels = ["delay", "hysteresis", "friction", "viscous", "drag", "slack", "thermal", "two_link", "none"]
+labels = ["delay", "hysteresis", "friction", "viscous", "drag", "slack", "thermal", "two_link"]
+# Any other effect hidden or flagged (e.g. EFFECTS=encoder_delay) gets a column too.
+labels += sorted({e for r in rows for e in r["effect"].split("+") + r["flagged"]}
+                 - set(labels) - {"none"}) + ["none"]
 what = {
     "perturbed": "pam's plant with its arm drawn anew per seed (every parameter a lab cannot "
                  "read off a datasheet within +-30 %, `--perturb-arm 0.3 --arm-seed s`, the same "

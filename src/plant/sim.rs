@@ -32,6 +32,8 @@ struct Params {
     p_max: [f64; N_MUSCLES],
     limit: [f64; N_JOINTS],
     delay: f64,
+    /// The encoders' latency (s): the mechanics see the pressures that long late.
+    encoder_delay: f64,
     lag_on: bool,
     lag_decay: [f64; N_MUSCLES],
     max_rate: f64,
@@ -114,6 +116,7 @@ impl Params {
             p_max: arr(&c.arm["p_max"], |x| x),
             limit: arr(&c.arm["joint_limit"], f64::to_radians),
             delay: sc("delay") * ep("delay", "delay_ms")[0] * 1e-3,
+            encoder_delay: sc("encoder_delay") * ep("encoder_delay", "delay_ms")[0] * 1e-3,
             lag_on: on("pressure_lag"),
             // Exact decay of a first-order lag over one substep.
             lag_decay: arr(ep("pressure_lag", "tau_ms"), |tau| {
@@ -482,11 +485,27 @@ pub struct TrueState {
     pub tension: [f64; N_MUSCLES],
 }
 
+/// The pressures at time `at` from a history oldest first whose second entry (if any) is
+/// later than `at`: linear between the first two, the first before it.
+fn lagged_at(hist: &VecDeque<(f64, [f64; N_MUSCLES])>, at: f64) -> [f64; N_MUSCLES] {
+    let (t0, p0) = hist[0];
+    match hist.get(1) {
+        Some(&(t1, p1)) if at > t0 => {
+            let f = (at - t0) / (t1 - t0);
+            std::array::from_fn(|m| p0[m] + (p1[m] - p0[m]) * f)
+        }
+        _ => p0,
+    }
+}
+
 pub struct SimArm {
     par: Params,
     s: TrueState,
     /// Commands with the time they were issued, oldest first (the transport delay line).
     cmds: VecDeque<(f64, [f64; N_MUSCLES])>,
+    /// Pressures with the time they held, oldest first, over the encoders' latency (empty
+    /// without it): what the mechanics see.
+    lagged: VecDeque<(f64, [f64; N_MUSCLES])>,
     noise: Rng,
     obs: Observation,
     substep_count: u64,
@@ -518,6 +537,7 @@ impl SimArm {
         };
         let mut arm = SimArm {
             cmds: VecDeque::from([(f64::NEG_INFINITY, mid)]),
+            lagged: VecDeque::new(),
             par,
             s,
             noise: Rng::stream(seed, 0x5e5e),
@@ -534,6 +554,8 @@ impl SimArm {
         arm.s.t = 0.0;
         arm.substep_count = 0;
         arm.cmds = VecDeque::from([(f64::NEG_INFINITY, mid)]);
+        // Settled: the pressures have held still for as long as the latency looks back.
+        arm.lagged.clear();
         arm.measure();
         arm
     }
@@ -709,6 +731,19 @@ impl SimArm {
             s.t = self.substep_count as f64 * h;
             return;
         }
+        // Encoder latency: the mechanics see the pressures of `encoder_delay` ago (linear
+        // between substeps, so continuous in the latency; before the history, its oldest).
+        let p_mech = if par.encoder_delay > 0.0 {
+            let now = s.t + h;
+            self.lagged.push_back((now, s.p));
+            let at = now - par.encoder_delay;
+            while self.lagged.len() > 1 && self.lagged[1].0 <= at {
+                self.lagged.pop_front();
+            }
+            lagged_at(&self.lagged, at)
+        } else {
+            s.p
+        };
 
         let mut torque = [0.0; N_JOINTS];
         for j in 0..N_JOINTS {
@@ -716,7 +751,7 @@ impl SimArm {
                 let len = par.length[m];
                 let xg = len * par.k0[m] + sgn * par.lever[j] * s.q[j];
                 let vg = sgn * par.lever[j] * s.dq[j];
-                let pa = s.p[m] * BAR * par.area;
+                let pa = p_mech[m] * BAR * par.area;
                 // Warm rubber: epsilon falls by thermal_contraction per kelvin.
                 let warm = (1.0 - par.thermal_contraction * s.temp[m]).max(0.0);
                 // Cable slack: the tendon is taut once the muscle has shortened `slack` beyond
@@ -1036,6 +1071,84 @@ mod tests {
         // The observed arm's measurement moved with it; the unobserved one kept its first.
         assert_eq!(b.observe(), &rest);
         assert_ne!(a.observe(), &rest);
+    }
+
+    #[test]
+    fn encoder_latency_shifts_the_angles_and_leaves_the_pressures() {
+        // Without `air` the pressures do not depend on the motion, so the arm whose mechanics
+        // see them 30 ms late (three control steps) moves as the arm without latency did
+        // three steps before, and its pressures are those of the other bit for bit.
+        let c = PlantConfig::preset("ideal").unwrap();
+        let with = |ms: f64| {
+            let mut c = c.clone();
+            c.set_enabled("encoder_delay", true).unwrap();
+            c.effects
+                .get_mut("encoder_delay")
+                .unwrap()
+                .params
+                .insert("delay_ms".into(), vec![ms]);
+            SimArm::new(&c, 3)
+        };
+        let u = |i: usize| -> [f64; N_MUSCLES] {
+            std::array::from_fn(|m| 1.5 + 1.2 * ((0.13 * i as f64 + m as f64).sin()))
+        };
+        // Both held at their start for 10 s: under constant pressures the latency changes
+        // nothing, and the arms come to rest (the shift holds from rest).
+        let hold = |mut arm: SimArm| {
+            let p = arm.true_state().p;
+            for _ in 0..1000 {
+                arm.step(&p);
+            }
+            arm
+        };
+        let (mut a, mut b) = (hold(SimArm::new(&c, 3)), hold(with(30.0)));
+        assert_eq!(a.true_state().q, b.true_state().q);
+        let (mut qa, mut qb) = (Vec::new(), Vec::new());
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..300 {
+            a.step(&u(i));
+            b.step(&u(i));
+            assert_eq!(a.true_state().p, b.true_state().p, "step {i}");
+            qa.push(a.true_state().q);
+            qb.push(b.true_state().q);
+            lo = lo.min(qa[i][1]);
+            hi = hi.max(qa[i][1]);
+        }
+        assert!(hi - lo > 0.1, "the arm moves: {lo}..{hi}");
+        for i in 0..297 {
+            for j in 0..N_JOINTS {
+                let d = (qb[i + 3][j] - qa[i][j]).abs();
+                assert!(d < 1e-6, "step {i} joint {j}: {d}");
+            }
+        }
+        // Off the substep grid the motion is continuous in the latency: 0.1 ms more moves the
+        // angles by about a hundredth of what a control step (10 ms) does, and not by
+        // snapping to the 0.2 ms substeps (where 30.1 would equal 30.0 or 30.2 ms).
+        let step_move = (0..299)
+            .flat_map(|i| (0..N_JOINTS).map(move |j| (i, j)))
+            .map(|(i, j)| (qa[i + 1][j] - qa[i][j]).abs())
+            .fold(0.0, f64::max);
+        let (mut x0, mut x1, mut x2) = (hold(with(30.0)), hold(with(30.1)), hold(with(30.2)));
+        let (mut moved, mut off_grid) = (0.0f64, false);
+        for i in 0..300 {
+            for arm in [&mut x0, &mut x1, &mut x2] {
+                arm.step(&u(i));
+            }
+            for j in 0..N_JOINTS {
+                let (a, b, c) = (
+                    x0.true_state().q[j],
+                    x1.true_state().q[j],
+                    x2.true_state().q[j],
+                );
+                moved = moved.max((b - a).abs()).max((c - b).abs());
+                off_grid |= b != a && b != c;
+            }
+        }
+        assert!(off_grid);
+        assert!(
+            moved < 0.03 * step_move,
+            "{moved} against {step_move} per step"
+        );
     }
 
     #[test]

@@ -702,6 +702,58 @@ fn sim2_hidden_thermal_drift_is_named_with_its_time_constant() {
     assert!((25.0..=75.0).contains(&tau), "time constant {tau} s");
 }
 
+/// On the second simulator, whose encoders report the angles late (its `sensor_delay`, here
+/// twice its 4-9 ms draw), `--with encoder_delay` fits the simulator's latency (the angles
+/// lagging the measured pressures, in equations of pam's own) and lowers the held-out error
+/// by a quarter.
+#[test]
+fn sim2_encoder_latency_is_fitted_and_lowers_the_error() {
+    let d = Dir::new();
+    setup_sim2(
+        &d,
+        &["sensor_delay=2"],
+        1,
+        "60",
+        &["--preset", "ideal", "--with", "two_link,air"],
+    );
+    d.ok(&[
+        "-q",
+        "calibrate",
+        "train.csv",
+        "--model",
+        "model.json",
+        "--with",
+        "encoder_delay",
+        "-o",
+        "lagged.json",
+    ]);
+    let err = |m: &str| mean_nrmse(&diagnose_json_with(&d, m, &["--no-refit"]));
+    let (b, a) = (err("model.json"), err("lagged.json"));
+    assert!(a < 0.85 * b, "NRMSE {b:.3e} -> {a:.3e}");
+    // The simulator writes its draw as `# sensor_delay.ms = 5.42219 ms` (before the strength);
+    // the model file's plant (TOML) has the fitted `delay_ms` under `[effects.encoder_delay]`.
+    let train = std::fs::read_to_string(d.path("train.csv")).unwrap();
+    let drawn: f64 = train
+        .lines()
+        .find_map(|l| l.strip_prefix("# sensor_delay.ms = "))
+        .and_then(|l| l.trim_end_matches(" ms").parse().ok())
+        .unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path("lagged.json")).unwrap()).unwrap();
+    let plant = m["plant"].as_str().unwrap();
+    let ms: f64 = plant
+        .split("[effects.encoder_delay]")
+        .nth(1)
+        .and_then(|t| t.lines().find_map(|l| l.strip_prefix("delay_ms = ")))
+        .and_then(|v| v.parse().ok())
+        .unwrap();
+    let want = 2.0 * drawn;
+    assert!(
+        (ms - want).abs() < 0.25 * want,
+        "latency {ms} ms against {want} ms"
+    );
+}
+
 /// On the second simulator, whose valves move compressible air (orifice flow, volume change
 /// with contraction, in equations of its own), a base with `air` predicts the held-out data
 /// better than the same base without it, and its fitted parameters are determined.
