@@ -1366,18 +1366,61 @@ fn enough_data(data: &Prepared, np: usize, horizon: usize) -> Result<usize, Stri
     Ok(rows)
 }
 
-/// Where to calibrate a model with effect `e` switched on (in `cfg`) from: the effect at its
-/// default strength or at [`WEAK_START`] of it (close to the base, which the effect nests),
-/// whichever predicts `data` better at `horizon` by one rollout each, so that a strength far
-/// from the data's cannot strand the fit where it starts.
-pub fn better_start(cfg: &PlantConfig, e: &str, data: &Prepared, horizon: usize) -> PlantConfig {
-    let weak = weak_start(cfg, e);
-    let h = Some(horizon.max(1));
-    let cost = |c: &PlantConfig| nrmse(data, &rollout(c, data, h)).iter().sum::<f64>();
-    if cost(&weak) < cost(cfg) {
-        weak
-    } else {
-        cfg.clone()
+/// Where to calibrate a model with effects `added` switched on (in `cfg`) from: the effects
+/// at their default strengths, and at [`WEAK_START`] of them (close to the base, which every
+/// effect nests). Which one ends better cannot be told before fitting (a rollout of each
+/// start misjudges it: on a friction the arm does not have at its default strength, the weak
+/// start predicts better and strands the fit at a fifth of the real Coulomb force), so
+/// [`calibrate_from_starts`] fits both.
+pub fn effect_starts(cfg: &PlantConfig, added: &[&str]) -> [PlantConfig; 2] {
+    let weak = added.iter().fold(cfg.clone(), |c, e| weak_start(&c, e));
+    [cfg.clone(), weak]
+}
+
+/// What [`calibrate_from_starts`] did: per start, the cost its fit ended at (`None` where it
+/// failed), and the start kept.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartsKept {
+    pub costs: Vec<Option<f64>>,
+    pub kept: usize,
+}
+
+/// Calibrates `free` from each configuration of `starts` (the parameters' values read from
+/// it) with `fit`, and keeps the fit of the lowest cost (the objective every start
+/// minimises alike: same data, same free parameters). `free` gets the kept fit's values.
+/// Fails with the first start's error when every start fails.
+pub fn calibrate_from_starts(
+    starts: &[PlantConfig],
+    free: &mut [FreeParam],
+    mut fit: impl FnMut(&PlantConfig, &mut [FreeParam]) -> Result<(PlantConfig, FitReport), String>,
+) -> Result<(PlantConfig, FitReport, StartsKept), String> {
+    let mut best: Option<(PlantConfig, FitReport, Vec<FreeParam>, usize)> = None;
+    let mut costs = Vec::with_capacity(starts.len());
+    let mut first_err = None;
+    for (k, start) in starts.iter().enumerate() {
+        let mut fr = free.to_vec();
+        for f in &mut fr {
+            f.value = get_param(start, f);
+        }
+        match fit(start, &mut fr) {
+            Ok((c, r)) => {
+                costs.push(Some(r.cost));
+                if best.as_ref().is_none_or(|b| r.cost < b.1.cost) {
+                    best = Some((c, r, fr, k));
+                }
+            }
+            Err(e) => {
+                costs.push(None);
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    match best {
+        Some((c, r, fr, kept)) => {
+            free.clone_from_slice(&fr);
+            Ok((c, r, StartsKept { costs, kept }))
+        }
+        None => Err(first_err.unwrap_or_else(|| "no start to calibrate from".into())),
     }
 }
 
@@ -1546,6 +1589,64 @@ mod tests {
         assert!((b - 0.03).abs() < 0.006, "damping {b}, {:?}", free[0]);
         assert!(free[0].std.unwrap() > 0.0);
         assert!(rep.cost < rep.cost_start);
+    }
+
+    #[test]
+    fn an_added_effect_is_fitted_from_both_starts_and_the_lower_cost_kept() {
+        // The arm has friction; the model adds it to the ideal base.
+        let mut truth = PlantConfig::preset("ideal").unwrap();
+        truth.effects.get_mut("friction").unwrap().enabled = true;
+        let data = Prepared::from_table(&record(&truth, 10.0, 5), 10.0).unwrap();
+        let mut model = PlantConfig::preset("ideal").unwrap();
+        model.effects.get_mut("friction").unwrap().enabled = true;
+        let starts = effect_starts(&model, &["friction"]);
+        let coulomb = |c: &PlantConfig| c.effects["friction"].params["coulomb"][1];
+        assert!((coulomb(&starts[1]) - WEAK_START * coulomb(&starts[0])).abs() < 1e-12);
+        let free0 = parse_free(&model, "friction.coulomb[1]").unwrap();
+        let opts = CalibrateOptions {
+            max_iter: 10,
+            ..CalibrateOptions::default()
+        };
+        // Each start alone.
+        let alone: Vec<f64> = starts
+            .iter()
+            .map(|c| {
+                let mut f = free0.clone();
+                f[0].value = get_param(c, &f[0]);
+                calibrate(c, &data, &mut f, &opts, |_, _| {})
+                    .unwrap()
+                    .1
+                    .cost
+            })
+            .collect();
+        let mut free = free0.clone();
+        let (fitted, rep, kept) = calibrate_from_starts(&starts, &mut free, |c, f| {
+            calibrate(c, &data, f, &opts, |_, _| {})
+        })
+        .unwrap();
+        assert_eq!(
+            kept.costs,
+            alone.iter().map(|&c| Some(c)).collect::<Vec<_>>()
+        );
+        let best = if alone[1] < alone[0] { 1 } else { 0 };
+        assert_eq!(kept.kept, best);
+        assert_eq!(rep.cost, alone[best]);
+        // `free` carries the kept fit's values.
+        assert_eq!(free[0].value, get_param(&fitted, &free[0]));
+        // A start that fails leaves the other; all failing fails with the first error.
+        let mut free = free0.clone();
+        let (_, rep, kept) = calibrate_from_starts(&starts, &mut free, |c, f| {
+            if get_param(c, &f[0]) == coulomb(&starts[0]) {
+                Err("diverged".into())
+            } else {
+                calibrate(c, &data, f, &opts, |_, _| {})
+            }
+        })
+        .unwrap();
+        assert_eq!((kept.kept, kept.costs[0]), (1, None));
+        assert_eq!(rep.cost, alone[1]);
+        let err = calibrate_from_starts(&starts, &mut free0.clone(), |_, _| Err("no".into()));
+        assert_eq!(err.unwrap_err(), "no");
     }
 
     #[test]

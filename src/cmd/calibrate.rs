@@ -16,8 +16,8 @@ use crate::cli::{command_line, LimitArgs, PlantArgs};
 use crate::cmd::{check_outputs, input_name};
 use pam::data::{read_series, Format};
 use pam::physics::{
-    calibrate_starts, default_free, default_free_of, parse_free, CalibrateOptions, FreeParam,
-    PhysicsModel, Prepared,
+    calibrate_from_starts, calibrate_starts, default_free, default_free_of, parse_free,
+    CalibrateOptions, FreeParam, PhysicsModel, Prepared,
 };
 
 /// Calibrate a physics model to measured data.
@@ -41,7 +41,11 @@ use pam::physics::{
 /// without. The first two stages run from --starts starting points (the given values and
 /// draws around them within ±30 %); the start that then predicts the recording best runs
 /// the last ones, and so does the given start, for one start can stop in a minimum far from
-/// the best; the better end is kept.
+/// the best; the better end is kept. Effects that --with adds to a --model are fitted twice,
+/// from their default strengths and from a fifth of them (near the model without them,
+/// which they nest), and the fit of the lower cost is kept, as `pam diagnose` refits a
+/// candidate: a strength far from the robot's cannot strand the fit where it starts
+/// (EFFECT=S starts from S alone).
 /// The model is anchored to the measured state (filtered angles and velocities, measured
 /// pressures) every --horizon rows and steps with the recorded commands; --horizon 1 fits the
 /// one-step error. Every free parameter has a weak Gaussian prior around its starting value
@@ -217,20 +221,24 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         &args.limits.limits(),
     )?;
     let data = Prepared::from_table(&table, cutoff).map_err(|e| anyhow!("{name}: {e}"))?;
-    // An effect added to a calibrated model starts where it predicts better: at its default
-    // strength or weak (as `pam diagnose` refits it).
-    let mut cfg = cfg;
-    if args.model.is_some() {
-        for item in &args.plant.with {
-            // A strength given as EFFECT=S is the user's start.
-            if !item.contains('=') {
-                cfg = pam::physics::better_start(&cfg, item, &data, horizon);
-            }
-        }
-        for f in &mut free {
-            f.value = pam::physics::get_param(&cfg, f);
-        }
-    }
+    // Effects added to a calibrated model are fitted from their default strengths and from
+    // weak ones, the better end kept (as `pam diagnose` refits a candidate). A strength given
+    // as EFFECT=S is the user's start.
+    let added: Vec<&str> = if args.model.is_some() {
+        args.plant
+            .with
+            .iter()
+            .filter(|w| !w.contains('='))
+            .map(String::as_str)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let effect_starts = if added.is_empty() {
+        vec![cfg.clone()]
+    } else {
+        pam::physics::effect_starts(&cfg, &added).to_vec()
+    };
     let opts = CalibrateOptions {
         horizon,
         max_iter: args.max_iter,
@@ -239,26 +247,38 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     };
     let bar = crate::progress::spinner(quiet, "calibrating");
     let starts = args.starts as usize;
+    let which = std::sync::atomic::AtomicUsize::new(0);
+    let n_effect = effect_starts.len();
     let show = |k: usize, it: usize, cost: f64| {
-        bar.set_message(if starts > 1 {
-            format!(
-                "calibrating: start {}/{starts}, iteration {it}, cost {cost:.4e}",
-                k + 1
-            )
-        } else {
-            format!("calibrating: iteration {it}, cost {cost:.4e}")
-        });
+        let mut m = String::from("calibrating: ");
+        if n_effect > 1 {
+            let w = which.load(std::sync::atomic::Ordering::Relaxed);
+            m += if w == 0 {
+                "effects at default strength, "
+            } else {
+                "effects weak, "
+            };
+        }
+        if starts > 1 {
+            m += &format!("start {}/{starts}, ", k + 1);
+        }
+        m += &format!("iteration {it}, cost {cost:.4e}");
+        bar.set_message(m);
     };
-    let (fitted, report) = calibrate_starts(
-        &cfg,
-        &data,
-        &mut free,
-        &opts,
-        starts,
-        args.seed,
-        !args.one_stage,
-        show,
-    )
+    let (fitted, report, kept) = calibrate_from_starts(&effect_starts, &mut free, |c, f| {
+        let r = calibrate_starts(
+            c,
+            &data,
+            f,
+            &opts,
+            starts,
+            args.seed,
+            !args.one_stage,
+            show,
+        );
+        which.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        r
+    })
     .map_err(|e| anyhow!("{name}: {e}"))?;
     bar.finish_and_clear();
     let mut model = PhysicsModel::new(&fitted, free, cutoff, horizon);
@@ -321,6 +341,23 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                     ""
                 },
                 ends.join(", ")
+            );
+        }
+        if n_effect > 1 {
+            let cost =
+                |k: usize| kept.costs[k].map_or("failed".to_string(), |c| format!("cost {c:.4e}"));
+            let _ = writeln!(
+                s,
+                "{} started at default strength ({}) and at {} of it ({}): kept {}",
+                added.join(", "),
+                cost(0),
+                pam::physics::WEAK_START,
+                cost(1),
+                if kept.kept == 0 {
+                    "the default"
+                } else {
+                    "the weak start"
+                }
             );
         }
         eprint!("{s}");

@@ -2,8 +2,9 @@
 //! the training recording is split in time into a fitting part (the first 70 %) and a
 //! validation part. The base model is fitted on the fitting part and refitted from its own
 //! result until a refit gains less than 1 %; from there, the base and base + each candidate
-//! (its shape parameters free, from its default or a weak start) are calibrated with the same
-//! budget, so that no candidate wins by finishing the base's fit. Their horizon errors on the
+//! are calibrated with the same budget per start (a candidate, its shape parameters free,
+//! from its default strength and from a weak one, the better end kept), so that no
+//! candidate wins by finishing the base's fit. Their horizon errors on the
 //! validation part (predicted within the whole recording, so unobserved states carry over)
 //! are compared by a Diebold-Mariano test with a HAC variance (`stats`) of the hypothesis that
 //! the candidate lowers the error by more than a relevant fraction (`min_gain`), corrected
@@ -16,8 +17,8 @@ use super::candidates::enable;
 use super::{mean_of, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::physics::{
-    calibrate, default_free_of, nrmse, rollout, CalibrateOptions, FitReport, FreeParam,
-    PhysicsModel, Prepared, Rollout,
+    calibrate, calibrate_from_starts, default_free_of, effect_starts, nrmse, rollout,
+    CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
 };
 use crate::plant::PlantConfig;
 use crate::stats::{diebold_mariano, holm, DmTest};
@@ -193,12 +194,14 @@ pub(super) fn fit(
         })
         .collect();
     if let Some(e) = extra {
+        // From the effect's default strength and from a weak one, the better end kept.
         enable(&mut cfg, e);
         free.extend(default_free_of(&cfg, e));
-        cfg = crate::physics::better_start(&cfg, e, data, budget.horizon);
-        for f in &mut free {
-            f.value = crate::physics::get_param(&cfg, f);
-        }
+        let starts = effect_starts(&cfg, &[e]);
+        return calibrate_from_starts(&starts, &mut free, |c, f| {
+            calibrate(c, data, f, budget, |_, _| {})
+        })
+        .map(|(c, r, _)| (c, free, r));
     }
     calibrate(&cfg, data, &mut free, budget, |_, _| {}).map(|(c, r)| (c, free, r))
 }
