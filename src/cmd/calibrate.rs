@@ -266,16 +266,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         bar.set_message(m);
     };
     let (fitted, report, kept) = calibrate_from_starts(&effect_starts, &mut free, |c, f| {
-        let r = calibrate_starts(
-            c,
-            &data,
-            f,
-            &opts,
-            starts,
-            args.seed,
-            !args.one_stage,
-            show,
-        );
+        let r = calibrate_starts(c, &data, f, &opts, starts, args.seed, !args.one_stage, show);
         which.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         r
     })
