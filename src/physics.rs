@@ -1386,9 +1386,11 @@ pub struct StartsKept {
 }
 
 /// Calibrates `free` from each configuration of `starts` (the parameters' values read from
-/// it) with `fit`, and keeps the fit of the lowest cost (the objective every start
-/// minimises alike: same data, same free parameters). `free` gets the kept fit's values.
-/// Fails with the first start's error when every start fails.
+/// it) with `fit`, and keeps the fit of the lowest cost: the Huber-weighted error on the
+/// same data with the same free parameters, plus each fit's weak prior around its own start
+/// (one residual per parameter, small next to the data's thousands, but not the same for
+/// both). `free` gets the kept fit's values. Fails with the first start's error when every
+/// start fails.
 pub fn calibrate_from_starts(
     starts: &[PlantConfig],
     free: &mut [FreeParam],
