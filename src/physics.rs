@@ -1371,10 +1371,15 @@ fn enough_data(data: &Prepared, np: usize, horizon: usize) -> Result<usize, Stri
 /// effect nests). Which one ends better cannot be told before fitting (a rollout of each
 /// start misjudges it: on a friction the arm does not have at its default strength, the weak
 /// start predicts better and strands the fit at a fifth of the real Coulomb force), so
-/// [`calibrate_from_starts`] fits both.
-pub fn effect_starts(cfg: &PlantConfig, added: &[&str]) -> [PlantConfig; 2] {
+/// [`calibrate_from_starts`] fits both. One start where the weak one is the same (effects
+/// without a diagnosis strength, such as `encoder_delay` or `air`).
+pub fn effect_starts(cfg: &PlantConfig, added: &[&str]) -> Vec<PlantConfig> {
     let weak = added.iter().fold(cfg.clone(), |c, e| weak_start(&c, e));
-    [cfg.clone(), weak]
+    if weak == *cfg {
+        vec![weak]
+    } else {
+        vec![cfg.clone(), weak]
+    }
 }
 
 /// What [`calibrate_from_starts`] did: per start, the cost its fit ended at (`None` where it
@@ -1603,7 +1608,15 @@ mod tests {
         model.effects.get_mut("friction").unwrap().enabled = true;
         let starts = effect_starts(&model, &["friction"]);
         let coulomb = |c: &PlantConfig| c.effects["friction"].params["coulomb"][1];
+        assert_eq!(starts.len(), 2);
         assert!((coulomb(&starts[1]) - WEAK_START * coulomb(&starts[0])).abs() < 1e-12);
+        // An effect without a diagnosis strength has one start: the same fit twice is waste.
+        let mut lagged = model.clone();
+        lagged.effects.get_mut("encoder_delay").unwrap().enabled = true;
+        assert_eq!(
+            effect_starts(&lagged, &["encoder_delay"]),
+            vec![lagged.clone()]
+        );
         let free0 = parse_free(&model, "friction.coulomb[1]").unwrap();
         let opts = CalibrateOptions {
             max_iter: 10,

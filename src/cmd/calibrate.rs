@@ -237,7 +237,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let effect_starts = if added.is_empty() {
         vec![cfg.clone()]
     } else {
-        pam::physics::effect_starts(&cfg, &added).to_vec()
+        pam::physics::effect_starts(&cfg, &added)
     };
     let opts = CalibrateOptions {
         horizon,
