@@ -1438,12 +1438,21 @@ pub const WEAK_START: f64 = 0.2;
 /// `cfg` with the strength parameters of effect `e` (its registry's `strength`) at
 /// [`WEAK_START`] of their values.
 fn weak_start(cfg: &PlantConfig, e: &str) -> PlantConfig {
+    at_strength(cfg, e, WEAK_START)
+}
+
+/// `cfg` with the strength parameters of effect `e` (its registry's `strength`) multiplied
+/// by `factor`: 0 switches the effect's action off while leaving it enabled, which for
+/// every candidate but `two_link` gives the model without it (what [`crate::diagnose`]
+/// checks before it calls a candidate's fit stranded). An effect without a diagnosis
+/// strength is left as it is.
+pub fn at_strength(cfg: &PlantConfig, e: &str, factor: f64) -> PlantConfig {
     let mut c = cfg.clone();
     if let Some(Diagnosis::Candidate { strength, .. }) = effect_spec(e).map(|s| s.diagnosis) {
         if let Some(eff) = c.effects.get_mut(e) {
             for p in strength {
                 if let Some(v) = eff.params.get_mut(*p) {
-                    v.iter_mut().for_each(|x| *x *= WEAK_START);
+                    v.iter_mut().for_each(|x| *x *= factor);
                 }
             }
         }

@@ -234,11 +234,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     } else {
         Vec::new()
     };
-    let effect_starts = if added.is_empty() {
-        vec![cfg.clone()]
-    } else {
-        pam::physics::effect_starts(&cfg, &added)
-    };
+    // One start when nothing is added (or nothing with a strength).
+    let effect_starts = pam::physics::effect_starts(&cfg, &added);
     let opts = CalibrateOptions {
         horizon,
         max_iter: args.max_iter,

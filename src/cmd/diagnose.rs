@@ -35,7 +35,9 @@ use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report}
 /// Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates. An effect is
 /// SIGNIFICANT when the corrected p-value of "it lowers the validation error by more than
 /// --min-gain" is at most --alpha; its fitted parameters are its
-/// size, with a 95 % interval. When two are significant, the first is tested against the
+/// size, with a 95 % interval. Every candidate but two_link nests the base (at zero strength
+/// it is the base), so a candidate whose fit stops above the base's fitting error from both
+/// starts is reported as not fitted, not judged. When two are significant, the first is tested against the
 /// second on the same rows: if it is not better, the report says the data do not tell the
 /// two apart. The test recording only reports. When nothing is significant
 /// but the residual is still structured, the report says the base model misfits and what

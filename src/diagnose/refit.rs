@@ -4,7 +4,8 @@
 //! result until a refit gains less than 1 %; from there, the base and base + each candidate
 //! are calibrated with the same budget per start (a candidate, its shape parameters free,
 //! from its default strength and from a weak one, the better end kept), so that no
-//! candidate wins by finishing the base's fit. Their horizon errors on the
+//! candidate wins by finishing the base's fit; a candidate's fit that stops above the base
+//! it nests is not judged ([`stranded`]). Their horizon errors on the
 //! validation part (predicted within the whole recording, so unobserved states carry over)
 //! are compared by a Diebold-Mariano test with a HAC variance (`stats`) of the hypothesis that
 //! the candidate lowers the error by more than a relevant fraction (`min_gain`), corrected
@@ -17,7 +18,7 @@ use super::candidates::enable;
 use super::{mean_of, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::physics::{
-    calibrate, calibrate_from_starts, default_free_of, effect_starts, nrmse, rollout,
+    at_strength, calibrate, calibrate_from_starts, default_free_of, effect_starts, nrmse, rollout,
     CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
 };
 use crate::plant::PlantConfig;
@@ -100,6 +101,9 @@ pub struct Refit {
     pub significant: bool,
     /// The effect's own fitted parameters (its size and shape).
     pub params: Vec<Fitted>,
+    /// Horizon NRMSE per joint on the fitting part, where its fit ended (the base's is
+    /// [`RefitReport::base_fit_nrmse`]).
+    pub fit_nrmse: [f64; N_JOINTS],
     /// Held-out test NRMSE per joint (when a test recording is given).
     pub test_nrmse: Option<[f64; N_JOINTS]>,
 }
@@ -133,8 +137,10 @@ pub struct RefitReport {
     /// is refitted from the model's values alone, so a one-start base that stopped far from
     /// its best fit would let every candidate gain by finishing it.
     pub base_starts: usize,
-    /// The base refitted with the candidates' budget: validation and test NRMSE.
+    /// The base refitted with the candidates' budget: validation and test NRMSE, and the
+    /// horizon NRMSE on the fitting part where its fit ended.
     pub base_nrmse: [f64; N_JOINTS],
+    pub base_fit_nrmse: [f64; N_JOINTS],
     pub base_test_nrmse: Option<[f64; N_JOINTS]>,
     /// Base parameters at a bound of their range or not determined by the data (their
     /// uncertainty as wide as the prior's): what a better fit would need.
@@ -144,7 +150,7 @@ pub struct RefitReport {
     /// validation rows (whether the first predicts better than the second at all).
     pub runner_up: Option<RunnerUp>,
     /// Candidates whose fit failed (effect, why): never significant, counted as p = 1 in
-    /// the Holm correction.
+    /// the Holm correction. A fit that ended stranded ([`stranded`]) is one of them.
     pub failed: Vec<(String, String)>,
 }
 
@@ -204,6 +210,28 @@ pub(super) fn fit(
         .map(|(c, r, _)| (c, free, r));
     }
     calibrate(&cfg, data, &mut free, budget, |_, _| {}).map(|(c, r)| (c, free, r))
+}
+
+/// How far (relative) a candidate's fitting-part error may end above the base's before its
+/// fit counts as stranded ([`stranded`]).
+pub const STRANDED_TOL: f64 = 0.01;
+
+/// Why a candidate's fit is not judged although it ran: it nests the base (`nests`: at zero
+/// strength it predicts the fitting part as the base's start does, and its base parameters
+/// start there too), so with the same budget it can reach at least the base's fitting
+/// error. Ending above it by more than [`STRANDED_TOL`] (`fit`, `base`: the mean horizon
+/// NRMSE on the fitting part) means the optimiser stopped short from every start, e.g. at a
+/// friction the arm does not have, whose kinks leave no descent direction; its validation
+/// error would measure that, not the effect. `None` for a fit that reached the base, or
+/// one that does not nest it (`two_link` at zero moment still couples the joints).
+pub fn stranded(fit: f64, base: f64, nests: bool, horizon: usize) -> Option<String> {
+    (nests && fit > base * (1.0 + STRANDED_TOL)).then(|| {
+        format!(
+            "its fit stopped above the base it nests on the fitting part ({horizon}-step \
+             NRMSE {fit:.3e} against {base:.3e}) from every start, so its validation error \
+             would measure where the fit stopped, not the effect"
+        )
+    })
 }
 
 /// Base parameters a better fit needs: at a bound of their range, or as uncertain as their
@@ -309,6 +337,18 @@ pub fn refit_check(
     };
     let (base_nrmse, base_loss, base_test) = evaluate(&base.0);
     let base_mse: f64 = mean_finite(&base_loss);
+    // A candidate nests the base where at zero strength it predicts the fitting part as the
+    // start does (bit for bit up to rounding).
+    let start_fit = nrmse(&fit_d, &rollout(&start.0, &fit_d, Some(h)));
+    let nests = |e: &str| {
+        let mut zero = start.0.clone();
+        enable(&mut zero, e);
+        let z = nrmse(
+            &fit_d,
+            &rollout(&at_strength(&zero, e, 0.0), &fit_d, Some(h)),
+        );
+        (0..N_JOINTS).all(|j| (z[j] - start_fit[j]).abs() <= 1e-9 * start_fit[j].abs())
+    };
     // The candidates side by side, one per core, taken in order; each fit is the one it
     // makes alone, bit for bit, and the results are gathered in the candidates' order.
     let shown = std::sync::Mutex::new(&mut *progress);
@@ -317,9 +357,13 @@ pub fn refit_check(
         if let Ok(mut show) = shown.lock() {
             show(2 + k, total, e);
         }
-        fit(start_cfg, model, Some(e), &fit_d, budget).map(|(cfg, free, _)| {
+        fit(start_cfg, model, Some(e), &fit_d, budget).and_then(|(cfg, free, rep)| {
+            let on_fit = mean_of(&rep.nrmse_horizon);
+            if let Some(why) = stranded(on_fit, mean_of(&base.2.nrmse_horizon), nests(e), h) {
+                return Err(why);
+            }
             let (v, loss, t) = evaluate(&cfg);
-            (free, v, loss, t)
+            Ok((free, v, loss, t, rep.nrmse_horizon))
         })
     });
     let mut out = Vec::new();
@@ -328,7 +372,7 @@ pub fn refit_check(
     for (got, &e) in slots.into_iter().zip(candidates) {
         // A candidate whose fit fails (e.g. its rollout diverges) is reported as such; the
         // others are still judged.
-        let (free, v, loss, t) = match got {
+        let (free, v, loss, t, on_fit) = match got {
             Ok(f) => f,
             Err(why) => {
                 failed.push((e.to_string(), why));
@@ -355,6 +399,7 @@ pub fn refit_check(
                 .filter(|f| f.effect == e)
                 .map(Fitted::of)
                 .collect(),
+            fit_nrmse: on_fit,
             test_nrmse: t,
         });
         losses.push(loss);
@@ -377,6 +422,7 @@ pub fn refit_check(
         base_converged: converged,
         base_starts: model.fit.as_ref().map_or(0, |f| f.starts.len().max(1)),
         base_nrmse,
+        base_fit_nrmse: base.2.nrmse_horizon,
         base_test_nrmse: base_test,
         base_weak: weak_parameters(&base.1, budget.prior),
         candidates: out,
@@ -507,6 +553,11 @@ pub fn decide(rep: &mut Report, refit: &RefitReport) {
             e.screen = Some((e.score, e.p_value));
             e.score = c.gain;
             e.p_value = Some(c.p_holm);
+        } else if let Some((_, why)) = refit.failed.iter().find(|(f, _)| *f == e.name) {
+            e.note = Some(format!(
+                "refit not judged: {why}; screen: signature explains {:.3}",
+                e.score
+            ));
         } else if e.name == "missing-state" {
             e.significant = false;
         }
@@ -588,8 +639,102 @@ mod tests {
             p_holm: 0.0,
             significant,
             params: Vec::new(),
+            fit_nrmse: [0.0; N_JOINTS],
             test_nrmse: None,
         }
+    }
+
+    fn record(cfg: &PlantConfig, secs: f64, seed: u64) -> Table {
+        use crate::control::{run, Driver, Excitation};
+        let ex = Excitation::new("random", secs, seed).unwrap();
+        let mut plant = crate::plant::SimArm::new(cfg, seed);
+        run(
+            &mut plant,
+            &mut Driver::OpenLoop(ex),
+            (secs * 100.0) as usize,
+            |_| {},
+        )
+    }
+
+    #[test]
+    fn every_candidate_but_two_link_at_zero_strength_is_the_model_without_it() {
+        // What `stranded` rests on, checked by rollouts rather than by reading the equations.
+        let ideal = PlantConfig::preset("ideal").unwrap();
+        let data = Prepared::from_table(&record(&ideal, 6.0, 2), 10.0).unwrap();
+        for e in super::super::candidates() {
+            // The ideal arm without the effect (it has viscous damping), and with it.
+            let mut base = ideal.clone();
+            base.effects.get_mut(e).unwrap().enabled = false;
+            let without = nrmse(&data, &rollout(&base, &data, Some(25)));
+            let mut on = base.clone();
+            enable(&mut on, e);
+            let at = |f: f64| nrmse(&data, &rollout(&at_strength(&on, e, f), &data, Some(25)));
+            let zero = at(0.0);
+            if e == "two_link" {
+                assert!(
+                    zero != without,
+                    "two_link at zero moment still couples the joints"
+                );
+            } else {
+                assert_eq!(zero, without, "{e} at zero strength");
+            }
+            // Not because the strength does nothing: at full strength each one moves the
+            // prediction.
+            assert!(at(1.0) != without, "{e} at full strength");
+        }
+    }
+
+    #[test]
+    fn a_fit_stranded_above_the_base_it_nests_is_not_judged() {
+        // No iterations: every fit ends at its start. Friction at its default strength (and at
+        // a fifth of it) on an arm without friction ends above the base it nests; two_link
+        // does not nest the base, so its fit is judged wherever it ended.
+        let base = PlantConfig::preset("ideal").unwrap();
+        let free = crate::physics::parse_free(&base, "viscous.damping").unwrap();
+        let model = PhysicsModel::new(&base, free, 10.0, 25);
+        let budget = CalibrateOptions {
+            max_iter: 0,
+            ..CalibrateOptions::default()
+        };
+        let check = |train: &Table| {
+            refit_check(
+                &model,
+                train,
+                None,
+                &["friction", "two_link"],
+                0.01,
+                0.05,
+                &budget,
+                &mut |_, _, _| {},
+            )
+            .unwrap()
+        };
+        let r = check(&record(&base, 12.0, 4));
+        let judged: Vec<&str> = r.candidates.iter().map(|c| c.effect.as_str()).collect();
+        assert_eq!(judged, ["two_link"], "{:?}", r.failed);
+        assert_eq!(r.failed.len(), 1);
+        assert_eq!(r.failed[0].0, "friction");
+        assert!(
+            r.failed[0].1.contains("stopped above the base it nests"),
+            "{}",
+            r.failed[0].1
+        );
+        // Counted in Holm's family: two_link's p is corrected for two tests.
+        let c = &r.candidates[0];
+        let holm2 = (2.0 * c.test_relevant.p).min(1.0);
+        assert!((c.p_holm - holm2).abs() < 1e-12, "{c:?}");
+        // On an arm with the friction the candidate starts from, its fit ends below the base
+        // and is judged.
+        let mut rough = base.clone();
+        enable(&mut rough, "friction");
+        let r = check(&record(&rough, 12.0, 4));
+        assert!(r.failed.is_empty(), "{:?}", r.failed);
+        let f = r
+            .candidates
+            .iter()
+            .find(|c| c.effect == "friction")
+            .unwrap();
+        assert!(mean_of(&f.fit_nrmse) < mean_of(&r.base_fit_nrmse), "{f:?}");
     }
 
     #[test]

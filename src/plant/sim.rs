@@ -288,7 +288,9 @@ impl Params {
         } else {
             let ff = self.sliding(j, w);
             let wn = w + (torque - ff.copysign(w)) / inertia * h;
-            if wn * w < 0.0 {
+            // Friction stops the joint rather than reversing it; a joint without friction
+            // (strength 0) moves as with friction off.
+            if wn * w < 0.0 && ff > 0.0 {
                 0.0
             } else {
                 wn
@@ -369,7 +371,7 @@ impl Params {
         let mut out = [0.0; 2];
         for k in 0..2 {
             let wn = w[k] + a[k] * h;
-            out[k] = if w[k] != 0.0 && wn * w[k] < 0.0 {
+            out[k] = if w[k] != 0.0 && wn * w[k] < 0.0 && self.sliding(joint[k], w[k]) > 0.0 {
                 0.0
             } else {
                 wn
