@@ -39,7 +39,9 @@ use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report}
 /// it is the base), so a candidate whose fit stops above the base's fitting error from both
 /// starts is reported as not fitted, not judged. When two are significant, the first is tested against the
 /// second on the same rows: if it is not better, the report says the data do not tell the
-/// two apart. The test recording only reports. When nothing is significant
+/// two apart; and when the first's fit ended where its form is the second's (braid
+/// hysteresis with no length scale is a Coulomb friction), the second is named, and the
+/// report says why. The test recording only reports. When nothing is significant
 /// but the residual is still structured, the report says the base model misfits and what
 /// would help. A fast screen (the held-out variance of the residual each effect's signature
 /// explains, against a circular-shift null) orders the candidates and is shown beside; it
@@ -377,6 +379,10 @@ fn render_refit(rep: &Report, r: &RefitReport) -> String {
                  (p {p:.2}); these data do not say which of the two is missing",
                 u.effect
             )
+            .and_then(|_| match &u.named_instead {
+                Some(why) => writeln!(s, "  {why}"),
+                None => Ok(()),
+            })
         } else {
             writeln!(
                 s,

@@ -439,7 +439,11 @@ mod tests {
                 assert!(parse_free(&cfg, name).is_ok(), "{name}");
             }
             match e.diagnosis {
-                Diagnosis::Candidate { gp_terms, strength } => {
+                Diagnosis::Candidate {
+                    gp_terms,
+                    strength,
+                    limit,
+                } => {
                     seen += 1;
                     assert!(
                         !e.default_free.is_empty(),
@@ -451,6 +455,16 @@ mod tests {
                     for p in strength {
                         let full = format!("{}.{p}", e.name);
                         assert!(e.default_free.contains(&full.as_str()), "{full}");
+                    }
+                    // A limit is a bound of a parameter the refit frees, and names another
+                    // candidate.
+                    if let Some(l) = limit {
+                        let full = format!("{}.{}", e.name, l.param);
+                        assert!(e.default_free.contains(&full.as_str()), "{full}");
+                        assert!(
+                            candidates().any(|c| c == l.becomes && c != e.name),
+                            "{full}"
+                        );
                     }
                     if !gp_terms.is_empty() {
                         FeatureSpec::parse(&format!("s4,{gp_terms}"))

@@ -268,8 +268,9 @@ pub fn by_screen(
 
 /// The ladder of a physics model by stepwise selection: at each step every remaining
 /// candidate is refitted and tested on the training recording's validation split
-/// ([`refit_check`]), the significant one with the largest gain is added and the model
-/// recalibrated on the whole training recording, and the held-out test error is reported;
+/// ([`refit_check`]), the one named (the significant one with the largest gain, unless it
+/// gave way at its limit) is added and the model recalibrated on the whole training
+/// recording, and the held-out test error is reported;
 /// it stops when no candidate's Holm-corrected gain is significant. After each addition,
 /// every effect the ladder added before is tested by the same rule as if it were added
 /// back to the model without it ([`backward_check`]); the weakest one that no longer

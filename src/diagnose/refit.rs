@@ -21,6 +21,7 @@ use crate::physics::{
     at_strength, calibrate, calibrate_from_starts, default_free_of, effect_starts, nrmse, rollout,
     CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
 };
+use crate::plant::config::{effect_spec, Diagnosis};
 use crate::plant::PlantConfig;
 use crate::stats::{diebold_mariano, holm, DmTest};
 
@@ -119,6 +120,9 @@ pub struct RunnerUp {
     pub test: DmTest,
     /// Whether it does at `alpha`: if not, the data do not say which of the two is missing.
     pub told_apart: bool,
+    /// Set when the candidate with the larger gain is this one, put second because its fit
+    /// ended where its form is the first's (its [`crate::plant::config::Limit`]): why.
+    pub named_instead: Option<String>,
 }
 
 /// The refit check of every candidate.
@@ -433,6 +437,9 @@ pub fn refit_check(
 
 /// The candidates ordered significant first, then by gain, and the best significant one
 /// tested against the next at `alpha` (`losses[k]`: candidate k's validation loss per row).
+/// When the two are not told apart and the first's fit ended at its [`Limit`], where its
+/// form is the second's (braid hysteresis with no length scale is a Coulomb friction), the
+/// second is named: its form holds inside its range, the first's only at an edge of it.
 fn rank(
     out: Vec<Refit>,
     losses: &[Vec<f64>],
@@ -446,20 +453,33 @@ fn rank(
             .cmp(&a.significant)
             .then(b.gain.total_cmp(&a.gain))
     });
+    // Diebold-Mariano test that candidate `i` predicts better than `k`.
+    let versus = |i: usize, k: usize| {
+        let d: Vec<f64> = losses[k]
+            .iter()
+            .zip(&losses[i])
+            .map(|(a, b)| a - b)
+            .collect();
+        diebold_mariano(&d, h)
+    };
     let runner_up = match order[..] {
         [i, k, ..] if out[i].significant && out[k].significant => {
-            // Positive where the first predicts better.
-            let d: Vec<f64> = losses[k]
-                .iter()
-                .zip(&losses[i])
-                .map(|(a, b)| a - b)
-                .collect();
-            let test = diebold_mariano(&d, h);
+            let mut test = versus(i, k);
+            let mut limit = None;
+            if test.p > alpha {
+                if let Some(why) = at_limit(&out[i], &out[k].effect) {
+                    order.swap(0, 1);
+                    test = versus(k, i);
+                    limit = Some(why);
+                }
+            }
+            let second = &out[order[1]];
             Some(RunnerUp {
-                effect: out[k].effect.clone(),
-                gain: out[k].gain,
+                effect: second.effect.clone(),
+                gain: second.gain,
                 told_apart: test.p <= alpha,
                 test,
+                named_instead: limit,
             })
         }
         _ => None,
@@ -467,6 +487,31 @@ fn rank(
     let mut slots: Vec<Option<Refit>> = out.into_iter().map(Some).collect();
     let out = order.iter().filter_map(|&i| slots[i].take()).collect();
     (out, runner_up)
+}
+
+/// Why `c`'s fit says as much for `other` as for itself: it ended at the bound of its
+/// effect's [`Limit`] that becomes `other` (within a millionth of the range, as a bound is
+/// told in [`weak_parameters`]).
+fn at_limit(c: &Refit, other: &str) -> Option<String> {
+    let spec = effect_spec(&c.effect)?;
+    let Diagnosis::Candidate { limit: Some(l), .. } = spec.diagnosis else {
+        return None;
+    };
+    let range = spec.params.iter().find(|p| p.name == l.param)?;
+    let bound = if l.at_min { range.min } else { range.max };
+    let name = format!("{}.{}", c.effect, l.param);
+    let fitted = c.params.iter().find(|f| f.name == name)?;
+    let at = (fitted.value - bound).abs() <= 1e-6 * (range.max - range.min).abs();
+    (l.becomes == other && at).then(|| {
+        format!(
+            "{}'s fit ended at the {} bound of {name} ({bound} {}), where {}; {other}, not \
+             told apart from it, is named",
+            c.effect,
+            if l.at_min { "lower" } else { "upper" },
+            range.unit,
+            l.why
+        )
+    })
 }
 
 /// NRMSE per joint of a rollout on the rows from `from` on (ranges of the whole data).
@@ -497,13 +542,14 @@ fn mean_finite(v: &[f64]) -> f64 {
 }
 
 /// What the refit decides, written into the screen's report (the screen only ordered the
-/// candidates): the significant candidate with the largest gain is the one named; a refitted
+/// candidates): the first significant candidate of the ranking is the one named (the
+/// largest gain, unless it gave way to the form it became at its limit); a refitted
 /// candidate's score, p and size become its gain, Holm-corrected p and fitted parameters.
 /// When nothing is significant but the residual is still structured (the screen's
 /// missing-state) or the base fit did not converge, the report says the base misfits, and
 /// which parameters or data would help, instead of naming an effect.
 pub fn decide(rep: &mut Report, refit: &RefitReport) {
-    // The missing effect is the significant candidate with the largest gain; another that
+    // The missing effect is the first significant candidate of the ranking; another that
     // is significant alone may be the same misfit seen through another effect, which only a
     // refit with the first added can tell (the ladder does that), so it is not flagged here.
     let first = refit.significant().next().map(|c| c.effect.clone());
@@ -516,14 +562,22 @@ pub fn decide(rep: &mut Report, refit: &RefitReport) {
     // data do not tell the two apart: the named one says so.
     let tie = refit.runner_up.as_ref().filter(|r| !r.told_apart).map(|r| {
         format!(
-            "{} explains nearly as much (validation gain {:.3}; that {} predicts better: p \
-                 {:.2}): these data do not tell the two apart; diagnose again after adding \
+            "{} explains {} (validation gain {:.3}; that {} predicts better: p \
+                 {:.2}): these data do not tell the two apart{}; diagnose again after adding \
                  {} (or use --ladder) to see whether the other is still missing, or record \
                  motions that excite them differently; ",
             r.effect,
+            if r.named_instead.is_some() {
+                "as much"
+            } else {
+                "nearly as much"
+            },
             r.gain,
             first.as_deref().unwrap_or("-"),
             r.test.p,
+            r.named_instead
+                .as_ref()
+                .map_or(String::new(), |w| format!(", and {w}")),
             first.as_deref().unwrap_or("-"),
         )
     });
@@ -642,6 +696,67 @@ mod tests {
             fit_nrmse: [0.0; N_JOINTS],
             test_nrmse: None,
         }
+    }
+
+    #[test]
+    fn a_hysteresis_without_length_is_named_as_the_friction_it_is_when_not_told_apart() {
+        let n = 2000;
+        let mut rng = crate::rng::Rng::new(5);
+        let wave: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 / 50.0).sin()).collect();
+        let mut noisy = |scale: f64| -> Vec<f64> {
+            wave.iter()
+                .map(|w| w * scale + 0.05 * rng.normal())
+                .collect()
+        };
+        let (hy, fr, much_better) = (noisy(0.700), noisy(0.701), noisy(0.3));
+        let hysteresis = |length_mm: f64, gain: f64| {
+            let mut r = refit("hysteresis", gain, true);
+            r.params = vec![Fitted {
+                name: "hysteresis.length_scale".into(),
+                value: length_mm,
+                std: None,
+                unit: "mm".into(),
+            }];
+            r
+        };
+        let named = |out: Vec<Refit>, l: &[Vec<f64>]| {
+            let (ranked, up) = rank(out, l, 25, 0.01);
+            (ranked[0].effect.clone(), up.unwrap())
+        };
+        // At its lower bound (0.01 mm) and not told apart: friction is named, and why.
+        let (first, up) = named(
+            vec![hysteresis(0.01, 0.30), refit("friction", 0.29, true)],
+            &[hy.clone(), fr.clone()],
+        );
+        assert_eq!(first, "friction");
+        assert_eq!(up.effect, "hysteresis");
+        assert!(!up.told_apart, "{:?}", up.test);
+        let why = up.named_instead.expect("says why");
+        assert!(
+            why.contains("lower bound of hysteresis.length_scale (0.01 mm)"),
+            "{why}"
+        );
+        // The test is the other way round now: friction against hysteresis.
+        assert!(up.test.mean < 0.0, "{:?}", up.test);
+        // With a length scale inside its range it is a hysteresis loop: named as fitted.
+        let (first, up) = named(
+            vec![hysteresis(0.9, 0.30), refit("friction", 0.29, true)],
+            &[hy.clone(), fr.clone()],
+        );
+        assert_eq!((first.as_str(), up.named_instead), ("hysteresis", None));
+        // At the bound but clearly better than friction: the data tell them apart.
+        let (first, up) = named(
+            vec![hysteresis(0.01, 0.70), refit("friction", 0.29, true)],
+            &[much_better, fr.clone()],
+        );
+        assert_eq!(first, "hysteresis");
+        assert!(up.told_apart && up.named_instead.is_none());
+        // At the bound, not told apart from a candidate it does not become: as fitted.
+        let (first, up) = named(
+            vec![hysteresis(0.01, 0.30), refit("delay", 0.29, true)],
+            &[hy, fr],
+        );
+        assert_eq!((first.as_str(), up.named_instead), ("hysteresis", None));
     }
 
     fn record(cfg: &PlantConfig, secs: f64, seed: u64) -> Table {

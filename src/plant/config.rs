@@ -99,9 +99,13 @@ pub enum Diagnosis {
     /// A candidate the diagnosis tests for; `gp_terms` are the `pam fit-gp` features that
     /// carry it in a learned model (empty: a GP model is not tested for it); `strength` the
     /// parameters that set its size (0: no effect), which a refit also starts from weak.
+    ///
+    /// `limit`: a bound of one of its shape parameters at which its form becomes another
+    /// candidate's, so that a fit ending there supports the other form as well.
     Candidate {
         gp_terms: &'static str,
         strength: &'static [&'static str],
+        limit: Option<Limit>,
     },
     /// Part of every base model: calibrated, never reported as missing.
     Base,
@@ -109,6 +113,16 @@ pub enum Diagnosis {
     Sensor,
     /// Not diagnosed (yet), and why.
     NotDiagnosable(&'static str),
+}
+
+/// Where a candidate's form becomes another's: its parameter `param` at its lower bound
+/// (`at_min`) or upper bound; `why` says what the form is there (a sentence for the report).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limit {
+    pub param: &'static str,
+    pub at_min: bool,
+    pub becomes: &'static str,
+    pub why: &'static str,
 }
 
 const fn p(
@@ -168,7 +182,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_realistic: true,
         default_free: &["delay.delay_ms"],
         refine_free: &[],
-        diagnosis: Diagnosis::Candidate { gp_terms: "p_des[t-1..t-3]", strength: &["delay_ms"] },
+        diagnosis: Diagnosis::Candidate { gp_terms: "p_des[t-1..t-3]", strength: &["delay_ms"], limit: None },
         params: &[p("delay_ms", "ms", Per::Scalar, &[12.0], 0.0, 200.0,
                     "dead time before a new command reaches the valve")],
     },
@@ -258,7 +272,16 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_realistic: true,
         default_free: &["hysteresis.friction", "hysteresis.length_scale"],
         refine_free: &[],
-        diagnosis: Diagnosis::Candidate { gp_terms: "p[t-1..t-2]", strength: &["friction"] },
+        diagnosis: Diagnosis::Candidate {
+            gp_terms: "p[t-1..t-2]",
+            strength: &["friction"],
+            limit: Some(Limit {
+                param: "length_scale",
+                at_min: true,
+                becomes: "friction",
+                why: "Dahl's model with no characteristic length is Coulomb friction (here the braid's, scaled by pressure): a force that switches with the direction of motion, with no hysteresis loop",
+            }),
+        },
         params: &[
             p("friction", "1", Per::Scalar, &[0.06], 0.0, 1.0,
               "braid friction force as a fraction of p*A0 (the force scale of the muscle)"),
@@ -275,7 +298,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_realistic: true,
         default_free: &["slack.slack", "slack.free_speed"],
         refine_free: &[],
-        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t-1],p[t-1]", strength: &["slack"] },
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t-1],p[t-1]", strength: &["slack"], limit: None },
         params: &[
             p("slack", "mm", Per::Scalar, &[2.0], 0.0, 50.0, "play of each tendon"),
             p("free_speed", "m/s", Per::Scalar, &[1.5], 0.001, 100.0, "largest speed at which an unloaded muscle takes up slack"),
@@ -290,7 +313,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_realistic: true,
         default_free: &["viscous.damping"],
         refine_free: &[],
-        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["damping"] },
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["damping"], limit: None },
         params: &[p("damping", "N m s/rad", Per::Joint, &[0.01, 0.015, 0.03, 0.02], 0.0, 10.0, "viscous coefficient per joint")],
     },
     EffectSpec {
@@ -302,7 +325,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_realistic: false,
         default_free: &["drag.coefficient"],
         refine_free: &[],
-        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["coefficient"] },
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["coefficient"], limit: None },
         params: &[p("coefficient", "N m s^2/rad^2", Per::Joint, &[0.002, 0.002, 0.001, 0.0005], 0.0, 1.0,
                     "quadratic damping coefficient per joint")],
     },
@@ -315,7 +338,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_realistic: true,
         default_free: &["friction.coulomb", "friction.stiction", "friction.stribeck_velocity"],
         refine_free: &[],
-        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["coulomb", "stiction"] },
+        diagnosis: Diagnosis::Candidate { gp_terms: "dq[t]", strength: &["coulomb", "stiction"], limit: None },
         params: &[
             p("coulomb", "N m", Per::Joint, &[0.04, 0.06, 0.25, 0.18], 0.0, 50.0, "sliding friction torque"),
             p("stiction", "N m", Per::Joint, &[0.06, 0.09, 0.38, 0.27], 0.0, 50.0, "breakaway torque (at least coulomb)"),
@@ -343,7 +366,7 @@ pub static EFFECTS: &[EffectSpec] = &[
         in_realistic: false,
         default_free: &["two_link.moment"],
         refine_free: &[],
-        diagnosis: Diagnosis::Candidate { gp_terms: "", strength: &["moment"] },
+        diagnosis: Diagnosis::Candidate { gp_terms: "", strength: &["moment"], limit: None },
         params: &[p("moment", "kg m^2", Per::Scalar, &[0.0145], 0.0, 10.0,
                     "c = (first moment of the forearm about the elbow) x (upper link length): 0.0145 = (0.35 N m / g) x 0.405 m; kept below 0.95 sqrt(I1 I2) so that M stays positive definite")],
     },
@@ -361,7 +384,7 @@ pub static EFFECTS: &[EffectSpec] = &[
             "thermal.flow_heating",
         ],
         refine_free: &[],
-        diagnosis: Diagnosis::Candidate { gp_terms: "t[t]", strength: &["force_coefficient"] },
+        diagnosis: Diagnosis::Candidate { gp_terms: "t[t]", strength: &["force_coefficient"], limit: None },
         params: &[
             p("heating", "K/J", Per::Scalar, &[0.02], 0.0, 10.0, "temperature rise per joule of pneumatic work"),
             p("time_constant", "s", Per::Scalar, &[200.0], 1.0, 1e5, "cooling time constant to ambient"),

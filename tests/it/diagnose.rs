@@ -669,7 +669,10 @@ fn named_alone_and_added(d: &Dir, name: &str, keep: f64) -> serde_json::Value {
 
 /// On the second simulator with its two-link arm in the base model, its hidden Stribeck
 /// friction (a smooth law unlike pam's Karnopp friction) is the one effect named, and adding
-/// pam's friction lowers the held-out error.
+/// pam's friction lowers the held-out error. On this robot (the confusion matrix's case
+/// `friction 1.0 1`) braid hysteresis gains more on the validation split, not told apart from
+/// friction, but only at its lower length bound, where Dahl's model is a Coulomb friction:
+/// the report names friction and says why.
 #[test]
 fn sim2_hidden_friction_is_named_on_a_two_link_base() {
     let d = Dir::new();
@@ -677,10 +680,15 @@ fn sim2_hidden_friction_is_named_on_a_two_link_base() {
         &d,
         &["friction"],
         1,
-        "40",
-        &["--preset", "ideal", "--with", "two_link"],
+        "60",
+        &["--preset", "ideal", "--with", "two_link,air"],
     );
-    named_alone_and_added(&d, "friction", 0.85);
+    let v = named_alone_and_added(&d, "friction", 0.85);
+    let up = &v["refit"]["runner_up"];
+    assert_eq!(up["effect"], "hysteresis", "{up}");
+    assert_eq!(up["told_apart"], false, "{up}");
+    let why = up["named_instead"].as_str().unwrap_or_default();
+    assert!(why.contains("hysteresis.length_scale"), "{up}");
 }
 
 /// On the second simulator the rubber of each muscle is warmed by the air flowing through its
