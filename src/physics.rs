@@ -1442,10 +1442,12 @@ fn weak_start(cfg: &PlantConfig, e: &str) -> PlantConfig {
 }
 
 /// `cfg` with the strength parameters of effect `e` (its registry's `strength`) multiplied
-/// by `factor`: 0 switches the effect's action off while leaving it enabled, which for
-/// every candidate but `two_link` gives the model without it (what [`crate::diagnose`]
-/// checks before it calls a candidate's fit stranded). An effect without a diagnosis
-/// strength is left as it is.
+/// by `factor`: 0 switches the effect's size off while leaving it enabled. For most
+/// candidates that is the model without it; not for `two_link` (at zero moment it still
+/// couples the joints) nor for `slack` where a muscle shortens faster than its free speed
+/// (the speed limit acts without play), which is why [`crate::diagnose`] checks it by a
+/// rollout on the recording before it calls a candidate's fit stranded. An effect without
+/// a diagnosis strength is left as it is.
 pub fn at_strength(cfg: &PlantConfig, e: &str, factor: f64) -> PlantConfig {
     let mut c = cfg.clone();
     if let Some(Diagnosis::Candidate { strength, .. }) = effect_spec(e).map(|s| s.diagnosis) {

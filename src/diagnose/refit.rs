@@ -774,6 +774,9 @@ mod tests {
     #[test]
     fn every_candidate_but_two_link_at_zero_strength_is_the_model_without_it() {
         // What `stranded` rests on, checked by rollouts rather than by reading the equations.
+        // (`slack` at zero play still limits how fast an unloaded muscle shortens; on these
+        // slow motions no muscle reaches that speed, on faster ones `refit_check`'s own
+        // rollout finds that it does not nest.)
         let ideal = PlantConfig::preset("ideal").unwrap();
         let data = Prepared::from_table(&record(&ideal, 6.0, 2), 10.0).unwrap();
         for e in super::super::candidates() {
