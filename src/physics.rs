@@ -1563,17 +1563,9 @@ pub fn calibrate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::{run, Driver, Excitation};
 
     fn record(cfg: &PlantConfig, secs: f64, seed: u64) -> Table {
-        let ex = Excitation::new("random", secs, seed).unwrap();
-        let mut plant = SimArm::new(cfg, seed);
-        let mut t = run(
-            &mut plant,
-            &mut Driver::OpenLoop(ex),
-            (secs * 100.0) as usize,
-            |_| {},
-        );
+        let mut t = crate::control::record_random(cfg, secs, seed);
         t.push_provenance("test");
         t
     }

@@ -19,6 +19,20 @@ pub enum Driver {
     Track { pid: Box<Pid>, reference: Reference },
 }
 
+/// `secs` seconds at 100 Hz of pam's arm `cfg` under the `random` excitation, its noise and
+/// excitation from `seed`: the recording the library's tests fit to.
+#[cfg(test)]
+pub(crate) fn record_random(cfg: &crate::plant::PlantConfig, secs: f64, seed: u64) -> Table {
+    let ex = Excitation::new("random", secs, seed).unwrap();
+    let mut plant = crate::plant::SimArm::new(cfg, seed);
+    run(
+        &mut plant,
+        &mut Driver::OpenLoop(ex),
+        (secs * 100.0) as usize,
+        |_| {},
+    )
+}
+
 /// Runs `plant` for `steps` control steps and returns one row per step: the measurement at t,
 /// the pressures applied from t on, and the reference when tracking. `progress` is called
 /// with the number of steps done (for a progress bar).

@@ -553,20 +553,9 @@ fn weakest(backs: &[Back], min_gain: f64) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::{run, Driver, Excitation};
+    use crate::control::record_random as record;
     use crate::physics::default_free_of;
-    use crate::plant::{PlantConfig, SimArm};
-
-    fn record(cfg: &PlantConfig, secs: f64, seed: u64) -> Table {
-        let ex = Excitation::new("random", secs, seed).unwrap();
-        let mut plant = SimArm::new(cfg, seed);
-        run(
-            &mut plant,
-            &mut Driver::OpenLoop(ex),
-            (secs * 100.0) as usize,
-            |_| {},
-        )
-    }
+    use crate::plant::PlantConfig;
 
     #[test]
     fn a_removal_needs_the_gain_below_the_margin_not_only_a_failed_test() {

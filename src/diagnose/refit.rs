@@ -759,17 +759,7 @@ mod tests {
         assert_eq!((first.as_str(), up.named_instead), ("hysteresis", None));
     }
 
-    fn record(cfg: &PlantConfig, secs: f64, seed: u64) -> Table {
-        use crate::control::{run, Driver, Excitation};
-        let ex = Excitation::new("random", secs, seed).unwrap();
-        let mut plant = crate::plant::SimArm::new(cfg, seed);
-        run(
-            &mut plant,
-            &mut Driver::OpenLoop(ex),
-            (secs * 100.0) as usize,
-            |_| {},
-        )
-    }
+    use crate::control::record_random as record;
 
     #[test]
     fn every_candidate_but_two_link_at_zero_strength_is_the_model_without_it() {
