@@ -28,25 +28,26 @@ use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report}
 /// check of what the excitation can reveal, and which effect is missing.
 ///
 /// For a physics model each candidate effect (delay, hysteresis, slack, viscous, drag,
-/// friction, thermal, two_link) is judged by refitting it: the base model and base +
-/// effect (its shape parameters free) are calibrated on the first 70 % of the training
-/// recording (--train, by default the one the model was calibrated on) with the same budget,
-/// from the same converged base fit, and their horizon errors compared on the remaining 30 % by a
+/// friction, thermal, two_link) is judged by refitting it: the base model and base + effect
+/// (its shape parameters free) are calibrated on the first 70 % of the training recording
+/// (--train, by default the one the model was calibrated on) with the same budget, from the
+/// same converged base fit, and their horizon errors compared on the remaining 30 % by a
 /// Diebold-Mariano test with a HAC variance, Holm-corrected over the candidates. An effect is
 /// SIGNIFICANT when the corrected p-value of "it lowers the validation error by more than
-/// --min-gain" is at most --alpha; its fitted parameters are its
-/// size, with a 95 % interval. Every candidate but two_link nests the base (at zero strength
-/// it is the base), so a candidate whose fit stops above the base's fitting error from both
-/// starts is reported as not fitted, not judged. When two are significant, the first is tested against the
-/// second on the same rows: if it is not better, the report says the data do not tell the
-/// two apart; and when the first's fit ended where its form is the second's (braid
-/// hysteresis with no length scale is a Coulomb friction), the second is named, and the
-/// report says why. The test recording only reports. When nothing is significant
-/// but the residual is still structured, the report says the base model misfits and what
-/// would help. A fast screen (the held-out variance of the residual each effect's signature
-/// explains, against a circular-shift null) orders the candidates and is shown beside; it
-/// decides nothing for a physics model, and --no-refit shows the screen alone. For a GP the
-/// screen decides (p <= --alpha, explained fraction >= --min-score).
+/// --min-gain" is at most --alpha; its fitted parameters are its size, with a 95 % interval.
+/// Every candidate but two_link nests the base (at zero strength it is the base; checked on
+/// each recording), so a candidate whose fit stops above the base's fitting error from both
+/// starts and predicts the validation rows worse than the base is reported as not fitted, not
+/// judged. When two are significant, the first is tested against the second on the same rows:
+/// if it is not better, the report says the data do not tell the two apart; and when the
+/// first's fit ended where its form is the second's (braid hysteresis with no length scale is a
+/// Coulomb friction), the second is named, and the report says why. The test recording only
+/// reports. When nothing is significant but the residual is still structured, the report says
+/// the base model misfits and what would help. A fast screen (the held-out variance of the
+/// residual each effect's signature explains, against a circular-shift null) orders the
+/// candidates and is shown beside; it decides nothing for a physics model, and --no-refit shows
+/// the screen alone. For a GP the screen decides (p <= --alpha, explained fraction >=
+/// --min-score).
 ///
 /// --ladder adds effects one at a time by selection on the training recording (physics:
 /// the refit check at each step, and after each addition every effect it added before is

@@ -5,7 +5,7 @@
 //! are calibrated with the same budget per start (a candidate, its shape parameters free,
 //! from its default strength and from a weak one, the better end kept), so that no
 //! candidate wins by finishing the base's fit; a candidate's fit that stops above the base
-//! it nests is not judged ([`stranded`]). Their horizon errors on the
+//! it nests and predicts worse is not judged ([`stranded`]). Their horizon errors on the
 //! validation part (predicted within the whole recording, so unobserved states carry over)
 //! are compared by a Diebold-Mariano test with a HAC variance (`stats`) of the hypothesis that
 //! the candidate lowers the error by more than a relevant fraction (`min_gain`), corrected
@@ -224,16 +224,23 @@ pub const STRANDED_TOL: f64 = 0.01;
 /// strength it predicts the fitting part as the base's start does, and its base parameters
 /// start there too), so with the same budget it can reach at least the base's fitting
 /// error. Ending above it by more than [`STRANDED_TOL`] (`fit`, `base`: the mean horizon
-/// NRMSE on the fitting part) means the optimiser stopped short from every start, e.g. at a
-/// friction the arm does not have, whose kinks leave no descent direction; its validation
-/// error would measure that, not the effect. `None` for a fit that reached the base, or
-/// one that does not nest it (`two_link` at zero moment still couples the joints).
-pub fn stranded(fit: f64, base: f64, nests: bool, horizon: usize) -> Option<String> {
-    (nests && fit > base * (1.0 + STRANDED_TOL)).then(|| {
+/// NRMSE on the fitting part) and predicting the validation split no better than the base
+/// (`gain` <= 0) means the optimiser stopped short from every start, e.g. at a friction the
+/// arm does not have, whose kinks leave no descent direction; its validation error would
+/// measure that, not the effect. A fit that gains on the validation split is judged by the
+/// test wherever it ended (the NRMSE is not the Huber-weighted objective the fit
+/// minimises, and a drift that grows over the recording may show only after the fitting
+/// part), so the rule never takes away a candidate the test could find significant. `None`
+/// for a fit that reached the base, gains, or does not nest it (`two_link` at zero moment
+/// still couples the joints).
+pub fn stranded(fit: f64, base: f64, nests: bool, gain: f64, horizon: usize) -> Option<String> {
+    (nests && fit > base * (1.0 + STRANDED_TOL) && !(gain > 0.0)).then(|| {
         format!(
             "its fit stopped above the base it nests on the fitting part ({horizon}-step \
-             NRMSE {fit:.3e} against {base:.3e}) from every start, so its validation error \
-             would measure where the fit stopped, not the effect"
+             NRMSE {fit:.3e} against {base:.3e}) from every start and predicts the \
+             validation rows worse than the base (gain {:.1} %): a fit that failed, not a \
+             measurement of the effect",
+            100.0 * gain
         )
     })
 }
@@ -362,11 +369,12 @@ pub fn refit_check(
             show(2 + k, total, e);
         }
         fit(start_cfg, model, Some(e), &fit_d, budget).and_then(|(cfg, free, rep)| {
-            let on_fit = mean_of(&rep.nrmse_horizon);
-            if let Some(why) = stranded(on_fit, mean_of(&base.2.nrmse_horizon), nests(e), h) {
+            let (v, loss, t) = evaluate(&cfg);
+            let gain = 1.0 - mean_finite(&loss) / base_mse;
+            let (on_fit, base_fit) = (mean_of(&rep.nrmse_horizon), mean_of(&base.2.nrmse_horizon));
+            if let Some(why) = stranded(on_fit, base_fit, nests(e), gain, h) {
                 return Err(why);
             }
-            let (v, loss, t) = evaluate(&cfg);
             Ok((free, v, loss, t, rep.nrmse_horizon))
         })
     });
@@ -827,6 +835,13 @@ mod tests {
             "{}",
             r.failed[0].1
         );
+        // The rule itself: above the base it nests and no better on validation; a fit that
+        // gains there is left to the test, one within the tolerance or not nesting too.
+        assert!(stranded(1.1, 1.0, true, -0.2, 25).is_some());
+        assert!(stranded(1.1, 1.0, true, 0.0, 25).is_some());
+        assert!(stranded(1.1, 1.0, true, 0.1, 25).is_none());
+        assert!(stranded(1.005, 1.0, true, -0.2, 25).is_none());
+        assert!(stranded(1.1, 1.0, false, -0.2, 25).is_none());
         // Counted in Holm's family: two_link's p is corrected for two tests.
         let c = &r.candidates[0];
         let holm2 = (2.0 * c.test_relevant.p).min(1.0);

@@ -181,12 +181,17 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
     assert_eq!(v["decided_by"], "refit");
     assert!(significant(&v).is_empty(), "{:?}", v["refit"]);
     assert!(v["base_misfit"].is_null(), "{}", v["base_misfit"]);
-    // Every candidate judged but two_link ended its fit at or below the base it nests (a
-    // fit stopped above it is listed as failed, saying so).
+    // Every candidate judged but two_link ended its fit at or below the base it nests, or
+    // gains on the validation split (a fit stopped above it that predicts worse is listed
+    // as failed, saying so).
     let base_fit = mean_of(&v["refit"], "base_fit_nrmse");
     for c in v["refit"]["candidates"].as_array().unwrap() {
         if c["effect"] != "two_link" {
-            assert!(mean_of(c, "fit_nrmse") <= base_fit * 1.01, "{c}");
+            let gain = c["gain"].as_f64().unwrap();
+            assert!(
+                mean_of(c, "fit_nrmse") <= base_fit * 1.01 || gain > 0.0,
+                "{c}"
+            );
         }
     }
     for f in v["refit"]["failed"].as_array().unwrap() {
