@@ -234,7 +234,7 @@ pub const STRANDED_TOL: f64 = 0.01;
 /// for a fit that reached the base, gains, or does not nest it (`two_link` at zero moment
 /// still couples the joints).
 pub fn stranded(fit: f64, base: f64, nests: bool, gain: f64, horizon: usize) -> Option<String> {
-    (nests && fit > base * (1.0 + STRANDED_TOL) && !(gain > 0.0)).then(|| {
+    (nests && fit > base * (1.0 + STRANDED_TOL) && (gain <= 0.0 || gain.is_nan())).then(|| {
         format!(
             "its fit stopped above the base it nests on the fitting part ({horizon}-step \
              NRMSE {fit:.3e} against {base:.3e}) from every start and predicts the \
@@ -839,6 +839,7 @@ mod tests {
         // gains there is left to the test, one within the tolerance or not nesting too.
         assert!(stranded(1.1, 1.0, true, -0.2, 25).is_some());
         assert!(stranded(1.1, 1.0, true, 0.0, 25).is_some());
+        assert!(stranded(1.1, 1.0, true, f64::NAN, 25).is_some());
         assert!(stranded(1.1, 1.0, true, 0.1, 25).is_none());
         assert!(stranded(1.005, 1.0, true, -0.2, 25).is_none());
         assert!(stranded(1.1, 1.0, false, -0.2, 25).is_none());
