@@ -265,12 +265,17 @@ pub static EFFECTS: &[EffectSpec] = &[
     },
     EffectSpec {
         name: "hysteresis",
-        summary: "braid hysteresis: friction between the braid strands, a Dahl-model internal state z in [-1, 1] per muscle that follows the direction of length change",
+        summary: "braid hysteresis: friction between the braid strands, an internal state z in [-1, 1] per muscle that follows the direction of length change, in a Bouc-Wen form dz/dl = (1 - |z|^n (beta sgn(dl z) + 1 - beta)) / length_scale whose default shape (beta = 1, n = 1) is Dahl's model; the diagnosis and `--with` fit Dahl's, and `pam calibrate --model M --free hysteresis.shape,hysteresis.exponent` refines the shape of a model that has it",
         scale_doc: "multiplies friction",
-        source: "thesis 2.2.3 (hysteresis caused by friction between the braided strands, [26]); Dahl 1976",
+        source: "thesis 2.2.3 (hysteresis caused by friction between the braided strands, [26]); Dahl 1976; Bouc 1967 and Wen 1976 (the shape, normalised to beta + gamma = 1 so that |z| saturates at 1)",
         in_ideal: false,
         in_realistic: true,
         default_free: &["hysteresis.friction", "hysteresis.length_scale"],
+        // The Bouc-Wen shape is not freed by default: refined from the Dahl fit on the second
+        // simulator's Bouc-Wen braids (`sim2 --hidden hysteresis=2 --seed 1`), it lands within
+        // their per-muscle shapes (beta 0.86 +- 0.05 against 0.55-0.90, n 1.34 +- 0.09 against
+        // 1.02-2.00) but predicts the held-out recording no better (25-step NRMSE +0.7 %),
+        // and freed with the other parameters it doubles the fit's time for no gain.
         refine_free: &[],
         diagnosis: Diagnosis::Candidate {
             gp_terms: "p[t-1..t-2]",
@@ -279,7 +284,7 @@ pub static EFFECTS: &[EffectSpec] = &[
                 param: "length_scale",
                 at_min: true,
                 becomes: "friction",
-                why: "Dahl's model with no characteristic length is Coulomb friction (here the braid's, scaled by pressure): a force that switches with the direction of motion, with no hysteresis loop",
+                why: "a braid hysteresis with no characteristic length, of any Bouc-Wen shape, is Coulomb friction (here the braid's, scaled by pressure): a force that switches with the direction of motion, with no hysteresis loop",
             }),
         },
         params: &[
@@ -287,6 +292,10 @@ pub static EFFECTS: &[EffectSpec] = &[
               "braid friction force as a fraction of p*A0 (the force scale of the muscle)"),
             p("length_scale", "mm", Per::Scalar, &[0.8], 0.01, 50.0,
               "length change over which z saturates after a reversal (Dahl's characteristic length)"),
+            p("shape", "1", Per::Scalar, &[1.0], 0.5, 1.0,
+              "Bouc-Wen beta (gamma = 1 - beta): how fast z leaves saturation after a reversal, at dz/dl = 2 beta / length_scale: 1 (Dahl) twice as fast as it passes z = 0, 0.5 as fast (straight unloading branches; below 0.5 a saturated z would leave ever more slowly, and not at all at 0)"),
+            p("exponent", "1", Per::Scalar, &[1.0], 0.5, 4.0,
+              "Bouc-Wen n: how sharply z saturates; 1 (Dahl) exponentially in the length change, larger n keeps the slope near 1 / length_scale longer and turns more sharply (n = 2: z = tanh of the length change)"),
         ],
     },
     EffectSpec {

@@ -60,6 +60,9 @@ struct Params {
     eccentric: f64,
     hyst: f64,
     hyst_len: f64,
+    /// Bouc-Wen shape of the braid hysteresis: beta (gamma = 1 - beta) and n; (1, 1) is Dahl.
+    hyst_beta: f64,
+    hyst_n: f64,
     slack: f64,
     free_speed: f64,
     slack_on: bool,
@@ -144,6 +147,8 @@ impl Params {
             eccentric: ep("force_velocity", "eccentric_gain")[0],
             hyst: sc("hysteresis") * ep("hysteresis", "friction")[0],
             hyst_len: ep("hysteresis", "length_scale")[0] * 1e-3,
+            hyst_beta: ep("hysteresis", "shape")[0],
+            hyst_n: ep("hysteresis", "exponent")[0],
             slack: sc("slack") * ep("slack", "slack")[0] * 1e-3,
             free_speed: ep("slack", "free_speed")[0] / c.effects["slack"].scale.max(1e-9),
             slack_on: on("slack") && c.effects["slack"].scale > 0.0,
@@ -400,6 +405,61 @@ impl Params {
 /// exp(-x) for x >= 0, fast where the inner loop needs it: a Taylor polynomial for tiny x
 /// (error below x^5 / 120 < 1e-12 for x < 4e-3), 0 beyond 40 (exp(-40) < 5e-18), else exact.
 #[inline]
+/// The braid's hysteresis state after a length change `dl` (in units of the characteristic
+/// length) from `z`: the Bouc-Wen law dz/dl = 1 - |z|^n (beta sgn(dl z) + gamma) with
+/// gamma = 1 - beta (Bouc 1967, Wen 1976: A = 1, beta + gamma = 1, so |z| saturates at 1).
+/// At beta = 1, n = 1 it is Dahl's model dz/dl = 1 - z sgn(dl), solved exactly; otherwise
+/// by [`bouc_wen_exponential`].
+fn braid_state(z: f64, dl: f64, beta: f64, n: f64) -> f64 {
+    if beta == 1.0 && n == 1.0 {
+        let decay = exp_neg(dl.abs());
+        return if dl >= 0.0 {
+            1.0 - (1.0 - z) * decay
+        } else {
+            -1.0 + (1.0 + z) * decay
+        };
+    }
+    bouc_wen_exponential(z, dl, beta, n)
+}
+
+/// The Bouc-Wen law of [`braid_state`] in the distance to saturation in the direction of
+/// motion, u = 1 - sgn(dl) z: du/d|l| = -G(z) u with G = (1 - |z|^n (beta s + gamma)) / u,
+/// s = sgn(dl z). G is bounded and positive for beta in [0.5, 1] (n at |z| = 1 while
+/// loading, 1 at z = 0, within [0.5, 2] while unloading), so two exponential midpoint steps
+/// (u1 = u0 exp(-G(z_mid) |dl|/2) each) keep z in [-1, 1] and moving with the motion for any
+/// length change, are smooth in `dl` and the shape (a fixed number of steps: no kinks for a
+/// finite-difference Jacobian), exact for Dahl's shape (G = 1) and second order otherwise.
+fn bouc_wen_exponential(z: f64, dl: f64, beta: f64, n: f64) -> f64 {
+    if dl == 0.0 {
+        return z;
+    }
+    let dir = dl.signum();
+    let gamma = 1.0 - beta;
+    let g = |z: f64| {
+        let u = 1.0 - dir * z;
+        let az = z.abs().min(1.0);
+        if dir * z > 0.0 {
+            // Loading: (1 - |z|^n) / (1 - |z|), its series n - n (n - 1) u / 2 near
+            // saturation, where the quotient loses its digits.
+            if u < 1e-4 {
+                n - 0.5 * n * (n - 1.0) * u
+            } else {
+                (1.0 - az.powf(n)) / u
+            }
+        } else {
+            (1.0 - az.powf(n) * (gamma - beta)) / u
+        }
+    };
+    let half = 0.25 * dl.abs();
+    let mut z = z.clamp(-1.0, 1.0);
+    for _ in 0..2 {
+        let u0 = 1.0 - dir * z;
+        let mid = dir * (1.0 - u0 * exp_neg(g(z) * half));
+        z = dir * (1.0 - u0 * exp_neg(g(mid) * 2.0 * half));
+    }
+    z
+}
+
 fn exp_neg(x: f64) -> f64 {
     if x < 4e-3 {
         1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0)))
@@ -782,15 +842,9 @@ impl SimArm {
                 f *= (1.0 - par.thermal_coeff * s.temp[m]).max(0.0);
                 f *= par.force_velocity(v);
                 if par.hyst > 0.0 {
-                    // Dahl model, solved exactly along the length change of this substep.
-                    let dl = -v * h / par.hyst_len;
-                    let z = s.z[m];
-                    let decay = exp_neg(dl.abs());
-                    s.z[m] = if dl >= 0.0 {
-                        1.0 - (1.0 - z) * decay
-                    } else {
-                        -1.0 + (1.0 + z) * decay
-                    };
+                    // Along the (shortening) length change of this substep, in units of the
+                    // characteristic length.
+                    s.z[m] = braid_state(s.z[m], -v * h / par.hyst_len, par.hyst_beta, par.hyst_n);
                     f += par.hyst * pa * s.z[m];
                 }
                 let tension = f.max(0.0) * taut;
@@ -884,6 +938,67 @@ impl Plant for SimArm {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bouc_wen_integration_matches_closed_forms() {
+        // As the plant calls it: a length change in many small pieces.
+        let path = |z0: f64, dl: f64, beta: f64, n: f64, pieces: usize| {
+            (0..pieces).fold(z0, |z, _| {
+                bouc_wen_exponential(z, dl / pieces as f64, beta, n)
+            })
+        };
+        // beta = 1, n = 1 is Dahl's model (G = 1): exact in one call for any length change.
+        for &(z0, dl) in &[
+            (-0.9, 0.3),
+            (0.2, 2.0),
+            (-1.0, 5.0),
+            (0.7, -0.4),
+            (0.0, -30.0),
+        ] {
+            let exact = braid_state(z0, dl, 1.0, 1.0);
+            let bw = bouc_wen_exponential(z0, dl, 1.0, 1.0);
+            assert!(
+                (bw - exact).abs() < 1e-14,
+                "z0 {z0} dl {dl}: {bw} vs {exact}"
+            );
+        }
+        // beta = 1, n = 2 while loading from z0 >= 0: dz/dl = 1 - z^2, z = tanh(l + atanh z0),
+        // second order in the piece's length.
+        for &(z0, dl) in &[(0.0, 0.5), (0.3, 1.7), (0.9, 0.2), (0.999, 3.0)] {
+            let exact = (dl + f64::atanh(z0)).tanh();
+            let coarse = (path(z0, dl, 1.0, 2.0, 10) - exact).abs();
+            let fine = (path(z0, dl, 1.0, 2.0, 100) - exact).abs();
+            assert!(fine < 1e-6, "z0 {z0} dl {dl}: error {fine}");
+            assert!(
+                fine < coarse / 50.0 || coarse < 1e-12,
+                "{coarse} -> {fine}: not second order"
+            );
+            // And the mirror image (shortening from -z0).
+            assert!((path(-z0, -dl, 1.0, 2.0, 100) + exact).abs() < 1e-6);
+        }
+        // beta = 0.5, n = 1: unloading has gamma - beta = 0, so z moves linearly (dz/dl = 1)
+        // until it crosses zero, then loads as 1 - z: from -0.8 over 1.5, 0.8 to zero and
+        // then z = 1 - e^-0.7.
+        let bw = path(-0.8, 1.5, 0.5, 1.0, 200);
+        assert!((bw - (1.0 - (-0.7f64).exp())).abs() < 1e-5, "{bw}");
+        // From saturation, a reversal of 0.1: at beta = 0.5 z falls linearly to 0.9, Dahl's
+        // twice as fast at first, to -1 + 2 e^-0.1.
+        assert!((path(1.0, -0.1, 0.5, 1.0, 10) - 0.9).abs() < 1e-6);
+        assert!((braid_state(1.0, -0.1, 1.0, 1.0) - (2.0 * (-0.1f64).exp() - 1.0)).abs() < 1e-12);
+        // Any length change in one call: z stays in [-1, 1] and moves with the motion.
+        for &n in &[0.5, 1.0, 2.5, 4.0] {
+            for &beta in &[0.5, 0.8, 1.0] {
+                for &(z0, dl) in &[(0.99, 50.0), (-0.99, -50.0), (1.0, -7.0), (-0.3, 0.01)] {
+                    let z = bouc_wen_exponential(z0, dl, beta, n);
+                    assert!((-1.0..=1.0).contains(&z), "n {n} beta {beta}: {z}");
+                    assert!(
+                        (z - z0) * dl >= 0.0,
+                        "n {n} beta {beta} z0 {z0} dl {dl}: {z}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn exp_neg_matches_exp() {

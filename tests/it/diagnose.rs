@@ -729,6 +729,84 @@ fn sim2_hidden_thermal_drift_is_named_with_its_time_constant() {
     assert!((25.0..=75.0).contains(&tau), "time constant {tau} s");
 }
 
+/// On the second simulator each braid follows a Bouc-Wen law of its own shape (for this robot
+/// beta 0.55-0.90 and n 1.02-2.00 over the eight muscles; pam's default is Dahl's, beta = n =
+/// 1). `--with hysteresis` fits Dahl's shape; refining that model with `--free
+/// hysteresis.shape,hysteresis.exponent` moves both into the robot's range, each with a
+/// standard deviation that excludes Dahl's.
+#[test]
+fn sim2_bouc_wen_shape_is_refined_into_the_robots_range() {
+    let d = Dir::new();
+    setup_sim2(
+        &d,
+        &["hysteresis=2"],
+        1,
+        "60",
+        &["--preset", "ideal", "--with", "two_link,air,hysteresis"],
+    );
+    let plant = |file: &str| {
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.path(file)).unwrap()).unwrap();
+        m["plant"].as_str().unwrap().to_string()
+    };
+    let hysteresis = plant("model.json");
+    let hysteresis = &hysteresis[hysteresis.find("[effects.hysteresis]").unwrap()..];
+    assert!(hysteresis.contains("\nexponent = 1.0\n"), "{hysteresis}");
+    assert!(hysteresis.contains("\nshape = 1.0\n"), "{hysteresis}");
+    // The report (on stderr) lists each free parameter: name, value, standard deviation.
+    let out = d
+        .ok(&[
+            "calibrate",
+            "train.csv",
+            "--model",
+            "model.json",
+            "--free",
+            "hysteresis.shape,hysteresis.exponent",
+            "-o",
+            "bw.json",
+        ])
+        .stderr;
+    let row = |name: &str| -> (f64, f64) {
+        let line = out
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(name))
+            .unwrap_or_else(|| panic!("no {name} in\n{out}"));
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .skip(1)
+            .take(2)
+            .map(|x| x.parse().unwrap())
+            .collect();
+        (v[0], v[1])
+    };
+    let (beta, beta_sd) = row("hysteresis.shape");
+    let (n, n_sd) = row("hysteresis.exponent");
+    assert!(
+        (0.55..=0.95).contains(&beta) && beta + 2.0 * beta_sd < 1.0,
+        "beta {beta} +- {beta_sd}"
+    );
+    assert!(
+        (1.1..=2.0).contains(&n) && n - 2.0 * n_sd > 1.0,
+        "n {n} +- {n_sd}"
+    );
+    // The model file holds them, and nothing else moved.
+    let refined = plant("bw.json");
+    let value = |text: &str, key: &str| -> f64 {
+        let sect = &text[text.find("[effects.hysteresis]").unwrap()..];
+        let line = sect
+            .lines()
+            .find(|l| l.starts_with(&format!("{key} = ")))
+            .unwrap();
+        line[key.len() + 3..].parse().unwrap()
+    };
+    assert!((value(&refined, "shape") - beta).abs() <= 1e-4 * beta);
+    assert!((value(&refined, "exponent") - n).abs() <= 1e-4 * n);
+    assert_eq!(
+        value(&refined, "friction"),
+        value(&plant("model.json"), "friction")
+    );
+}
+
 /// On the second simulator, whose encoders report the angles late (its `sensor_delay`, here
 /// twice its 4-9 ms draw), `--with encoder_delay` fits the simulator's latency (the angles
 /// lagging the measured pressures, in equations of pam's own) and lowers the held-out error
