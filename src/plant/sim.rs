@@ -402,14 +402,12 @@ impl Params {
     }
 }
 
-/// exp(-x) for x >= 0, fast where the inner loop needs it: a Taylor polynomial for tiny x
-/// (error below x^5 / 120 < 1e-12 for x < 4e-3), 0 beyond 40 (exp(-40) < 5e-18), else exact.
-#[inline]
 /// The braid's hysteresis state after a length change `dl` (in units of the characteristic
 /// length) from `z`: the Bouc-Wen law dz/dl = 1 - |z|^n (beta sgn(dl z) + gamma) with
 /// gamma = 1 - beta (Bouc 1967, Wen 1976: A = 1, beta + gamma = 1, so |z| saturates at 1).
 /// At beta = 1, n = 1 it is Dahl's model dz/dl = 1 - z sgn(dl), solved exactly; otherwise
 /// by [`bouc_wen_exponential`].
+#[inline]
 fn braid_state(z: f64, dl: f64, beta: f64, n: f64) -> f64 {
     if beta == 1.0 && n == 1.0 {
         let decay = exp_neg(dl.abs());
@@ -460,6 +458,9 @@ fn bouc_wen_exponential(z: f64, dl: f64, beta: f64, n: f64) -> f64 {
     z
 }
 
+/// exp(-x) for x >= 0, fast where the inner loop needs it: a Taylor polynomial for tiny x
+/// (error below x^5 / 120 < 1e-12 for x < 4e-3), 0 beyond 40 (exp(-40) < 5e-18), else exact.
+#[inline]
 fn exp_neg(x: f64) -> f64 {
     if x < 4e-3 {
         1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0)))
