@@ -744,15 +744,16 @@ fn sim2_bouc_wen_shape_is_refined_into_the_robots_range() {
         "60",
         &["--preset", "ideal", "--with", "two_link,air,hysteresis"],
     );
-    let plant = |file: &str| {
+    // A model file's plant, read as pam reads it.
+    let hysteresis = |file: &str, param: &str| {
         let m: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(d.path(file)).unwrap()).unwrap();
-        m["plant"].as_str().unwrap().to_string()
+        pam::plant::PlantConfig::from_toml(m["plant"].as_str().unwrap())
+            .unwrap()
+            .scalar("hysteresis", param)
     };
-    let hysteresis = plant("model.json");
-    let hysteresis = &hysteresis[hysteresis.find("[effects.hysteresis]").unwrap()..];
-    assert!(hysteresis.contains("\nexponent = 1.0\n"), "{hysteresis}");
-    assert!(hysteresis.contains("\nshape = 1.0\n"), "{hysteresis}");
+    assert_eq!(hysteresis("model.json", "shape"), 1.0);
+    assert_eq!(hysteresis("model.json", "exponent"), 1.0);
     // The report (on stderr) lists each free parameter: name, value, standard deviation.
     let out = d
         .ok(&[
@@ -790,20 +791,11 @@ fn sim2_bouc_wen_shape_is_refined_into_the_robots_range() {
         "n {n} +- {n_sd}"
     );
     // The model file holds them, and nothing else moved.
-    let refined = plant("bw.json");
-    let value = |text: &str, key: &str| -> f64 {
-        let sect = &text[text.find("[effects.hysteresis]").unwrap()..];
-        let line = sect
-            .lines()
-            .find(|l| l.starts_with(&format!("{key} = ")))
-            .unwrap();
-        line[key.len() + 3..].parse().unwrap()
-    };
-    assert!((value(&refined, "shape") - beta).abs() <= 1e-4 * beta);
-    assert!((value(&refined, "exponent") - n).abs() <= 1e-4 * n);
+    assert!((hysteresis("bw.json", "shape") - beta).abs() <= 1e-4 * beta);
+    assert!((hysteresis("bw.json", "exponent") - n).abs() <= 1e-4 * n);
     assert_eq!(
-        value(&refined, "friction"),
-        value(&plant("model.json"), "friction")
+        hysteresis("bw.json", "friction"),
+        hysteresis("model.json", "friction")
     );
 }
 
