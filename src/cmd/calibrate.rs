@@ -43,9 +43,11 @@ use pam::physics::{
 /// the last ones, and so does the given start, for one start can stop in a minimum far from
 /// the best; the better end is kept. Effects that --with adds to a --model are fitted twice,
 /// from their default strengths and from a fifth of them (near the model without them,
-/// which they nest), and the fit of the lower cost is kept, as `pam diagnose` refits a
-/// candidate: a strength far from the robot's cannot strand the fit where it starts
-/// (EFFECT=S starts from S alone).
+/// which they nest), each both staged and, as `pam diagnose` refits a candidate, in one
+/// stage from the model's own values, and the fit of the lowest cost is kept: a strength
+/// far from the robot's cannot strand the fit where it starts, and the stages cannot end
+/// in a worse minimum than the refit whose gain the diagnosis reported (EFFECT=S starts
+/// from S alone).
 /// The model is anchored to the measured state (filtered angles and velocities, measured
 /// pressures) every --horizon rows and steps with the recorded commands; --horizon 1 fits the
 /// one-step error. Every free parameter has a weak Gaussian prior around its starting value
@@ -236,6 +238,37 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     };
     // One start when nothing is added (or nothing with a strength).
     let effect_starts = pam::physics::effect_starts(&cfg, &added);
+    let n_effect = effect_starts.len();
+    // Added to a calibrated model, each effect start is fitted twice: staged with drawn
+    // starts, and as `pam diagnose` refits a candidate, in one stage from the model's own
+    // values. The stages and draws are for a model far from the data; from a calibrated one
+    // they can end in a worse minimum than the refit whose gain the diagnosis reported.
+    let whole_too = args.model.is_some() && !added.is_empty() && !args.one_stage;
+    let runs: Vec<_> = if whole_too {
+        effect_starts
+            .iter()
+            .chain(&effect_starts)
+            .cloned()
+            .collect()
+    } else {
+        effect_starts
+    };
+    // Run k: the effect start k % n_effect, staged while k < n_effect.
+    let label = |k: usize| {
+        let mut l = String::from(if k % n_effect == 0 {
+            "at default strength"
+        } else {
+            "weak"
+        });
+        if whole_too {
+            l += if k < n_effect {
+                ", staged"
+            } else {
+                ", in one stage"
+            };
+        }
+        l
+    };
     let opts = CalibrateOptions {
         horizon,
         max_iter: args.max_iter,
@@ -245,16 +278,11 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let bar = crate::progress::spinner(quiet, "calibrating");
     let starts = args.starts as usize;
     let which = std::sync::atomic::AtomicUsize::new(0);
-    let n_effect = effect_starts.len();
     let show = |k: usize, it: usize, cost: f64| {
         let mut m = String::from("calibrating: ");
-        if n_effect > 1 {
+        if runs.len() > 1 {
             let w = which.load(std::sync::atomic::Ordering::Relaxed);
-            m += if w == 0 {
-                "effects at default strength, "
-            } else {
-                "effects weak, "
-            };
+            m += &format!("effects {}, ", label(w));
         }
         if starts > 1 {
             m += &format!("start {}/{starts}, ", k + 1);
@@ -262,8 +290,13 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         m += &format!("iteration {it}, cost {cost:.4e}");
         bar.set_message(m);
     };
-    let (fitted, report, kept) = calibrate_from_starts(&effect_starts, &mut free, |c, f| {
-        let r = calibrate_starts(c, &data, f, &opts, starts, args.seed, !args.one_stage, show);
+    let (fitted, report, kept) = calibrate_from_starts(&runs, &mut free, |c, f| {
+        let w = which.load(std::sync::atomic::Ordering::Relaxed);
+        let r = if w < n_effect {
+            calibrate_starts(c, &data, f, &opts, starts, args.seed, !args.one_stage, show)
+        } else {
+            calibrate_starts(c, &data, f, &opts, 1, args.seed, false, show)
+        };
         which.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         r
     })
@@ -331,22 +364,32 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 ends.join(", ")
             );
         }
-        if n_effect > 1 {
+        if runs.len() > 1 {
             let cost =
                 |k: usize| kept.costs[k].map_or("failed".to_string(), |c| format!("cost {c:.4e}"));
-            let _ = writeln!(
-                s,
-                "{} started at default strength ({}) and at {} of it ({}): kept {}",
-                added.join(", "),
-                cost(0),
-                pam::physics::WEAK_START,
-                cost(1),
-                if kept.kept == 0 {
-                    "the default"
-                } else {
-                    "the weak start"
-                }
-            );
+            let mut line = added.join(", ");
+            if n_effect > 1 {
+                let _ = write!(
+                    line,
+                    " started at default strength ({}) and at {} of it ({})",
+                    cost(0),
+                    pam::physics::WEAK_START,
+                    cost(1),
+                );
+            } else {
+                let _ = write!(line, " fitted ({})", cost(0));
+            }
+            if whole_too {
+                let _ = write!(
+                    line,
+                    ", staged; in one stage from the model, as the diagnosis refits it ({})",
+                    (n_effect..runs.len())
+                        .map(cost)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+            let _ = writeln!(s, "{line}: kept {}", label(kept.kept));
         }
         eprint!("{s}");
     }

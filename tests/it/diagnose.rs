@@ -82,6 +82,45 @@ fn run_printed(d: &Dir, cmd: &str) {
     d.ok(&[&["-q"], &words[..]].concat());
 }
 
+/// Runs the printed `calibrate` command `cmd` that adds `name` to a calibrated model: the
+/// report (stderr) lists four fits (default and weak strength, each staged and in one stage
+/// from the model, as the diagnosis refitted it) and keeps the one of lowest cost, whose
+/// cost the model file `added` records.
+fn kept_the_lowest_cost(d: &Dir, cmd: &str, name: &str, added: &str) {
+    let words: Vec<&str> = cmd.split_whitespace().skip(1).collect();
+    let report = d.ok(&words).stderr;
+    let line = report
+        .lines()
+        .find(|l| l.starts_with(&format!("{name} started at default strength")))
+        .unwrap_or_else(|| panic!("no starts line in\n{report}"));
+    let costs: Vec<f64> = line
+        .split("cost ")
+        .skip(1)
+        .map(|c| c.split([')', ',']).next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(costs.len(), 4, "{line}");
+    assert!(
+        line.contains(", staged; in one stage from the model"),
+        "{line}"
+    );
+    let kept = line.rsplit(": kept ").next().unwrap();
+    let k = [
+        "at default strength, staged",
+        "weak, staged",
+        "at default strength, in one stage",
+        "weak, in one stage",
+    ]
+    .iter()
+    .position(|l| *l == kept)
+    .unwrap_or_else(|| panic!("kept what? {line}"));
+    let min = costs.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert_eq!(costs[k], min, "{line}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path(added)).unwrap()).unwrap();
+    let cost = m["fit"]["cost"].as_f64().unwrap();
+    assert!((cost - min).abs() <= 1e-4 * min, "{cost} vs {line}");
+}
+
 fn significant(v: &serde_json::Value) -> Vec<String> {
     v["effects"]
         .as_array()
@@ -130,8 +169,8 @@ fn hidden(
             "pam calibrate train.parquet --model model.json --with {name} -o model+{name}.json"
         )
     );
-    run_printed(&d, cmd);
     let added = format!("model+{name}.json");
+    kept_the_lowest_cost(&d, cmd, name, &added);
     let after = if again {
         diagnose_json(&d, &added)
     } else {
