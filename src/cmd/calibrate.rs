@@ -41,10 +41,10 @@ use pam::physics::{
 /// without. The first two stages run from --starts starting points (the given values and
 /// draws around them within ±30 %); the start that then predicts the recording best runs
 /// the last ones, and so does the given start, for one start can stop in a minimum far from
-/// the best; the better end is kept. Effects that --with adds to a --model are fitted twice,
-/// from their default strengths and from a fifth of them (near the model without them,
-/// which they nest), each both staged and, as `pam diagnose` refits a candidate, in one
-/// stage from the model's own values, and the fit of the lowest cost is kept: a strength
+/// the best; the better end is kept. Effects that --with adds to a --model are fitted from
+/// their default strengths and from a fifth of them (near the model without them, which
+/// they nest), each both staged and, as `pam diagnose` refits a candidate, in one stage
+/// from the model's own values, and the fit of the lowest cost is kept: a strength
 /// far from the robot's cannot strand the fit where it starts, and the stages cannot end
 /// in a worse minimum than the refit whose gain the diagnosis reported (EFFECT=S starts
 /// from S alone).
@@ -255,19 +255,21 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     };
     // Run k: the effect start k % n_effect, staged while k < n_effect.
     let label = |k: usize| {
-        let mut l = String::from(if k % n_effect == 0 {
-            "at default strength"
+        let strength = match (n_effect, k % n_effect) {
+            (1, _) => None,
+            (_, 0) => Some("at default strength"),
+            _ => Some("weak"),
+        };
+        let stages = whole_too.then_some(if k < n_effect {
+            "staged"
         } else {
-            "weak"
+            "in one stage"
         });
-        if whole_too {
-            l += if k < n_effect {
-                ", staged"
-            } else {
-                ", in one stage"
-            };
-        }
-        l
+        [strength, stages]
+            .into_iter()
+            .flatten()
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     let opts = CalibrateOptions {
         horizon,
