@@ -215,7 +215,7 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -l train -d 'Training 
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-steps -d 'Effects the ladder adds at most (a removal follows the addition it answers)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l save-model -d 'Write the ladder\'s final model here' -r -F
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l permutations -d 'Shifts of the null distribution per effect' -r
-complete -c pam -n "__fish_pam_using_subcommand diagnose" -l alpha -d 'Significance level, in (0, 1)' -r
+complete -c pam -n "__fish_pam_using_subcommand diagnose" -l alpha -d 'Significance level, in (0, 1) [default: 0.05 for a physics model\'s refit check, 0.01 for the screen]' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-gain -d 'Physics models: the smallest relative fall of the validation error worth adding an effect for; a candidate is significant when the Holm-corrected p-value of "it lowers the error by more than this" is at most --alpha' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-score -d 'GP models: smallest held-out fraction of residual variance an effect\'s signature must explain to be flagged' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l seed -d 'Seed of the null distributions' -r

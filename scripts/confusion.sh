@@ -51,6 +51,10 @@ else
   base="${BASE-}"
 fi
 jobs="${JOBS:-2}"
+# ALPHA: the diagnosis's --alpha (default pam's: 0.05 for the refit check; the matrices made
+# before 2026-12-21's last change used 0.01).
+alpha_arg=""
+[ -n "${ALPHA:-}" ] && alpha_arg="--alpha $ALPHA"
 cargo build --release --quiet --manifest-path "$root/Cargo.toml"
 pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}" # PAM=path: another binary
 sim2="${SIM2:-${CARGO_TARGET_DIR:-$root/target}/release/pam-sim2}" # SIM2=path: another binary
@@ -103,9 +107,11 @@ case_run() {
   "$pam" -q calibrate "$t-train.parquet" "${model[@]}" -o "$t-model.json"
   t1=$(date +%s)
   if [ "$kind" = pair ]; then
-    "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --ladder --format json > "$t-diag.json"
+    # shellcheck disable=SC2086 # empty or two words
+    "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --ladder $alpha_arg --format json > "$t-diag.json"
   else
-    "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --format json > "$t-diag.json"
+    # shellcheck disable=SC2086
+    "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" $alpha_arg --format json > "$t-diag.json"
   fi
   t2=$(date +%s)
   # The printed command of the first flagged effect, run, and the new model diagnosed.
@@ -129,6 +135,7 @@ named = [x["name"] for x in d["effects"] if x["significant"]]
 flagged = named + [x["effect"] for x in r["candidates"] if x["significant"] and x["effect"] not in named]
 row = dict(kind=kind, effect=e, strength=float(k), seed=int(s), flagged=flagged,
            first=flagged[0] if flagged else "none", calibrate_s=int(tcal), diagnose_s=int(tdiag),
+           alpha=r.get("alpha"),
            before=mean(d["nrmse_horizon"]), misfit=d.get("base_misfit"),
            p_raw={x["effect"]: x["test"]["p"] for x in r["candidates"]},
            p_rel={x["effect"]: x["test_relevant"]["p"] for x in r["candidates"]},
@@ -151,7 +158,7 @@ print(json.dumps(row))
 PY
 }
 export -f case_run
-export pam sim2 work sim rate train_s test_s base
+export pam sim2 work sim rate train_s test_s base alpha_arg
 
 {
   for s in $(seq 1 "$controls"); do echo "control none 0 $s"; done
@@ -211,7 +218,7 @@ L = [f"# Confusion matrix of `pam diagnose` on {title}",
      + ("; for viscous: `--without viscous`" if sim != "sim2" else "") + ") and runs "
      "`pam diagnose` on the test data: every candidate refitted on the training recording "
      "(70 % fit, 30 % validation), Diebold-Mariano with a HAC variance, Holm-corrected at "
-     "alpha 0.01.",
+     f"alpha {' and '.join(sorted({str(r['alpha']) for r in rows if r.get('alpha') is not None}) or ['0.01'])}.",
      ""]
 single = [r for r in rows if r["kind"] == "single"]
 ctrl = [r for r in rows if r["kind"] == "control"]

@@ -4,7 +4,7 @@
 //! ```text
 //! pam diagnose DATA --model M [--horizon 25] [--format text|json] [-o REPORT] [--plot F.svg|F.png]
 //!              [--train TRAIN] [--no-refit] [--ladder [--max-steps 4] [--save-model OUT.json]]
-//!              [--alpha 0.01] [--min-gain 0.05] [--permutations 199] [--min-score 0.05] [--seed 0]
+//!              [--alpha 0.05 | 0.01] [--min-gain 0.05] [--permutations 199] [--min-score 0.05] [--seed 0]
 //! ```
 
 use std::fmt::Write as _;
@@ -16,8 +16,8 @@ use crate::cmd::calibrate::fmt4;
 use crate::cmd::{check_outputs, input_name};
 use pam::data::{read_series, write_file, Format};
 use pam::diagnose::ladder::{by_refit, by_screen};
-use pam::diagnose::refit::{decide, refit_check, undecided, RefitReport};
-use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report};
+use pam::diagnose::refit::{decide, refit_check, undecided, RefitReport, REFIT_ALPHA};
+use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report, SCREEN_ALPHA};
 
 /// Diagnose a model on held-out data: where it fails and which physical effect is missing.
 ///
@@ -100,9 +100,15 @@ pub struct Args {
     /// Shifts of the null distribution per effect.
     #[arg(long, default_value_t = 199, value_parser = clap::value_parser!(u32).range(19..))]
     pub permutations: u32,
-    /// Significance level, in (0, 1).
-    #[arg(long, default_value_t = 0.01, value_parser = crate::cli::probability)]
-    pub alpha: f64,
+    /// Significance level, in (0, 1) [default: 0.05 for a physics model's refit check, 0.01
+    /// for the screen]
+    ///
+    /// The refit check is Holm-corrected over the candidates, so 0.05 bounds the chance that a
+    /// recording with nothing missing gets any effect flagged at 5 %. The screen's tests (a
+    /// GP's decision, and the missing state behind a base misfit) are per effect and not
+    /// corrected, hence the lower level. Given, the level is used for both.
+    #[arg(long, value_name = "P", value_parser = crate::cli::probability)]
+    pub alpha: Option<f64>,
     /// Physics models: the smallest relative fall of the validation error worth adding an
     /// effect for; a candidate is significant when the Holm-corrected p-value of "it lowers
     /// the error by more than this" is at most --alpha.
@@ -446,11 +452,12 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let opts = Options {
         horizon,
         permutations: args.permutations as usize,
-        alpha: args.alpha,
+        alpha: args.alpha.unwrap_or(SCREEN_ALPHA),
         min_score: args.min_score,
         seed: args.seed,
         ..Options::default()
     };
+    let refit_alpha = args.alpha.unwrap_or(REFIT_ALPHA);
     let table = read_series(args.input.as_deref(), args.input_format, &limits)?;
     // The training recording: --train, else the model's own if it is still there.
     let recorded = match &model {
@@ -510,7 +517,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 pm,
                 &train,
                 &table,
-                args.alpha,
+                refit_alpha,
                 args.min_gain,
                 &budget,
                 args.max_steps,
@@ -559,7 +566,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                         &train,
                         Some(&table),
                         &cands,
-                        args.alpha,
+                        refit_alpha,
                         args.min_gain,
                         &budget,
                         &mut progress,

@@ -419,12 +419,19 @@ pub fn by_refit(
             continue;
         };
         step += 1;
+        let back = if gain.is_finite() {
+            format!(
+                "it lowers the validation error by {:.1} %, p Holm {p:.2}: no longer \
+                 significant, and below the {:.0} % an addition must clear",
+                100.0 * gain,
+                100.0 * min_gain
+            )
+        } else {
+            "its refit failed: it is not shown to lower the error".to_string()
+        };
         log(&format!(
-            "ladder step {step}: removing {a} (added back, it lowers the validation error \
-             by {:.1} %, p Holm {p:.2}: no longer significant, and below the {:.0} % an \
-             addition must clear), recalibrating on the whole training recording",
-            100.0 * gain,
-            100.0 * min_gain
+            "ladder step {step}: removing {a} (added back, {back}), recalibrating on the whole \
+             training recording"
         ));
         let (fitted, free, rep) = match fit(&without.config()?, &without, None, &train_d, budget) {
             Ok(f) => f,

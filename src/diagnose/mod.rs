@@ -85,13 +85,17 @@ pub struct Options {
     pub reference: PlantConfig,
 }
 
+/// The screen's significance level: its tests are per effect and not corrected for testing
+/// several (a GP's decision, and the missing state behind a physics model's base misfit).
+pub const SCREEN_ALPHA: f64 = 0.01;
+
 impl Default for Options {
     fn default() -> Self {
         Options {
             horizon: 25,
             block: 100,
             permutations: 199,
-            alpha: 0.01,
+            alpha: SCREEN_ALPHA,
             min_score: 0.05,
             min_scale: 0.25,
             seed: 0,

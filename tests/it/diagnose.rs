@@ -218,6 +218,8 @@ fn control_with_nothing_missing_reports_nothing_and_sees_the_encoder_floor() {
     setup(&d, "", 1, &["--preset", "ideal"]);
     let v = diagnose_json(&d, "model.json");
     assert_eq!(v["decided_by"], "refit");
+    // The refit check's level by default: Holm-corrected, 0.05 bounds the any-flag rate.
+    assert_eq!(v["refit"]["alpha"], 0.05);
     assert!(significant(&v).is_empty(), "{:?}", v["refit"]);
     assert!(v["base_misfit"].is_null(), "{}", v["base_misfit"]);
     // Every candidate judged but two_link ended its fit at or below the base it nests, or
