@@ -194,7 +194,7 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --pressure-range)
@@ -232,7 +232,7 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --pressure-range)
@@ -270,11 +270,11 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --pressure-range)
@@ -364,7 +364,7 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --pressure-range)
@@ -426,7 +426,7 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --pressure-range)
@@ -464,11 +464,11 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --pressure-range)
@@ -558,7 +558,7 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --pressure-range)
@@ -788,7 +788,7 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "text csv json" -- "${cur}"))
                     return 0
                     ;;
                 --output)
@@ -804,7 +804,7 @@ _pam() {
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 *)
@@ -912,7 +912,7 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 *)
@@ -938,11 +938,11 @@ _pam() {
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --input-format)
-                    COMPREPLY=($(compgen -W "parquet mcap csv pq" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
                     return 0
                     ;;
                 --pressure-range)

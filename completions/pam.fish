@@ -41,8 +41,8 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "pareto" -d 'The non-dominat
 complete -c pam -n "__fish_pam_needs_command" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r -f -a "ideal\t''
-realistic\t''"
+complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
+realistic\t'Every effect of the arm'"
 complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
@@ -54,20 +54,17 @@ complete -c pam -n "__fish_pam_using_subcommand record" -l seed -d 'Seed of ever
 complete -c pam -n "__fish_pam_using_subcommand record" -s o -l output -d 'Output file; `-` or omitted writes stdout (csv unless --format says otherwise)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand record" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand record" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand record" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand filter" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand filter" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand filter" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand filter" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand filter" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
@@ -83,12 +80,10 @@ complete -c pam -n "__fish_pam_using_subcommand filter" -s V -l version -d 'Prin
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
@@ -103,27 +98,25 @@ complete -c pam -n "__fish_pam_using_subcommand subsample" -s q -l quiet -d 'Pri
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand plant" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r -f -a "ideal\t''
-realistic\t''"
+complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
+realistic\t'Every effect of the arm'"
 complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
-complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'text (for people), toml (a plant file), json' -r -f -a "text\t''
-toml\t''
-json\t''"
+complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'The listing\'s format' -r -f -a "text\t'For people: every effect with its parameters, units and sources'
+toml\t'A complete plant file, every field'
+json\t'The same for scripts'"
 complete -c pam -n "__fish_pam_using_subcommand plant" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand plant" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand plant" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand convert" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand convert" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand convert" -l input-format -d 'Input format (default: from the input\'s extension, else sniffed from its content)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand convert" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand convert" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand convert" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
@@ -145,8 +138,7 @@ complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l target-suffix -d 'Lea
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l joints -d 'Joints to model' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
@@ -154,18 +146,17 @@ complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s q -l quiet -d 'Print 
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s m -l model -d 'Model file from pam fit-gp' -r -F
-complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l against -d 'Compare with the raw angles or with the filtered ones (q_j<suffix>)' -r -f -a "raw\t''
-filtered\t''"
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l against -d 'Compare with the raw angles or with the filtered ones (q_j<suffix>)' -r -f -a "raw\t'The measured angles q_j'
+filtered\t'The filtered angles q_j<suffix>'"
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l suffix -d 'Suffix of the filtered angle columns' -r
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l threshold -d 'Free-run error (rad) that ends the prediction horizon' -r
-complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l format -d 'Table format: md (Markdown), csv or json' -r -f -a "md\t''
+complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l format -d 'Table format: md (Markdown), csv or json' -r -f -a "md\t'A Markdown table'
 csv\t''
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s o -l output -d 'Write the table here instead of stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
@@ -174,8 +165,8 @@ complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s q -l quiet -d 'Pr
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r -f -a "ideal\t''
-realistic\t''"
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
+realistic\t'Every effect of the arm'"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
@@ -194,8 +185,7 @@ json\t''"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -s o -l output -d 'Model file to write (JSON); `-` or omitted writes stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
@@ -221,8 +211,7 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -l min-score -d 'GP mo
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l seed -d 'Seed of the null distributions' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r
@@ -233,8 +222,8 @@ complete -c pam -n "__fish_pam_using_subcommand diagnose" -s h -l help -d 'Print
 complete -c pam -n "__fish_pam_using_subcommand diagnose" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s o -l output -d 'The trial log to write (Parquet)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l preset -d 'Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect)' -r -f -a "ideal\t''
-realistic\t''"
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
+realistic\t'Every effect of the arm'"
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
@@ -255,10 +244,14 @@ complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s q -l quiet -d 'Print
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand pareto" -l objectives -d 'Loss columns to minimise together (at least two)' -r
-complete -c pam -n "__fish_pam_using_subcommand pareto" -l format -d 'Output: text, csv (the front\'s rows) or json' -r
+complete -c pam -n "__fish_pam_using_subcommand pareto" -l format -d 'The report\'s format' -r -f -a "text\t'A table per joint'
+csv\t'The fronts\' rows'
+json\t''"
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s o -l output -d 'Write the report here instead of stdout' -r -F
 complete -c pam -n "__fish_pam_using_subcommand pareto" -l plot -d 'Also write the scatter plot (SVG, or PNG for a .png name)' -r -F
-complete -c pam -n "__fish_pam_using_subcommand pareto" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r
+complete -c pam -n "__fish_pam_using_subcommand pareto" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s V -l version -d 'Print version'
@@ -267,8 +260,7 @@ json\t''"
 complete -c pam -n "__fish_pam_using_subcommand check" -l list -d 'Violations listed per column (the rest are counted)' -r
 complete -c pam -n "__fish_pam_using_subcommand check" -l input-format -d 'Input format (default: from the extension, else sniffed)' -r -f -a "parquet\t''
 mcap\t''
-csv\t''
-pq\t''"
+csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand check" -l pressure-range -d 'Plausible pressures in bar, measured and commanded (`p_*`, `p_des_*`), as MIN,MAX' -r
 complete -c pam -n "__fish_pam_using_subcommand check" -l max-angle -d 'Largest plausible |angle| in rad (`q_*`, `q_ref_*`); the default is one turn (2 pi)' -r
 complete -c pam -n "__fish_pam_using_subcommand check" -l max-gap -d 'Largest step of `t`, in median sample periods, within an episode (a longer one is a gap: dropped data or a spliced file)' -r

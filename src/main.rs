@@ -1,7 +1,6 @@
 //! The `pam` binary: parse the command line, dispatch, print an error once.
 //! Exit codes: 0 ok, 1 failure, 2 usage. A closed stdout (`pam ... | head`) ends quietly with 0.
 
-mod cli;
 mod cmd;
 mod progress;
 
@@ -13,7 +12,7 @@ fn main() -> ExitCode {
     if cmd::generate::requested() {
         return finish(cmd::generate::main());
     }
-    let cli = match cli::Cli::try_parse() {
+    let cli = match cmd::Cli::try_parse() {
         Ok(c) => c,
         // clap prints help/version to stdout (exit 0) and usage errors to stderr (exit 2).
         Err(e) => e.exit(),

@@ -100,7 +100,6 @@ impl Prepared {
         let q: Vec<[f64; N_JOINTS]> = rows_of(table, "q_")?;
         let p = rows_of(table, "p_")?;
         let p_des = rows_of(table, "p_des_")?;
-        let episode = table.numeric("episode");
         // The model steps once per row, so the rows must be evenly spaced (gaps aside).
         if let Some(i) = (1..n).find(|&i| {
             let step = t[i] - t[i - 1];
@@ -113,20 +112,12 @@ impl Prepared {
                 t[i] - t[i - 1]
             ));
         }
-        let mut segments = Vec::new();
-        let mut start = 0;
-        for i in 1..=n {
-            let split = i == n
-                || (t[i] - t[i - 1]) > 1.5 * dt
-                || t[i] <= t[i - 1]
-                || episode.as_ref().is_some_and(|e| e[i] != e[i - 1]);
-            if split {
-                if i - start >= 2 {
-                    segments.push((start, i));
-                }
-                start = i;
-            }
-        }
+        let segments: Vec<(usize, usize)> = table
+            .segments()
+            .into_iter()
+            .filter(|s| s.len() >= 2)
+            .map(|s| (s.start, s.end))
+            .collect();
         if segments.is_empty() {
             return Err("no segment of at least 2 contiguous rows".into());
         }

@@ -12,9 +12,9 @@ use std::fmt::Write as _;
 
 use anyhow::{anyhow, bail, Context};
 
-use crate::cli::{command_line, LimitArgs, PlantArgs};
-use crate::cmd::{check_outputs, input_name};
-use pam::data::{read_series, Format};
+use crate::cmd::args::{LimitArgs, PlantArgs, ReportFormat, TableFormat};
+use crate::cmd::io::{check_outputs, command_line, fmt4, input_name};
+use pam::data::read_series;
 use pam::physics::{
     calibrate_from_starts, calibrate_starts, default_free, default_free_of, parse_free,
     CalibrateOptions, FreeParam, PhysicsModel, Prepared,
@@ -87,12 +87,12 @@ pub struct Args {
     #[arg(long, default_value_t = 25, value_parser = clap::value_parser!(u32).range(1..))]
     pub horizon: u32,
     /// Low-pass cut-off (Hz) of the angles the anchoring velocities come from.
-    #[arg(long, default_value_t = 10.0, value_parser = crate::cli::positive)]
+    #[arg(long, default_value_t = 10.0, value_parser = crate::cmd::args::positive)]
     pub cutoff: f64,
     /// Levenberg-Marquardt iterations at most, per stage (half of them in the pneumatic and
     /// mechanical stages). A stage also ends when its cost fell by less than 0.1 % over five
     /// iterations.
-    #[arg(long, default_value_t = 40, value_parser = crate::cli::count)]
+    #[arg(long, default_value_t = 40, value_parser = crate::cmd::args::count)]
     pub max_iter: usize,
     /// Starting points: the given values, and each further one with every free parameter
     /// (but the refinements) times its own factor in [0.7, 1.3], drawn with --seed. Every
@@ -117,20 +117,20 @@ pub struct Args {
     #[arg(long)]
     pub one_stage: bool,
     /// The prior's standard deviation, relative to each parameter's starting value.
-    #[arg(long, value_name = "F", default_value_t = pam::physics::PRIOR_STD, value_parser = crate::cli::positive)]
+    #[arg(long, value_name = "F", default_value_t = pam::physics::PRIOR_STD, value_parser = crate::cmd::args::positive)]
     pub prior_std: f64,
     /// No prior: plain (robust) least squares.
     #[arg(long, conflicts_with = "prior_std")]
     pub no_prior: bool,
     /// Report on stderr as text (default) or json on stdout.
-    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+    pub format: ReportFormat,
     /// Model file to write (JSON); `-` or omitted writes stdout.
     #[arg(short, long)]
     pub output: Option<std::path::PathBuf>,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
-    pub input_format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub input_format: Option<TableFormat>,
     #[command(flatten)]
     pub limits: LimitArgs,
 }
@@ -176,7 +176,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     };
     if args.model.is_some() {
         for item in &args.plant.with {
-            let e = super::switch_on(&mut cfg, item)?;
+            let e = crate::cmd::args::switch_on(&mut cfg, item)?;
             free.retain(|f| f.effect != e);
             free.extend(default_free_of(&cfg, e));
         }
@@ -219,7 +219,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     }
     let table = read_series(
         args.input.as_deref(),
-        args.input_format,
+        args.input_format.map(Into::into),
         &args.limits.limits(),
     )?;
     let data = Prepared::from_table(&table, cutoff).map_err(|e| anyhow!("{name}: {e}"))?;
@@ -312,8 +312,10 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .provenance
         .insert("pam_version".into(), env!("CARGO_PKG_VERSION").into());
     let json = model.to_json();
-    crate::cmd::write_text(&args.output, &json)?;
-    if args.format == "json" && args.output.as_ref().is_some_and(|p| p.as_os_str() != "-") {
+    crate::cmd::io::write_text(&args.output, &json)?;
+    if args.format == ReportFormat::Json
+        && args.output.as_ref().is_some_and(|p| p.as_os_str() != "-")
+    {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else if !quiet {
         let mut s = format!(
@@ -396,15 +398,4 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         eprint!("{s}");
     }
     Ok(())
-}
-
-pub fn fmt4(v: &[f64; 4]) -> String {
-    let mean = v.iter().sum::<f64>() / 4.0;
-    format!(
-        "{} (mean {mean:.4e})",
-        v.iter()
-            .map(|x| format!("{x:.4e}"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    )
 }

@@ -11,8 +11,8 @@ use std::path::PathBuf;
 
 use anyhow::{anyhow, bail};
 
-use crate::cli::LimitArgs;
-use crate::cmd::input_name;
+use crate::cmd::args::{LimitArgs, ReportFormat, TableFormat};
+use crate::cmd::io::input_name;
 use pam::data::check::{summarise, Summary};
 use pam::data::{read_table, Format};
 
@@ -36,14 +36,14 @@ pub struct Args {
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Report as text (default) or json (one array of reports).
-    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+    pub format: ReportFormat,
     /// Violations listed per column (the rest are counted).
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub list: usize,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
-    pub input_format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub input_format: Option<TableFormat>,
     #[command(flatten)]
     pub limits: LimitArgs,
 }
@@ -156,8 +156,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut failed = 0;
     for path in &args.files {
         let name = input_name(&Some(path.clone()));
-        let format = format_of(path, args.input_format);
-        match read_table(Some(path), args.input_format) {
+        let flag = args.input_format.map(Into::into);
+        let format = format_of(path, flag);
+        match read_table(Some(path), flag) {
             Err(e) => {
                 failed += 1;
                 let why = format!("{e:#}");
@@ -187,12 +188,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
         }
     }
-    let out = if args.format == "json" {
+    let out = if args.format == ReportFormat::Json {
         serde_json::to_string_pretty(&json)? + "\n"
     } else {
         text
     };
-    crate::cmd::write_text(&None, &out)?;
+    crate::cmd::io::write_text(&None, &out)?;
     if failed > 0 {
         return Err(anyhow!(
             "{failed} of {} files break the contract",

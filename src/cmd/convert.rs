@@ -7,9 +7,7 @@
 
 use anyhow::anyhow;
 
-use crate::cli::IoArgs;
-use crate::cmd::input_name;
-use pam::data::write_table;
+use crate::cmd::args::IoArgs;
 
 /// Convert a time series between Parquet, MCAP and CSV.
 ///
@@ -25,10 +23,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let name = input_name(&args.io.input);
-    let (table, format) = args.io.open()?;
+    let table = args.io.read()?;
     if table.columns.is_empty() {
-        return Err(anyhow!("{name}: no columns"));
+        return Err(anyhow!("{}: no columns", args.io.name()));
     }
-    write_table(&table, args.io.output.as_deref(), Some(format))
+    args.io.write(&table)
 }

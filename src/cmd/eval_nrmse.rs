@@ -7,10 +7,11 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, Context};
 
-use crate::cmd::input_name;
-use pam::data::{read_series, Format};
+use crate::cmd::args::{LimitArgs, TableFormat};
+use crate::cmd::io::input_name;
+use pam::data::read_series;
 use pam::dynamics::{free_run, one_step, DynamicsModel, JointScore};
 
 /// Evaluate a model file on a (held-out) recording: NRMSE per joint.
@@ -33,8 +34,8 @@ pub struct Args {
     #[arg(long, short)]
     pub model: std::path::PathBuf,
     /// Compare with the raw angles or with the filtered ones (q_j<suffix>).
-    #[arg(long, default_value = "raw", value_parser = ["raw", "filtered"])]
-    pub against: String,
+    #[arg(long, value_enum, default_value_t = Against::Raw)]
+    pub against: Against,
     /// Suffix of the filtered angle columns.
     #[arg(long, default_value = "_f")]
     pub suffix: String,
@@ -42,26 +43,44 @@ pub struct Args {
     #[arg(long)]
     pub free_run: bool,
     /// Free-run error (rad) that ends the prediction horizon.
-    #[arg(long, default_value_t = 0.05, value_parser = crate::cli::positive)]
+    #[arg(long, default_value_t = 0.05, value_parser = crate::cmd::args::positive)]
     pub threshold: f64,
     /// Table format: md (Markdown), csv or json.
-    #[arg(long, default_value = "md", value_parser = ["md", "csv", "json"])]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t = TableOut::Md)]
+    pub format: TableOut,
     /// Write the table here instead of stdout.
     #[arg(short, long)]
     pub output: Option<std::path::PathBuf>,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
-    pub input_format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub input_format: Option<TableFormat>,
     #[command(flatten)]
-    pub limits: crate::cli::LimitArgs,
+    pub limits: LimitArgs,
 }
 
-fn render(rows: &[(&str, &JointScore)], format: &str) -> anyhow::Result<String> {
+/// What the predictions are compared with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Against {
+    /// The measured angles q_j.
+    Raw,
+    /// The filtered angles q_j<suffix>.
+    Filtered,
+}
+
+/// The format of the score table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TableOut {
+    /// A Markdown table.
+    Md,
+    Csv,
+    Json,
+}
+
+fn render(rows: &[(&str, &JointScore)], format: TableOut) -> anyhow::Result<String> {
     let mut s = String::new();
     let opt = |x: Option<f64>, p: usize| x.map_or(String::new(), |v| format!("{v:.p$e}"));
     match format {
-        "md" => {
+        TableOut::Md => {
             s += "| joint | mode | against | rows | NRMSE | RMSE (rad) | mean sigma (rad) | horizon (s) |\n";
             s += "| ---: | --- | --- | ---: | ---: | ---: | ---: | ---: |\n";
             for (mode, r) in rows {
@@ -78,7 +97,7 @@ fn render(rows: &[(&str, &JointScore)], format: &str) -> anyhow::Result<String> 
                 )?;
             }
         }
-        "csv" => {
+        TableOut::Csv => {
             s += "joint,mode,against,rows,nrmse,rmse,mean_std,horizon_s\n";
             for (mode, r) in rows {
                 let o = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
@@ -95,7 +114,7 @@ fn render(rows: &[(&str, &JointScore)], format: &str) -> anyhow::Result<String> 
                 )?;
             }
         }
-        "json" => {
+        TableOut::Json => {
             let v: Vec<serde_json::Value> = rows
                 .iter()
                 .map(|(mode, r)| {
@@ -106,7 +125,6 @@ fn render(rows: &[(&str, &JointScore)], format: &str) -> anyhow::Result<String> 
                 .collect();
             s = serde_json::to_string_pretty(&v)? + "\n";
         }
-        other => bail!("--format: unknown table format `{other}` (md, csv, json)"),
     }
     Ok(s)
 }
@@ -114,21 +132,20 @@ fn render(rows: &[(&str, &JointScore)], format: &str) -> anyhow::Result<String> 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let name = input_name(&args.input);
     let mpath = args.model.display().to_string();
-    crate::cmd::check_outputs(
+    crate::cmd::io::check_outputs(
         &[args.input.as_deref(), Some(args.model.as_path())],
         &[args.output.as_deref()],
     )?;
     let text =
         std::fs::read_to_string(&args.model).with_context(|| format!("{mpath}: cannot read"))?;
     let model = DynamicsModel::from_json(&text).map_err(|e| anyhow!("{mpath}: {e}"))?;
-    let suffix = match args.against.as_str() {
-        "raw" => "",
-        "filtered" => args.suffix.as_str(),
-        other => bail!("--against: `{other}` is neither raw nor filtered"),
+    let suffix = match args.against {
+        Against::Raw => "",
+        Against::Filtered => args.suffix.as_str(),
     };
     let table = read_series(
         args.input.as_deref(),
-        args.input_format,
+        args.input_format.map(Into::into),
         &args.limits.limits(),
     )?;
     table
@@ -143,6 +160,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .0;
         rows.extend(free.iter().map(|r| ("free-run", r)));
     }
-    let out = render(&rows, &args.format)?;
-    crate::cmd::write_text(&args.output, &out)
+    let out = render(&rows, args.format)?;
+    crate::cmd::io::write_text(&args.output, &out)
 }

@@ -7,10 +7,9 @@
 
 use anyhow::{anyhow, bail};
 
-use crate::cli::{command_line, IoArgs};
-use crate::cmd::{expand_columns, input_name, output_name};
-use pam::data::filter::{butter_lowpass_sos, central_difference, filtfilt};
-use pam::data::write_table;
+use crate::cmd::args::IoArgs;
+use crate::cmd::io::command_line;
+use pam::data::filter::{butter_lowpass_sos, filter_table, TableFilter};
 
 /// Zero-phase low-pass filter columns of a time series, optionally adding derivatives.
 ///
@@ -18,7 +17,10 @@ use pam::data::write_table;
 /// magnitude response. Edges as scipy's sosfiltfilt: the signal is extended at both ends by
 /// its odd reflection (3 x (2 x sections + 1) samples), and each pass starts from the filter's
 /// steady state for the first sample, so a constant stays constant up to the edges. The
-/// sampling rate is taken from the median step of `t`.
+/// sampling rate is taken from the median step of `t`. Each segment is filtered on its own:
+/// a gap in `t` (a step above 1.5 periods) or a change of `episode` ends one, so nothing is
+/// smoothed or differenced across it; a segment too short for the edge padding keeps its raw
+/// values (with a warning).
 ///
 /// Filtered values replace their columns unless --suffix is given, in which case they are
 /// added as <column><suffix> next to the raw ones (e.g. to evaluate against filtered targets
@@ -38,7 +40,7 @@ pub struct Args {
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=20))]
     pub order: u32,
     /// Cut-off frequency in Hz (below half the sampling rate).
-    #[arg(long, default_value_t = 5.0, value_parser = crate::cli::positive,
+    #[arg(long, default_value_t = 5.0, value_parser = crate::cmd::args::positive,
           allow_negative_numbers = true)]
     pub cutoff: f64,
     /// Keep the raw columns and add the filtered ones with this suffix.
@@ -54,12 +56,12 @@ pub struct Args {
 }
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
-    let name = input_name(&args.io.input);
-    let (mut table, format) = args.io.open()?;
+    let name = args.io.name();
+    let mut table = args.io.read()?;
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;
-    let columns = expand_columns(&args.columns, &table);
+    let columns = table.expand_columns(&args.columns);
     if columns.is_empty() {
         bail!("{name}: --columns matches no column");
     }
@@ -75,26 +77,31 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let fs = 1.0 / dt;
     let sos = butter_lowpass_sos(args.order as usize, args.cutoff, fs)
         .map_err(|e| anyhow!("{name}: {e}"))?;
-    let t = table.f64("t").expect("validated").to_vec();
-    for c in &columns {
-        let x = table.f64(c).expect("checked above");
-        let y = if args.derivatives_only {
-            x.to_vec()
-        } else {
-            filtfilt(&sos, x).map_err(|e| anyhow!("{name}: column `{c}`: {e}"))?
-        };
-        let out = match &args.suffix {
-            Some(s) => format!("{c}{s}"),
-            None => c.clone(),
-        };
-        if args.derivatives || args.derivatives_only {
-            let d = central_difference(&y, &t).map_err(|e| anyhow!("{name}: {e}"))?;
-            table.set_f64(&format!("d{out}"), d);
-        }
-        table.set_f64(&out, y);
-    }
+    let done = filter_table(
+        &mut table,
+        &columns,
+        &TableFilter {
+            sos: (!args.derivatives_only).then_some(sos.as_slice()),
+            suffix: args.suffix.as_deref(),
+            derivatives: args.derivatives || args.derivatives_only,
+        },
+    )
+    .map_err(|e| anyhow!("{name}: {e}"))?;
     table.push_provenance(&command_line());
-    write_table(&table, args.io.output.as_deref(), Some(format))?;
+    args.io.write(&table)?;
+    if !quiet && done.left_raw > 0 {
+        eprintln!(
+            "pam: warning: {name}: {} of {} segments are too short for the filter and keep \
+             their raw values",
+            done.left_raw, done.segments
+        );
+    }
+    if !quiet && done.single_rows > 0 && (args.derivatives || args.derivatives_only) {
+        eprintln!(
+            "pam: warning: {name}: {} segments of one row have no derivative (NaN)",
+            done.single_rows
+        );
+    }
     if !quiet {
         eprintln!(
             "pam: filtered {} columns of {} rows (order {}, {} Hz at {:.4} Hz sampling) to {}",
@@ -103,7 +110,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             args.order,
             args.cutoff,
             fs,
-            output_name(&args.io.output)
+            args.io.output_name()
         );
     }
     Ok(())

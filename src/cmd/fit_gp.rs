@@ -8,10 +8,10 @@
 
 use anyhow::{anyhow, bail};
 
-use crate::cli::{choice, command_line, LimitArgs};
-use crate::cmd::{check_outputs, input_name, output_name};
+use crate::cmd::args::{LimitArgs, TableFormat};
+use crate::cmd::io::{check_outputs, command_line, input_name, output_name};
 use pam::data::features::FeatureSpec;
-use pam::data::{read_series, Format, N_JOINTS};
+use pam::data::{read_series, N_JOINTS};
 use pam::dynamics::{DynamicsModel, FitSpec, Selection, PROV_FIT_RESTARTS, PROV_FIT_SEED};
 use pam::gp::{FitOptions, Kernel};
 
@@ -44,14 +44,13 @@ pub struct Args {
     #[arg(long, default_value = "s4")]
     pub features: String,
     /// Covariance function: se (squared exponential ARD, Eq. 3.8) or matern52 (Eq. 2.11).
-    #[arg(long, default_value = "se", value_parser = choice::<Kernel>(&["se", "matern52"]))]
-    pub kernel: Kernel,
+    #[arg(long, value_enum, default_value_t = KernelName::Se)]
+    pub kernel: KernelName,
     /// Training-point selection: kmeans, random, equidistant, or all usable rows.
-    #[arg(long, default_value = "kmeans",
-          value_parser = choice::<Selection>(&["kmeans", "random", "equidistant", "all"]))]
-    pub select: Selection,
+    #[arg(long, value_enum, default_value_t = SelectionName::Kmeans)]
+    pub select: SelectionName,
     /// Number of training points per joint.
-    #[arg(short = 'n', long = "points", default_value_t = 100, value_parser = crate::cli::count)]
+    #[arg(short = 'n', long = "points", default_value_t = 100, value_parser = crate::cmd::args::count)]
     pub n: usize,
     /// Optimiser restarts beyond the first start (drawn in the log bounds).
     #[arg(long, default_value_t = 2)]
@@ -63,13 +62,49 @@ pub struct Args {
     #[arg(long, default_value = "")]
     pub target_suffix: String,
     /// Joints to model.
-    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3", value_parser = crate::cli::joint)]
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3", value_parser = crate::cmd::args::joint)]
     pub joints: Vec<usize>,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
-    pub input_format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub input_format: Option<TableFormat>,
     #[command(flatten)]
     pub limits: LimitArgs,
+}
+
+/// `--kernel`: the library's `Kernel` by its name in the model file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KernelName {
+    Se,
+    Matern52,
+}
+
+impl From<KernelName> for Kernel {
+    fn from(k: KernelName) -> Kernel {
+        match k {
+            KernelName::Se => Kernel::SquaredExp,
+            KernelName::Matern52 => Kernel::Matern52,
+        }
+    }
+}
+
+/// `--select`: the library's `Selection`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SelectionName {
+    Kmeans,
+    Random,
+    Equidistant,
+    All,
+}
+
+impl From<SelectionName> for Selection {
+    fn from(s: SelectionName) -> Selection {
+        match s {
+            SelectionName::Kmeans => Selection::Kmeans,
+            SelectionName::Random => Selection::Random,
+            SelectionName::Equidistant => Selection::Equidistant,
+            SelectionName::All => Selection::All,
+        }
+    }
 }
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
@@ -81,7 +116,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     }
     let table = read_series(
         args.input.as_deref(),
-        args.input_format,
+        args.input_format.map(Into::into),
         &args.limits.limits(),
     )?;
     table
@@ -91,11 +126,11 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         features,
         target_suffix: args.target_suffix.clone(),
         joints: args.joints.clone(),
-        selection: args.select,
+        selection: args.select.into(),
         points: args.n,
         seed: args.seed,
         gp: FitOptions {
-            kernel: args.kernel,
+            kernel: args.kernel.into(),
             restarts: args.restarts,
             seed: args.seed,
             ..FitOptions::default()
@@ -120,7 +155,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .provenance
         .insert("pam_version".into(), env!("CARGO_PKG_VERSION").into());
     let json = model.to_json();
-    crate::cmd::write_text(&args.output, &json)?;
+    crate::cmd::io::write_text(&args.output, &json)?;
     if !quiet {
         for jm in &model.joints {
             for w in &jm.gp.warnings {

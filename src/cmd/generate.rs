@@ -6,16 +6,26 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+
 use clap::CommandFactory;
 
-use crate::cli::Cli;
+use crate::cmd::Cli;
+
+/// What `pam generate` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum What {
+    /// bash, zsh and fish completions.
+    Completions,
+    /// Man pages, one per subcommand.
+    Man,
+}
 
 #[derive(Debug, clap::Parser)]
 #[command(name = "pam generate")]
 pub struct Args {
-    /// completions or man
-    #[arg(value_parser = ["completions", "man"])]
-    pub what: String,
+    /// What to write.
+    #[arg(value_enum)]
+    pub what: What,
     /// Directory to write into.
     pub dir: PathBuf,
 }
@@ -35,7 +45,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.dir)
         .with_context(|| format!("{}: cannot create", args.dir.display()))?;
     let mut cmd = Cli::command();
-    if args.what == "completions" {
+    if args.what == What::Completions {
         use clap_complete::{generate_to, Shell};
         for shell in [Shell::Bash, Shell::Zsh, Shell::Fish] {
             generate_to(shell, &mut cmd, "pam", &args.dir)

@@ -8,8 +8,9 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail};
 use serde::Serialize;
 
-use crate::cmd::{input_name, write_text};
-use pam::data::{read_table, Format, Table};
+use crate::cmd::args::TableFormat;
+use crate::cmd::io::{input_name, write_text};
+use pam::data::{read_table, Table};
 use pam::report::{Figure, Marker, Panel, Points};
 
 /// The non-dominated trials of a tune-bo log (Eq. 2.19), per joint.
@@ -31,9 +32,9 @@ pub struct Args {
     /// Loss columns to minimise together (at least two).
     #[arg(long, value_delimiter = ',', default_value = "l_pos,l_vel")]
     pub objectives: Vec<String>,
-    /// Output: text, csv (the front's rows) or json.
-    #[arg(long, default_value = "text", value_name = "text|csv|json")]
-    pub format: String,
+    /// The report's format.
+    #[arg(long, value_enum, default_value_t = FrontFormat::Text)]
+    pub format: FrontFormat,
     /// Write the report here instead of stdout.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -41,8 +42,8 @@ pub struct Args {
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "parquet|mcap|csv")]
-    pub input_format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub input_format: Option<TableFormat>,
 }
 
 #[derive(Debug, Serialize)]
@@ -203,23 +204,30 @@ fn text_table(fr: &[JointFront]) -> String {
     s
 }
 
+/// How `pam pareto` reports the fronts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FrontFormat {
+    /// A table per joint.
+    Text,
+    /// The fronts' rows.
+    Csv,
+    Json,
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let name = input_name(&args.input);
     if args.objectives.len() < 2 {
         bail!("--objectives: name at least two loss columns");
     }
-    if !["text", "csv", "json"].contains(&args.format.as_str()) {
-        bail!("--format: `{}` is none of text, csv, json", args.format);
-    }
-    let png = crate::cmd::plot_is_png(&args.plot)?;
-    let t = read_table(args.input.as_deref(), args.input_format)?;
-    if t.meta.get("format").map(String::as_str) != Some("pam-trials") {
+    let png = crate::cmd::io::plot_is_png(&args.plot)?;
+    let t = read_table(args.input.as_deref(), args.input_format.map(Into::into))?;
+    if !pam::tune::log::is_log(&t) {
         bail!("{name}: not a pam tune-bo trial log");
     }
     let fr = fronts(&t, &name, &args.objectives)?;
-    let out = match args.format.as_str() {
-        "json" => serde_json::to_string_pretty(&fr)? + "\n",
-        "csv" => {
+    let out = match args.format {
+        FrontFormat::Json => serde_json::to_string_pretty(&fr)? + "\n",
+        FrontFormat::Csv => {
             let mut s = format!(
                 "joint,iteration,{},p0,unstable\n",
                 args.objectives.join(",")
@@ -239,10 +247,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
             s
         }
-        _ => text_table(&fr),
+        FrontFormat::Text => text_table(&fr),
     };
     if let Some(p) = &args.plot {
-        crate::cmd::write_plot(p, &figure(&t, &fr, &args.objectives, &name), png)?;
+        crate::cmd::io::write_plot(p, &figure(&t, &fr, &args.objectives, &name), png)?;
     }
     write_text(&args.output, &out)
 }

@@ -8,9 +8,7 @@
 
 use std::io::Write;
 
-use anyhow::bail;
-
-use crate::cli::PlantArgs;
+use crate::cmd::args::PlantArgs;
 use pam::plant::config::{Diagnosis, ParamSpec, ARM, EFFECTS};
 
 /// Print the plant's effects: what each does, whether it is on, its parameters.
@@ -24,9 +22,20 @@ use pam::plant::config::{Diagnosis, ParamSpec, ARM, EFFECTS};
 pub struct Args {
     #[command(flatten)]
     pub plant: PlantArgs,
-    /// text (for people), toml (a plant file), json.
-    #[arg(long, default_value = "text", value_parser = ["text", "toml", "json"])]
-    pub format: String,
+    /// The listing's format.
+    #[arg(long, value_enum, default_value_t = PlantFormat::Text)]
+    pub format: PlantFormat,
+}
+
+/// How `pam plant` prints a plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlantFormat {
+    /// For people: every effect with its parameters, units and sources.
+    Text,
+    /// A complete plant file, every field.
+    Toml,
+    /// The same for scripts.
+    Json,
 }
 
 fn values(v: &[f64]) -> String {
@@ -63,10 +72,10 @@ fn param_lines(
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = args.plant.load()?;
-    let text = match args.format.as_str() {
-        "toml" => cfg.to_toml(),
-        "json" => serde_json::to_string_pretty(&cfg)? + "\n",
-        "text" => {
+    let text = match args.format {
+        PlantFormat::Toml => cfg.to_toml(),
+        PlantFormat::Json => serde_json::to_string_pretty(&cfg)? + "\n",
+        PlantFormat::Text => {
             let mut s = format!("plant: {} preset", cfg.preset);
             if let Some(p) = &args.plant.plant {
                 s += &format!(" as modified by {}", p.display());
@@ -107,7 +116,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
             s
         }
-        other => bail!("--format: unknown format `{other}` (text, toml, json)"),
     };
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())?;

@@ -8,10 +8,10 @@
 
 use anyhow::{anyhow, bail};
 
-use crate::cli::{command_line, OutArgs, PlantArgs};
-use crate::cmd::output_name;
-use pam::control::{excite, pid, Driver, Excitation, Pid, Reference};
-use pam::data::{read_series, table::meta_keys, write_table, Limits};
+use crate::cmd::args::{OutArgs, PlantArgs};
+use crate::cmd::io::command_line;
+use pam::control::{excite, pid, Driver, Excitation, Pid, Reference, ReferenceError};
+use pam::data::table::meta_keys;
 use pam::plant::{Plant, SimArm};
 
 /// Record a time series from the simulated arm.
@@ -78,7 +78,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .strip_prefix("pid:")
         .filter(|r| Reference::named(r).is_none())
         .map(std::path::Path::new);
-    crate::cmd::check_outputs(
+    crate::cmd::io::check_outputs(
         &[
             reference_file,
             args.gains.as_deref(),
@@ -86,34 +86,20 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         ],
         &[args.out.output.as_deref()],
     )?;
-    let format = crate::cmd::table_output(&args.out.output, args.out.format)?;
+    // Refused before any work when the format cannot be told.
+    args.out.output_format()?;
     let cfg = args.plant.load()?;
     let mut plant = SimArm::new(&cfg, args.seed);
     let dt = plant.control_period();
 
     let (mut driver, natural) = if let Some(r) = args.excite.strip_prefix("pid:") {
-        let reference = match Reference::named(r) {
-            Some(r) => r,
-            None => {
-                let path = std::path::Path::new(r);
-                if !path.exists() {
-                    bail!(
-                        "--excite pid:{r}: no such reference (named: {}) and no such file",
-                        Reference::NAMES.join(", ")
-                    );
-                }
-                // A reference is a time series: its `t` and `q_ref_*` are checked too.
-                let table = read_series(Some(path), None, &Limits::default())?;
-                Reference::from_table(&table).map_err(|e| anyhow!("{r}: {e}"))?
-            }
-        };
+        let reference = Reference::resolve(r).map_err(|e| match e {
+            ReferenceError::Unknown(_) => anyhow!("--excite pid:{r}: {e}"),
+            e => anyhow!(e),
+        })?;
         let natural = reference.duration();
         let gains = match &args.gains {
-            Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| anyhow!("{}: cannot read: {e}", path.display()))?;
-                pid::gains_from_toml(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?
-            }
+            Some(path) => pid::read_gains(path)?,
             None => pid::hand_tuned(),
         };
         let pid = Pid::new(gains, plant.pressure_range(), dt);
@@ -155,7 +141,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     table.meta.insert("excitation".into(), args.excite.clone());
     table.push_provenance(&command_line());
 
-    write_table(&table, args.out.output.as_deref(), Some(format))?;
+    args.out.write(&table)?;
     if !quiet {
         eprintln!(
             "pam: recorded {} rows ({duration} s at {} Hz, excitation {}, plant {}) to {}",
@@ -166,7 +152,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 .plant
                 .as_ref()
                 .map_or(cfg.preset.clone(), |p| p.display().to_string()),
-            output_name(&args.out.output)
+            args.out.name()
         );
     }
     Ok(())

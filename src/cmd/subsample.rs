@@ -7,9 +7,9 @@
 
 use anyhow::{anyhow, bail};
 
-use crate::cli::{command_line, IoArgs};
-use crate::cmd::{expand_columns, input_name, output_name};
-use pam::data::{subsample, table::meta_keys, write_table};
+use crate::cmd::args::IoArgs;
+use crate::cmd::io::command_line;
+use pam::data::{subsample, table::meta_keys};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "kmeans")]
     pub method: Method,
     /// Number of rows to keep.
-    #[arg(short = 'n', long = "count", value_name = "N", value_parser = crate::cli::count)]
+    #[arg(short = 'n', long = "count", value_name = "N", value_parser = crate::cmd::args::count)]
     pub n: usize,
     /// Columns that span the space k-means clusters in (`*` stands for a number: q_*, dq_*_f).
     #[arg(long, value_delimiter = ',', default_value = "q_*,p_*")]
@@ -49,8 +49,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
-    let name = input_name(&args.io.input);
-    let (table, format) = args.io.open()?;
+    let name = args.io.name();
+    let table = args.io.read()?;
     table
         .validate_contract()
         .map_err(|e| anyhow!("{name}: {e}"))?;
@@ -65,7 +65,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         Method::Random => subsample::random(n_rows, args.n, args.seed),
         Method::Equidistant => subsample::equidistant(n_rows, args.n),
         Method::Kmeans => {
-            let columns = expand_columns(&args.columns, &table);
+            let columns = table.expand_columns(&args.columns);
             if columns.is_empty() {
                 bail!("--columns names no column");
             }
@@ -102,12 +102,12 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         format!("{method}, {} of {n_rows} rows", out.nrows()),
     );
     out.push_provenance(&command_line());
-    write_table(&out, args.io.output.as_deref(), Some(format))?;
+    args.io.write(&out)?;
     if !quiet {
         eprintln!(
             "pam: selected {} of {n_rows} rows ({method}) to {}",
             out.nrows(),
-            output_name(&args.io.output)
+            args.io.output_name()
         );
     }
     Ok(())

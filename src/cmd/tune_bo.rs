@@ -5,22 +5,16 @@
 //!             [--joints 0,1,2,3] [--trials 200] [--initial 10] [--bounds F.toml]
 //!             [--weights 1,0.01,1] [--gains F.toml] [--seed 0] [--resume] [--gains-out F.toml]
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{anyhow, bail, Context};
 
-use crate::cli::{command_line, PlantArgs};
-use pam::control::{pid, JointGains, Reference};
-use pam::data::{
-    encode, read_series, read_table, write_file, ColumnData, Format, Limits, Table, N_JOINTS,
-};
+use crate::cmd::args::PlantArgs;
+use crate::cmd::io::command_line;
+use pam::control::{pid, Reference, ReferenceError};
+use pam::data::{encode, read_table, write_file, Format, N_JOINTS};
 use pam::report::{Figure, Panel, Series};
-use pam::tune::{self, Losses, Spec, Trial, Weights, DEFAULT_BOUNDS, PARAMS};
-
-/// The trial log's format tag and version (Parquet key-value metadata).
-const LOG_FORMAT: &str = "pam-trials";
-const LOG_VERSION: &str = "1";
+use pam::tune::{self, Spec, Trial, Weights, DEFAULT_BOUNDS};
 
 /// Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation
 /// (thesis Algorithm 1).
@@ -51,13 +45,13 @@ pub struct Args {
     #[arg(long, default_value = "hit")]
     pub reference: String,
     /// Seconds tracked per trial (default: the reference's own duration, else 10).
-    #[arg(long, allow_negative_numbers = true, value_parser = crate::cli::positive)]
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::cmd::args::positive)]
     pub duration: Option<f64>,
     /// Joints to tune, in order.
-    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3", value_parser = crate::cli::joint)]
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3", value_parser = crate::cmd::args::joint)]
     pub joints: Vec<usize>,
     /// Trials per joint.
-    #[arg(long, default_value_t = 200, value_parser = crate::cli::count)]
+    #[arg(long, default_value_t = 200, value_parser = crate::cmd::args::count)]
     pub trials: usize,
     /// Random trials before BO takes over, per joint.
     #[arg(long, default_value_t = 10)]
@@ -117,207 +111,10 @@ fn trace_figure(trials: &[Trial], joints: &[usize]) -> Figure {
     fig
 }
 
-/// The settings a log must share to be resumed, as metadata strings.
-fn settings(args: &Args, spec: &Spec) -> BTreeMap<String, String> {
-    let f = |v: &[f64]| {
-        v.iter()
-            .map(|x| format!("{x:?}"))
-            .collect::<Vec<_>>()
-            .join(",")
-    };
-    let mut m = BTreeMap::new();
-    m.insert("format".into(), LOG_FORMAT.into());
-    m.insert("format_version".into(), LOG_VERSION.into());
-    m.insert("plant".into(), spec.plant.to_toml());
-    m.insert("reference".into(), args.reference.clone());
-    m.insert("duration".into(), format!("{:?}", spec.duration));
-    m.insert(
-        "joints".into(),
-        spec.joints
-            .iter()
-            .map(|j| j.to_string())
-            .collect::<Vec<_>>()
-            .join(","),
-    );
-    m.insert("trials".into(), spec.trials.to_string());
-    m.insert("initial".into(), spec.initial.to_string());
-    let (lo, hi): (Vec<f64>, Vec<f64>) = spec.bounds.iter().copied().unzip();
-    m.insert("bounds_lo".into(), f(&lo));
-    m.insert("bounds_hi".into(), f(&hi));
-    let w = &spec.weights;
-    m.insert("weights".into(), f(&[w.pos, w.vel, w.act]));
-    let g: Vec<f64> = spec
-        .initial_gains
-        .iter()
-        .flat_map(|g| g.to_array())
-        .collect();
-    m.insert("initial_gains".into(), f(&g));
-    m.insert("seed".into(), spec.seed.to_string());
-    m
-}
-
-/// Keys of `settings` that a resumed run must match (all but the trial count, which may grow).
-const MATCHED: [&str; 10] = [
-    "plant",
-    "reference",
-    "duration",
-    "joints",
-    "initial",
-    "bounds_lo",
-    "bounds_hi",
-    "weights",
-    "initial_gains",
-    "seed",
-];
-
-fn log_table(trials: &[Trial], meta: &BTreeMap<String, String>) -> Table {
-    let mut t = Table::new();
-    let col = |f: &dyn Fn(&Trial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
-    t.set(
-        "joint",
-        ColumnData::U32(trials.iter().map(|x| x.joint as u32).collect()),
-    );
-    t.set(
-        "iteration",
-        ColumnData::U32(trials.iter().map(|x| x.iteration as u32).collect()),
-    );
-    for (k, name) in PARAMS.iter().enumerate() {
-        t.set_f64(name, col(&|x| x.theta[k]));
-    }
-    t.set_f64("l_pos", col(&|x| x.losses.pos));
-    t.set_f64("l_vel", col(&|x| x.losses.vel));
-    t.set_f64("l_act", col(&|x| x.losses.act));
-    t.set_f64("loss", col(&|x| x.loss));
-    t.set_f64("best_loss", tune::best_so_far(trials));
-    t.set_f64("rmse", col(&|x| x.losses.rmse()));
-    t.set(
-        "steps",
-        ColumnData::U32(trials.iter().map(|x| x.losses.steps as u32).collect()),
-    );
-    t.set(
-        "seed",
-        ColumnData::Str(trials.iter().map(|x| x.seed.to_string()).collect()),
-    );
-    t.set(
-        "unstable",
-        ColumnData::Bool(trials.iter().map(|x| x.losses.unstable).collect()),
-    );
-    t.meta = meta.clone();
-    t
-}
-
-/// Trials from a log written by `log_table`.
-fn read_log(path: &std::path::Path, meta: &BTreeMap<String, String>) -> anyhow::Result<Vec<Trial>> {
-    let name = path.display().to_string();
-    let t = read_table(Some(path), None)?;
-    if t.meta.get("format").map(String::as_str) != Some(LOG_FORMAT) {
-        bail!("{name}: not a pam tune-bo trial log");
-    }
-    if t.meta.get("format_version").map(String::as_str) != Some(LOG_VERSION) {
-        bail!(
-            "{name}: trial log version {} is not supported (this pam writes {LOG_VERSION})",
-            t.meta.get("format_version").map_or("?", String::as_str)
-        );
-    }
-    for k in MATCHED {
-        if t.meta.get(k) != meta.get(k) {
-            bail!("{name}: made with another `{k}` setting than this run; cannot resume it");
-        }
-    }
-    let num = |c: &str| -> anyhow::Result<Vec<f64>> {
-        t.numeric(c)
-            .ok_or_else(|| anyhow!("{name}: the trial log lacks column `{c}`"))
-    };
-    let (joint, it) = (num("joint")?, num("iteration")?);
-    let theta: Vec<Vec<f64>> = PARAMS.iter().map(|p| num(p)).collect::<Result<_, _>>()?;
-    let (lp, lv, la, loss, steps) = (
-        num("l_pos")?,
-        num("l_vel")?,
-        num("l_act")?,
-        num("loss")?,
-        num("steps")?,
-    );
-    let seeds: Vec<u64> = match t.column("seed").map(|c| &c.data) {
-        Some(ColumnData::Str(v)) => v
-            .iter()
-            .map(|s| s.parse::<u64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| anyhow!("{name}: column `seed` holds a non-integer"))?,
-        _ => bail!("{name}: the trial log lacks column `seed`"),
-    };
-    let unstable: Vec<bool> = match t.column("unstable").map(|c| &c.data) {
-        Some(ColumnData::Bool(v)) => v.clone(),
-        _ => bail!("{name}: the trial log lacks column `unstable`"),
-    };
-    Ok((0..t.nrows())
-        .map(|i| Trial {
-            joint: joint[i] as usize,
-            iteration: it[i] as usize,
-            theta: std::array::from_fn(|k| theta[k][i]),
-            losses: Losses {
-                pos: lp[i],
-                vel: lv[i],
-                act: la[i],
-                steps: steps[i] as usize,
-                unstable: unstable[i],
-            },
-            loss: loss[i],
-            seed: seeds[i],
-        })
-        .collect())
-}
-
-fn bounds_from_toml(path: &std::path::Path) -> anyhow::Result<[(f64, f64); 7]> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).with_context(|| format!("{name}: cannot read"))?;
-    let table: toml::Table =
-        toml::from_str(&text).map_err(|e| anyhow!("{name}: {}", e.message()))?;
-    let mut b = DEFAULT_BOUNDS;
-    for (k, v) in &table {
-        let i = PARAMS.iter().position(|p| p == k).ok_or_else(|| {
-            anyhow!(
-                "{name}: unknown parameter `{k}` (known: {})",
-                PARAMS.join(", ")
-            )
-        })?;
-        let pair: Vec<f64> = v
-            .as_array()
-            .filter(|a| a.len() == 2)
-            .map(|a| {
-                a.iter()
-                    .filter_map(|e| e.as_float().or_else(|| e.as_integer().map(|i| i as f64)))
-                    .collect()
-            })
-            .filter(|p: &Vec<f64>| p.len() == 2 && p.iter().all(|x| x.is_finite()))
-            .ok_or_else(|| anyhow!("{name}: `{k}` must be [lower, upper], two numbers"))?;
-        if pair[0] >= pair[1] {
-            bail!(
-                "{name}: `{k}`: the lower bound {} is not below the upper bound {}",
-                pair[0],
-                pair[1]
-            );
-        }
-        if k == "p0" && !(pair[0] >= 0.0 && pair[1] <= 1.0) {
-            bail!("{name}: `p0` must stay within [0, 1]");
-        }
-        b[i] = (pair[0], pair[1]);
-    }
-    Ok(b)
-}
-
-fn gains_toml(g: &[JointGains; N_JOINTS]) -> String {
-    let mut s = String::from("# theta = [kP, kD, kI, kpos, kvel, kacc, p0] per joint (Eq. 2.20)\n");
-    for (j, g) in g.iter().enumerate() {
-        let a = g.to_array().map(|x| format!("{x:?}"));
-        s += &format!("joint_{j} = [{}]\n", a.join(", "));
-    }
-    s
-}
-
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let out = args.output.display().to_string();
     let reference_file = std::path::Path::new(&args.reference);
-    crate::cmd::check_outputs(
+    crate::cmd::io::check_outputs(
         &[
             Reference::named(&args.reference)
                 .is_none()
@@ -331,7 +128,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             args.gains_out.as_deref(),
         ],
     )?;
-    let png = crate::cmd::plot_is_png(&args.plot)?;
+    let png = crate::cmd::io::plot_is_png(&args.plot)?;
     if args.output.extension().and_then(|e| e.to_str()) != Some("parquet") {
         bail!("{out}: the trial log is Parquet: give it a .parquet name");
     }
@@ -353,35 +150,24 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         _ => bail!("--weights: three non-negative numbers POS,VEL,ACT"),
     };
     let plant = args.plant.load()?;
-    let reference = match Reference::named(&args.reference) {
-        Some(r) => r,
-        None => {
-            let path = std::path::Path::new(&args.reference);
-            if !path.exists() {
-                bail!(
-                    "--reference {}: no such reference (named: {}) and no such file",
-                    args.reference,
-                    Reference::NAMES.join(", ")
-                );
-            }
-            let table = read_series(Some(path), None, &Limits::default())?;
-            Reference::from_table(&table).map_err(|e| anyhow!("{}: {e}", args.reference))?
-        }
-    };
+    let reference = Reference::resolve(&args.reference).map_err(|e| match e {
+        ReferenceError::Unknown(_) => anyhow!("--reference {}: {e}", args.reference),
+        e => anyhow!(e),
+    })?;
     let duration = args.duration.or(reference.duration()).unwrap_or(10.0);
     if !(duration.is_finite() && duration > 0.0 && duration <= 1e4) {
         bail!("--duration must be a number of seconds in (0, 10000], got {duration}");
     }
     let bounds = match &args.bounds {
-        Some(p) => bounds_from_toml(p)?,
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("{}: cannot read", p.display()))?;
+            tune::bounds::parse(&text).map_err(|e| anyhow!("{}: {e}", p.display()))?
+        }
         None => DEFAULT_BOUNDS,
     };
     let initial_gains = match &args.gains {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("{}: cannot read", path.display()))?;
-            pid::gains_from_toml(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?
-        }
+        Some(path) => pid::read_gains(path)?,
         None => pid::hand_tuned(),
     };
     let spec = Spec {
@@ -396,9 +182,10 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         initial_gains,
         seed: args.seed,
     };
-    let mut meta = settings(&args, &spec);
+    let mut meta = tune::log::settings(&spec, &args.reference);
     let logged = if args.resume && args.output.exists() {
-        read_log(&args.output, &meta)?
+        let t = read_table(Some(&args.output), None)?;
+        tune::log::from_table(&t, &meta).map_err(|e| anyhow!("{out}: {e}"))?
     } else {
         Vec::new()
     };
@@ -408,7 +195,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let bar = crate::progress::bar(total as u64, quiet, "tune-bo");
     bar.set_position(logged.len().min(total) as u64);
     let (trials, gains) = tune::run(&spec, &logged, |done| {
-        let log = log_table(done, &meta);
+        let log = tune::log::to_table(done, &meta);
         let best = log.f64("best_loss").and_then(|b| b.last()).copied();
         bar.set_position(done.len() as u64);
         bar.set_message(format!(
@@ -428,10 +215,10 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         }
     }
     if let Some(p) = &args.plot {
-        crate::cmd::write_plot(p, &trace_figure(&trials, &spec.joints), png)?;
+        crate::cmd::io::write_plot(p, &trace_figure(&trials, &spec.joints), png)?;
     }
     if let Some(p) = &args.gains_out {
-        write_file(p, gains_toml(&gains).as_bytes())
+        write_file(p, pid::gains_to_toml(&gains).as_bytes())
             .with_context(|| format!("{}: cannot write", p.display()))?;
     }
     if !quiet {

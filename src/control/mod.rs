@@ -11,7 +11,7 @@ use crate::plant::Plant;
 
 pub use excite::Excitation;
 pub use pid::{JointGains, Pid};
-pub use reference::Reference;
+pub use reference::{Reference, ReferenceError};
 
 /// What decides the desired pressures at each control step.
 pub enum Driver {

@@ -94,6 +94,37 @@ pub fn gains_from_toml(text: &str) -> Result<[JointGains; N_JOINTS], String> {
     Ok(g)
 }
 
+/// The gains file `gains_from_toml` reads: `joint_J = [kP, kD, kI, kpos, kvel, kacc, p0]`
+/// per joint, each f64 in its shortest round-trip form.
+pub fn gains_to_toml(g: &[JointGains; N_JOINTS]) -> String {
+    let mut s = String::from("# theta = [kP, kD, kI, kpos, kvel, kacc, p0] per joint (Eq. 2.20)\n");
+    for (j, g) in g.iter().enumerate() {
+        let a = g.to_array().map(|x| format!("{x:?}"));
+        s += &format!("joint_{j} = [{}]\n", a.join(", "));
+    }
+    s
+}
+
+/// The gains of a gains file (`pam record --gains`, `pam tune-bo --gains`), its path in
+/// the error.
+pub fn read_gains(path: &std::path::Path) -> Result<[JointGains; N_JOINTS], GainsError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| GainsError::Read {
+        file: file.clone(),
+        why: e.to_string(),
+    })?;
+    gains_from_toml(&text).map_err(|why| GainsError::Invalid { file, why })
+}
+
+/// Why [`read_gains`] read no gains.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum GainsError {
+    #[error("{file}: cannot read: {why}")]
+    Read { file: String, why: String },
+    #[error("{file}: {why}")]
+    Invalid { file: String, why: String },
+}
+
 /// sat(x, lo, hi) of Fig. 2.6.
 pub fn sat(x: f64, lo: f64, hi: f64) -> f64 {
     x.clamp(lo, hi)
@@ -173,6 +204,22 @@ impl Pid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The gains file written is the one read: every f64 bit back, for every joint.
+    #[test]
+    fn gains_file_round_trips() {
+        let mut g = hand_tuned();
+        g[2] = JointGains::from_array([0.1 + 0.2, 1.0 / 3.0, 1e-300, 7.0, 0.0, 2.5e-7, 0.625]);
+        let text = gains_to_toml(&g);
+        let back = gains_from_toml(&text).unwrap();
+        for j in 0..N_JOINTS {
+            assert_eq!(
+                back[j].to_array().map(f64::to_bits),
+                g[j].to_array().map(f64::to_bits)
+            );
+        }
+        assert!(gains_from_toml("joint_4 = [1, 2, 3, 4, 5, 6, 0.5]").is_err());
+    }
 
     #[test]
     fn co_contraction_stays_in_range_and_matches_eq_2_6() {

@@ -13,6 +13,18 @@ pub struct RefPoint {
     pub ddq: [f64; N_JOINTS],
 }
 
+/// Why [`Reference::resolve`] found no reference.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ReferenceError {
+    #[error("no such reference (named: sine0.05, sine0.1, triangle, triangle-fast, hit) and no such file")]
+    Unknown(String),
+    /// The file's reader failed (its message names the file).
+    #[error("{0}")]
+    Read(String),
+    #[error("{file}: {msg}")]
+    Invalid { file: String, msg: String },
+}
+
 #[derive(Debug, Clone)]
 pub enum Reference {
     /// q_j = A_j sin(2 pi f t) (Fig. 2.7b, d).
@@ -61,6 +73,25 @@ impl Reference {
 
     pub const NAMES: &'static [&'static str] =
         &["sine0.05", "sine0.1", "triangle", "triangle-fast", "hit"];
+
+    /// The reference a user names: one of [`Reference::NAMES`], else a file (a time series
+    /// in any format, its `t` and angles checked as every recording's are, then read by
+    /// [`Reference::from_table`]).
+    pub fn resolve(name_or_file: &str) -> Result<Reference, ReferenceError> {
+        if let Some(r) = Reference::named(name_or_file) {
+            return Ok(r);
+        }
+        let path = std::path::Path::new(name_or_file);
+        if !path.exists() {
+            return Err(ReferenceError::Unknown(name_or_file.to_string()));
+        }
+        let table = crate::data::read_series(Some(path), None, &crate::data::Limits::default())
+            .map_err(|e| ReferenceError::Read(format!("{e:#}")))?;
+        Reference::from_table(&table).map_err(|msg| ReferenceError::Invalid {
+            file: name_or_file.to_string(),
+            msg,
+        })
+    }
 
     /// A reference from a table with `t` and `q_ref_0..q_ref_3` (or `q_0..q_3`).
     pub fn from_table(table: &Table) -> Result<Reference, String> {

@@ -230,31 +230,15 @@ pub struct Design {
     pub rows: Vec<usize>,
 }
 
-/// Rows `t` whose window `t - lag .. t + 1` is contiguous: no gap in `t` (a step over 1.5
-/// times the median step, as after `pam subsample`) and no change of `episode`.
+/// Rows `t` whose window `t - lag .. t + 1` lies inside one of the table's segments
+/// ([`Table::segments`]: no gap in `t`, as after `pam subsample`, and no change of
+/// `episode`).
 pub fn contiguous_rows(table: &Table, lag: usize) -> Vec<usize> {
-    let n = table.nrows();
-    if n < lag + 2 {
-        return Vec::new();
-    }
-    let t = table.f64("t").unwrap_or(&[]);
-    let dt = table.dt().unwrap_or(f64::INFINITY);
-    // A non-numeric `episode` column cannot mark changes: treated as one episode.
-    let episode = table.numeric("episode");
-    // broken[i]: rows i-1 and i are not neighbours.
-    let broken: Vec<bool> = (0..n)
-        .map(|i| {
-            i > 0
-                && (t.len() == n && t[i] - t[i - 1] > 1.5 * dt
-                    || episode.as_ref().is_some_and(|e| e[i] != e[i - 1]))
-        })
-        .collect();
-    // Rows since the last break, to test a window in O(1).
-    let mut run = vec![0usize; n];
-    for i in 1..n {
-        run[i] = if broken[i] { 0 } else { run[i - 1] + 1 };
-    }
-    (lag..n - 1).filter(|&r| run[r + 1] > lag).collect()
+    table
+        .segments()
+        .into_iter()
+        .flat_map(|s| (s.start + lag)..s.end.saturating_sub(1))
+        .collect()
 }
 
 /// `dq_j` for a table without that column: the backward difference of `q_j` over the

@@ -3,7 +3,8 @@
 //! Butterworth filter run forwards and backwards, and velocities and accelerations are
 //! obtained from the smoothed signals by central differences).
 //!
-//! Pure numerics on `&[f64]`: the caller picks the columns of a table. The filter is kept
+//! Numerics on `&[f64]`, and `filter_table`, which runs them over a table's columns segment
+//! by segment (never across a gap or an episode change). The filter is kept
 //! in second-order sections (SOS) throughout because a 10th-order filter with a low cutoff
 //! is numerically hopeless as a single transfer-function polynomial. `filtfilt` reproduces
 //! `scipy.signal.sosfiltfilt` with its default edge handling, so results can be checked
@@ -45,6 +46,111 @@ pub enum FilterError {
     LengthMismatch { x: usize, t: usize },
     #[error("time must be strictly increasing (t[{0}] <= t[{prev}])", prev = .0 - 1)]
     TimeNotIncreasing(usize),
+    #[error("no f64 column `{0}`")]
+    NoColumn(String),
+    #[error("column `{column}`: {source}")]
+    InColumn {
+        column: String,
+        source: Box<FilterError>,
+    },
+    #[error("no segment of the table is longer than the filter's edge padding ({padlen} rows, order {order}); the longest has {longest} rows")]
+    AllTooShort {
+        longest: usize,
+        order: usize,
+        padlen: usize,
+    },
+}
+
+/// What `filter_table` does to each of its columns.
+#[derive(Debug, Clone, Copy)]
+pub struct TableFilter<'a> {
+    /// The low-pass (None: the columns stay raw, e.g. for derivatives alone).
+    pub sos: Option<&'a [Sos]>,
+    /// Keep the raw column and write the filtered one as `<column><suffix>`.
+    pub suffix: Option<&'a str>,
+    /// Add `d<output column>`, the central difference over `t`.
+    pub derivatives: bool,
+}
+
+/// What `filter_table` met.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Filtered {
+    /// Segments of the table (`Table::segments`), each filtered on its own.
+    pub segments: usize,
+    /// Segments too short for the filter's edge padding: left raw.
+    pub left_raw: usize,
+    /// Segments of one row, whose derivative is NaN.
+    pub single_rows: usize,
+}
+
+/// Filters `columns` of a table segment by segment (`Table::segments`: a gap in `t` or a
+/// change of `episode` ends one), so that no filter or difference runs across a gap or from
+/// one episode into the next; then names the outputs (`<column><suffix>` beside the raw
+/// one, or in its place) and, with `derivatives`, adds `d<output>`. A segment not longer
+/// than the filter's edge padding keeps its raw values (counted in the result); an error if
+/// every segment is that short.
+pub fn filter_table(
+    table: &mut crate::data::Table,
+    columns: &[String],
+    f: &TableFilter,
+) -> Result<Filtered, FilterError> {
+    let segments = table.segments();
+    let t = table
+        .f64("t")
+        .ok_or_else(|| FilterError::NoColumn("t".into()))?
+        .to_vec();
+    let mut done = Filtered {
+        segments: segments.len(),
+        left_raw: 0,
+        single_rows: segments.iter().filter(|s| s.len() == 1).count(),
+    };
+    if let Some(sos) = f.sos {
+        let (order, padlen) = order_and_padlen(&normalised(sos)?);
+        done.left_raw = segments.iter().filter(|s| s.len() <= padlen).count();
+        if done.left_raw == segments.len() {
+            return Err(FilterError::AllTooShort {
+                longest: segments.iter().map(|s| s.len()).max().unwrap_or(0),
+                order,
+                padlen,
+            });
+        }
+    }
+    let in_column = |c: &str| {
+        let c = c.to_string();
+        move |e: FilterError| FilterError::InColumn {
+            column: c,
+            source: Box::new(e),
+        }
+    };
+    for c in columns {
+        let x = table
+            .f64(c)
+            .ok_or_else(|| FilterError::NoColumn(c.clone()))?;
+        let mut y = x.to_vec();
+        let mut d = vec![f64::NAN; x.len()];
+        for s in &segments {
+            if let Some(sos) = f.sos {
+                match filtfilt(sos, &x[s.clone()]) {
+                    Ok(v) => y[s.clone()].copy_from_slice(&v),
+                    Err(FilterError::TooShort { .. }) => {}
+                    Err(e) => return Err(in_column(c)(e)),
+                }
+            }
+            if f.derivatives && s.len() >= 2 {
+                let v = central_difference(&y[s.clone()], &t[s.clone()]).map_err(in_column(c))?;
+                d[s.clone()].copy_from_slice(&v);
+            }
+        }
+        let out = match f.suffix {
+            Some(sfx) => format!("{c}{sfx}"),
+            None => c.clone(),
+        };
+        if f.derivatives {
+            table.set_f64(&format!("d{out}"), d);
+        }
+        table.set_f64(&out, y);
+    }
+    Ok(done)
 }
 
 /// Digital Butterworth low-pass of `order` with -3 dB point at `cutoff_hz`, for sampling
@@ -225,6 +331,59 @@ pub fn central_difference(x: &[f64], t: &[f64]) -> Result<Vec<f64>, FilterError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Across a gap in `t`, each stretch is filtered as if alone; a stretch too short for the
+    /// padding keeps its raw values, a single row gets no derivative; all too short is an
+    /// error.
+    #[test]
+    fn a_table_is_filtered_per_segment() {
+        let sos = butter_lowpass_sos(2, 5.0, 100.0).unwrap();
+        let n1 = 80;
+        let t: Vec<f64> = (0..n1)
+            .map(|i| i as f64 * 0.01)
+            .chain((0..5).map(|i| 10.0 + i as f64 * 0.01))
+            .chain([20.0])
+            .collect();
+        let x: Vec<f64> = t
+            .iter()
+            .map(|&t| (7.0 * t).sin() + 0.1 * (90.0 * t).cos())
+            .collect();
+        let mut table = crate::data::Table::new();
+        table.set_f64("t", t.clone());
+        table.set_f64("x", x.clone());
+        let f = TableFilter {
+            sos: Some(&sos),
+            suffix: Some("_f"),
+            derivatives: true,
+        };
+        let done = filter_table(&mut table, &["x".to_string()], &f).unwrap();
+        assert_eq!(
+            done,
+            Filtered {
+                segments: 3,
+                left_raw: 2,
+                single_rows: 1
+            }
+        );
+        let alone = filtfilt(&sos, &x[..n1]).unwrap();
+        assert_eq!(&table.f64("x_f").unwrap()[..n1], alone.as_slice());
+        assert_eq!(&table.f64("x_f").unwrap()[n1..], &x[n1..]);
+        assert_eq!(table.f64("x").unwrap(), x.as_slice());
+        let d = table.f64("dx_f").unwrap();
+        assert_eq!(
+            &d[..n1],
+            central_difference(&alone, &t[..n1]).unwrap().as_slice()
+        );
+        assert_eq!(d[n1 + 1], (x[n1 + 2] - x[n1]) / (t[n1 + 2] - t[n1]));
+        assert!(d[n1 + 5].is_nan());
+        let mut short = crate::data::Table::new();
+        short.set_f64("t", t[n1..].to_vec());
+        short.set_f64("x", x[n1..].to_vec());
+        assert!(matches!(
+            filter_table(&mut short, &["x".to_string()], &f),
+            Err(FilterError::AllTooShort { longest: 5, .. })
+        ));
+    }
 
     /// |H(e^{i w})| of the cascade at `f_hz`, by direct complex evaluation of each section.
     fn magnitude(sos: &[Sos], f_hz: f64, fs_hz: f64) -> f64 {

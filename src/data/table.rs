@@ -128,6 +128,41 @@ impl Table {
         self.columns.iter().map(|c| c.name.as_str()).collect()
     }
 
+    /// Column names from patterns (as `--columns` gives them): `*` matches a number (a run of
+    /// digits) against the table's columns (`q_*`, `dq_*_f`; `p_*` is not `p_des_0`), in
+    /// table order; a name without `*` is kept as given (a missing one is reported by the
+    /// contract check). No name twice.
+    pub fn expand_columns(&self, patterns: &[String]) -> Vec<String> {
+        fn matches(pat: &str, name: &str) -> bool {
+            match pat.split_once('*') {
+                None => pat == name,
+                Some((head, rest)) => {
+                    let Some(tail) = name.strip_prefix(head) else {
+                        return false;
+                    };
+                    let digits = tail.bytes().take_while(u8::is_ascii_digit).count();
+                    (1..=digits).any(|i| matches(rest, &tail[i..]))
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for item in patterns {
+            if item.contains('*') {
+                out.extend(
+                    self.names()
+                        .into_iter()
+                        .filter(|n| matches(item, n))
+                        .map(String::from),
+                );
+            } else {
+                out.push(item.clone());
+            }
+        }
+        let mut seen = std::collections::HashSet::new();
+        out.retain(|c| seen.insert(c.clone()));
+        out
+    }
+
     pub fn column(&self, name: &str) -> Option<&Column> {
         self.columns.iter().find(|c| c.name == name)
     }
@@ -272,6 +307,33 @@ impl Table {
         Some(d[d.len() / 2])
     }
 
+    /// The table's contiguous stretches, `[start, end)` row ranges covering every row in
+    /// order: a new one starts where a step of `t` is not above 0 or is above 1.5 median
+    /// periods (a gap: dropped data, a spliced file, rows `pam subsample` left out), or
+    /// where a numeric `episode` column changes. The one rule for gaps and episodes: the
+    /// physics models roll out per segment, the GP's lag windows stay inside one, `pam
+    /// filter` filters each on its own. Without `t` only episodes split; an empty table has
+    /// none.
+    pub fn segments(&self) -> Vec<std::ops::Range<usize>> {
+        let n = self.nrows();
+        let t = self.f64("t").filter(|t| t.len() == n);
+        let dt = self.dt().unwrap_or(f64::INFINITY);
+        // A non-numeric `episode` column cannot mark changes: treated as one episode.
+        let episode = self.numeric("episode");
+        let mut out = Vec::new();
+        let mut start = 0;
+        for i in 1..=n {
+            let split = i == n
+                || t.is_some_and(|t| !(t[i] - t[i - 1] > 0.0 && t[i] - t[i - 1] <= 1.5 * dt))
+                || episode.as_ref().is_some_and(|e| e[i] != e[i - 1]);
+            if split {
+                out.push(start..i);
+                start = i;
+            }
+        }
+        out
+    }
+
     /// Records this step of a pipeline in the provenance: the previous command moves into
     /// `history`, `command` and `pam_version` become this run's.
     pub fn push_provenance(&mut self, command: &str) {
@@ -298,6 +360,37 @@ impl Table {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    /// Gaps (over 1.5 median periods), steps back or standing still, and episode changes
+    /// each start a segment; every row is in exactly one.
+    #[test]
+    fn segments_split_at_gaps_steps_back_and_episodes() {
+        let mut t = Table::new();
+        t.set_f64("t", vec![0.0, 0.1, 0.2, 0.5, 0.6, 0.6, 0.7, 0.1, 0.2, 0.3]);
+        assert_eq!(t.segments(), [0..3, 3..5, 5..7, 7..10]);
+        t.set(
+            "episode",
+            ColumnData::U32(vec![0, 0, 1, 1, 1, 1, 1, 1, 1, 2]),
+        );
+        assert_eq!(t.segments(), [0..2, 2..3, 3..5, 5..7, 7..9, 9..10]);
+        let mut no_t = Table::new();
+        no_t.set("episode", ColumnData::U32(vec![3, 3, 4]));
+        assert_eq!(no_t.segments(), [0..2, 2..3]);
+        assert!(Table::new().segments().is_empty());
+    }
+
+    #[test]
+    fn star_stands_for_a_number() {
+        let mut t = Table::new();
+        for c in ["t", "q_0", "q_1", "p_0", "p_des_0", "dq_0_f", "q_10_f"] {
+            t.set_f64(c, vec![0.0]);
+        }
+        let e = |s: &str| t.expand_columns(&s.split(',').map(String::from).collect::<Vec<_>>());
+        assert_eq!(e("q_*"), ["q_0", "q_1"]);
+        assert_eq!(e("p_*"), ["p_0"]);
+        assert_eq!(e("dq_*_f,q_*_f,q_0"), ["dq_0_f", "q_10_f", "q_0"]);
+        assert_eq!(e("p_des_*,x"), ["p_des_0", "x"]);
+    }
 
     /// A small valid contract table for unit tests.
     pub fn sample(n: usize) -> Table {

@@ -143,10 +143,21 @@ fn completions_offer_flag_values_and_hide_developer_commands() {
         }
     }
     let bash = std::fs::read_to_string(root.join("completions/pam.bash")).unwrap();
-    assert!(
-        bash.contains("\"parquet mcap csv pq\""),
-        "--format values in bash"
-    );
+    // Every enumerated flag is a ValueEnum: the table formats, each report's formats (pareto's
+    // was a free string once), what eval-nrmse compares with.
+    for values in [
+        "parquet mcap csv",
+        "text json",
+        "text toml json",
+        "text csv json",
+        "md csv json",
+        "raw filtered",
+    ] {
+        assert!(
+            bash.contains(&format!("\"{values}\"")),
+            "bash completions lack the values `{values}`"
+        );
+    }
     assert!(!root.join("man/pam-generate.1").exists());
 }
 

@@ -11,10 +11,9 @@ use std::fmt::Write as _;
 
 use anyhow::{anyhow, Context};
 
-use crate::cli::LimitArgs;
-use crate::cmd::calibrate::fmt4;
-use crate::cmd::{check_outputs, input_name};
-use pam::data::{read_series, write_file, Format};
+use crate::cmd::args::{LimitArgs, ReportFormat, TableFormat};
+use crate::cmd::io::{check_outputs, fmt4, input_name};
+use pam::data::{read_series, write_file};
 use pam::diagnose::ladder::{by_refit, by_screen};
 use pam::diagnose::refit::{decide, refit_check, undecided, RefitReport, REFIT_ALPHA};
 use pam::diagnose::{diagnose, LadderStep, Model, Options, Refit, Remedy, Report, SCREEN_ALPHA};
@@ -71,8 +70,8 @@ pub struct Args {
     pub horizon: Option<u32>,
     /// Report format: text or json (in json each effect carries its `remedy`: what adds it,
     /// structured, and `command`: the command line that carries it out).
-    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+    pub format: ReportFormat,
     /// Write the report here instead of stdout.
     #[arg(short, long)]
     pub output: Option<std::path::PathBuf>,
@@ -107,12 +106,12 @@ pub struct Args {
     /// recording with nothing missing gets any effect flagged at 5 %. The screen's tests (a
     /// GP's decision, and the missing state behind a base misfit) are per effect and not
     /// corrected, hence the lower level. Given, the level is used for both.
-    #[arg(long, value_name = "P", value_parser = crate::cli::probability)]
+    #[arg(long, value_name = "P", value_parser = crate::cmd::args::probability)]
     pub alpha: Option<f64>,
     /// Physics models: the smallest relative fall of the validation error worth adding an
     /// effect for; a candidate is significant when the Holm-corrected p-value of "it lowers
     /// the error by more than this" is at most --alpha.
-    #[arg(long, default_value_t = 0.05, value_parser = crate::cli::probability)]
+    #[arg(long, default_value_t = 0.05, value_parser = crate::cmd::args::probability)]
     pub min_gain: f64,
     /// GP models: smallest held-out fraction of residual variance an effect's signature
     /// must explain to be flagged.
@@ -122,8 +121,8 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Input format (default: from the extension, else sniffed).
-    #[arg(long, value_name = "FORMAT", value_parser = crate::cli::formats())]
-    pub input_format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub input_format: Option<TableFormat>,
     #[command(flatten)]
     pub limits: LimitArgs,
 }
@@ -437,7 +436,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             args.save_model.as_deref(),
         ],
     )?;
-    let png = crate::cmd::plot_is_png(&args.plot)?;
+    let png = crate::cmd::io::plot_is_png(&args.plot)?;
     let limits = args.limits.limits();
     let text =
         std::fs::read_to_string(&args.model).with_context(|| format!("{mpath}: cannot read"))?;
@@ -458,7 +457,11 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         ..Options::default()
     };
     let refit_alpha = args.alpha.unwrap_or(REFIT_ALPHA);
-    let table = read_series(args.input.as_deref(), args.input_format, &limits)?;
+    let table = read_series(
+        args.input.as_deref(),
+        args.input_format.map(Into::into),
+        &limits,
+    )?;
     // The training recording: --train, else the model's own if it is still there.
     let recorded = match &model {
         Model::Physics(m) => m.data.clone(),
@@ -582,8 +585,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     if let Some(pb) = bar.lock().unwrap_or_else(|e| e.into_inner()).as_ref() {
         pb.finish_and_clear();
     }
-    let out = match args.format.as_str() {
-        "json" => {
+    let out = match args.format {
+        ReportFormat::Json => {
             let mut v = serde_json::to_value(&rep)?;
             // Each remedy also as the command line the text report prints.
             for (e, ef) in rep
@@ -599,18 +602,20 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             v["refit"] = serde_json::to_value(&refit)?;
             serde_json::to_string_pretty(&v)? + "\n"
         }
-        _ => render_text(&rep, refit.as_ref(), &name, &steps),
+        ReportFormat::Text => render_text(&rep, refit.as_ref(), &name, &steps),
     };
     if let Some(p) = &args.plot {
-        let fig = crate::cmd::diagnose_plot::figure(&rep, &steps, &name);
-        crate::cmd::write_plot(p, &fig, png)?;
+        let fig = plot::figure(&rep, &steps, &name);
+        crate::cmd::io::write_plot(p, &fig, png)?;
     }
     if let (Some(p), Some(m)) = (&args.save_model, &final_model) {
         write_file(p, m.to_json().as_bytes())
             .with_context(|| format!("{}: cannot write", p.display()))?;
     }
-    crate::cmd::write_text(&args.output, &out)
+    crate::cmd::io::write_text(&args.output, &out)
 }
+
+mod plot;
 
 #[cfg(test)]
 mod tests {

@@ -1,43 +1,57 @@
-//! The command-line surface: one `Command` enum, shared flag groups flattened into each
-//! subcommand. Each subcommand's own flags and help live in `cmd/<name>.rs`.
+//! The flag groups that several subcommands share, resolved once into what the library
+//! takes (`IoArgs::read`, `PlantArgs::load`, `LimitArgs::limits`), the enumerated values of
+//! shared flags, and the value parsers. A subcommand's own flags live in `cmd/<name>.rs`.
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
+use anyhow::{anyhow, bail, Context};
+use clap::{Args, ValueEnum};
 
-use crate::cmd;
-use pam::data::Format;
+use pam::data::{Format, Table};
+use pam::plant::PlantConfig;
 
-#[derive(Debug, Parser)]
-#[command(
-    name = "pam",
-    version,
-    about = "Robot learning for pneumatic-muscle robots: a simulated 4-joint, 8-muscle arm and a pipeline of composable subcommands over Parquet, MCAP and CSV time series",
-    after_help = "Pipeline on the built-in simulated arm:\n  pam record --excite mixed --duration 60 --seed 1 -o mixed.parquet\n  pam filter mixed.parquet --cutoff 5 --derivatives -o mixed-f.parquet\n  pam subsample mixed-f.parquet --method kmeans -n 100 --seed 1 -o train.parquet\n\nExit codes: 0 ok, 1 failure, 2 usage error.",
-    propagate_version = true
-)]
-pub struct Cli {
-    /// Print nothing on stderr but errors (no progress bars, no summaries).
-    #[arg(long, short, global = true)]
-    pub quiet: bool,
-    #[command(subcommand)]
-    pub command: Command,
+/// A table format, as `--format` and `--input-format` name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TableFormat {
+    #[value(alias = "pq")]
+    Parquet,
+    Mcap,
+    Csv,
 }
 
-#[derive(Debug, Subcommand)]
-pub enum Command {
-    Record(cmd::record::Args),
-    Filter(cmd::filter::Args),
-    Subsample(cmd::subsample::Args),
-    Plant(cmd::plant::Args),
-    Convert(cmd::convert::Args),
-    FitGp(cmd::fit_gp::Args),
-    EvalNrmse(cmd::eval_nrmse::Args),
-    Calibrate(cmd::calibrate::Args),
-    Diagnose(cmd::diagnose::Args),
-    TuneBo(cmd::tune_bo::Args),
-    Pareto(cmd::pareto::Args),
-    Check(cmd::check::Args),
+impl From<TableFormat> for Format {
+    fn from(f: TableFormat) -> Format {
+        match f {
+            TableFormat::Parquet => Format::Parquet,
+            TableFormat::Mcap => Format::Mcap,
+            TableFormat::Csv => Format::Csv,
+        }
+    }
+}
+
+/// The format of a report: text for a person, JSON for a program.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ReportFormat {
+    Text,
+    Json,
+}
+
+/// A built-in plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// No unobserved effect.
+    Ideal,
+    /// Every effect of the arm.
+    Realistic,
+}
+
+impl Preset {
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Ideal => "ideal",
+            Preset::Realistic => "realistic",
+        }
+    }
 }
 
 /// Input and output of a table-to-table subcommand.
@@ -50,11 +64,11 @@ pub struct IoArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Output format (default: from the output's extension, csv on stdout).
-    #[arg(long, value_name = "FORMAT", value_parser = formats())]
-    pub format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub format: Option<TableFormat>,
     /// Input format (default: from the input's extension, else sniffed from its content).
-    #[arg(long, value_name = "FORMAT", value_parser = formats())]
-    pub input_format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub input_format: Option<TableFormat>,
     #[command(flatten)]
     pub limits: LimitArgs,
 }
@@ -105,22 +119,6 @@ fn parse_range(s: &str) -> Result<(f64, f64), String> {
     Ok((a, b))
 }
 
-/// The values of an enumerated flag whose type parses from its name: completions and
-/// `--help` list `names`, and anything else is a usage error (exit 2).
-pub fn choice<T>(names: &'static [&'static str]) -> impl clap::builder::TypedValueParser<Value = T>
-where
-    T: std::str::FromStr + Clone + Send + Sync + 'static,
-    T::Err: Into<Box<dyn std::error::Error + Send + Sync + 'static>>,
-{
-    use clap::builder::TypedValueParser;
-    clap::builder::PossibleValuesParser::new(names).try_map(|s| s.parse::<T>())
-}
-
-/// The table formats of `--format` and `--input-format`.
-pub fn formats() -> impl clap::builder::TypedValueParser<Value = Format> {
-    choice(&["parquet", "mcap", "csv", "pq"])
-}
-
 /// A joint index, 0 to 3 (a value parser).
 pub fn joint(s: &str) -> Result<usize, String> {
     match s.trim().parse::<usize>() {
@@ -165,8 +163,8 @@ pub struct OutArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Output format (default: from the output's extension, csv on stdout).
-    #[arg(long, value_name = "FORMAT", value_parser = formats())]
-    pub format: Option<Format>,
+    #[arg(long, value_enum)]
+    pub format: Option<TableFormat>,
 }
 
 /// Which plant: a preset or a plant file, with effects switched on or off.
@@ -175,9 +173,9 @@ pub struct PlantArgs {
     /// Plant file (TOML; see `pam plant --format toml` for every field).
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub plant: Option<PathBuf>,
-    /// Built-in plant: `realistic` (every effect) or `ideal` (no unobserved effect).
-    #[arg(long, value_parser = ["ideal", "realistic"])]
-    pub preset: Option<String>,
+    /// Built-in plant (without --plant or --preset: realistic).
+    #[arg(long, value_enum)]
+    pub preset: Option<Preset>,
     /// Switch effects on (comma-separated names, after the file or preset); `EFFECT=S`
     /// also sets its strength `scale` to S (`hysteresis=2`: twice the default).
     #[arg(long, value_name = "EFFECT[=S],..", value_delimiter = ',')]
@@ -205,28 +203,95 @@ fn fraction(s: &str) -> Result<f64, String> {
     }
 }
 
-/// The command line as one string, shell-quoted where needed (for provenance).
-pub fn command_line() -> String {
-    std::env::args()
-        .map(|a| {
-            if !a.is_empty()
-                && a.chars()
-                    .all(|c| c.is_ascii_alphanumeric() || "-_./=:,@+".contains(c))
-            {
-                a
-            } else {
-                format!("'{}'", a.replace('\'', r"'\''"))
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
+impl IoArgs {
+    /// The start of every table-to-table command, before any work: outputs that would
+    /// destroy the input refused, the output format told (and binary refused on a terminal),
+    /// then the input read as a time series with its plausibility checks.
+    pub fn read(&self) -> anyhow::Result<Table> {
+        crate::cmd::io::check_outputs(&[self.input.as_deref()], &[self.output.as_deref()])?;
+        self.output_format()?;
+        pam::data::read_series(
+            self.input.as_deref(),
+            self.input_format.map(Format::from),
+            &self.limits.limits(),
+        )
+    }
+
+    /// The output's format: --format, else the output's extension, else CSV on stdout.
+    pub fn output_format(&self) -> anyhow::Result<Format> {
+        crate::cmd::io::table_output(&self.output, self.format.map(Format::from))
+    }
+
+    /// Writes the table whole to the output (atomically) or to stdout.
+    pub fn write(&self, table: &Table) -> anyhow::Result<()> {
+        pam::data::write_table(table, self.output.as_deref(), Some(self.output_format()?))
+    }
+
+    /// The input's name in messages (`<stdin>` for the stream).
+    pub fn name(&self) -> String {
+        crate::cmd::io::input_name(&self.input)
+    }
+
+    /// The output's name in messages (`<stdout>` for the stream).
+    pub fn output_name(&self) -> String {
+        crate::cmd::io::output_name(&self.output)
+    }
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn cli_definition_is_consistent() {
-        use clap::CommandFactory;
-        super::Cli::command().debug_assert();
+impl OutArgs {
+    /// The output's format, refused before any work when it cannot be told or when it is
+    /// binary and stdout is a terminal.
+    pub fn output_format(&self) -> anyhow::Result<Format> {
+        crate::cmd::io::table_output(&self.output, self.format.map(Format::from))
     }
+
+    /// Writes the table whole to the output (atomically) or to stdout.
+    pub fn write(&self, table: &Table) -> anyhow::Result<()> {
+        pam::data::write_table(table, self.output.as_deref(), Some(self.output_format()?))
+    }
+
+    /// The output's name in messages (`<stdout>` for the stream).
+    pub fn name(&self) -> String {
+        crate::cmd::io::output_name(&self.output)
+    }
+}
+
+impl PlantArgs {
+    /// The plant configuration these flags describe (default: the `realistic` preset).
+    pub fn load(&self) -> anyhow::Result<PlantConfig> {
+        let mut cfg = match (&self.plant, self.preset) {
+            (Some(path), _) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("{}: cannot read", path.display()))?;
+                PlantConfig::from_toml(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?
+            }
+            (None, Some(preset)) => PlantConfig::preset(preset.name())?,
+            (None, None) => PlantConfig::preset(Preset::Realistic.name())?,
+        };
+        for item in &self.with {
+            switch_on(&mut cfg, item)?;
+        }
+        for name in &self.without {
+            cfg.set_enabled(name, false).context("--without")?;
+        }
+        cfg.perturbed(self.perturb_arm, self.arm_seed)
+            .context("--perturb-arm")
+    }
+}
+
+/// Switch on the effect an item of `--with` names: `NAME` or `NAME=SCALE` (which also sets
+/// its strength). Returns the effect's name.
+pub fn switch_on<'a>(cfg: &mut PlantConfig, item: &'a str) -> anyhow::Result<&'a str> {
+    let (name, scale) = match item.split_once('=') {
+        None => (item, None),
+        Some((name, s)) => match s.trim().parse::<f64>() {
+            Ok(v) => (name, Some(v)),
+            Err(_) => bail!("--with {item}: the scale after '=' must be a number"),
+        },
+    };
+    cfg.set_enabled(name, true).context("--with")?;
+    if let Some(s) = scale {
+        cfg.set_scale(name, s).context("--with")?;
+    }
+    Ok(name)
 }

@@ -23,6 +23,9 @@
 //! its trial log replays the logged trials into the optimiser and continues exactly as the
 //! uninterrupted run would have.
 
+pub mod bounds;
+pub mod log;
+
 use crate::bo::{BoOptions, Optimizer, Space};
 use crate::control::{JointGains, Pid, Reference};
 use crate::data::N_JOINTS;

@@ -39,10 +39,8 @@ fn effects_panel(rep: &Report) -> Panel {
         ]);
     }
     if let Some(r) = rep.significant().first().and_then(|e| e.remedy.as_ref()) {
-        p.table.push(vec![format!(
-            "add the first: {}",
-            crate::cmd::diagnose::command_line(r)
-        )]);
+        p.table
+            .push(vec![format!("add the first: {}", super::command_line(r))]);
     }
     if p.table.is_empty() {
         let more = rep.effects.len();

@@ -1,0 +1,130 @@
+//! What every subcommand does at its edges: refuse outputs that would destroy an input
+//! before any work, tell an output's format, write a text, table or figure whole, name
+//! inputs and outputs in messages, and record the command line for provenance.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context};
+
+use pam::data::Format;
+
+/// Refuses, before any work, outputs that would destroy an input or each other (the same
+/// file), read-only outputs and directories (see `pam::data::output`). `None` and `-` are
+/// the standard streams.
+pub fn check_outputs(inputs: &[Option<&Path>], outputs: &[Option<&Path>]) -> anyhow::Result<()> {
+    let inputs: Vec<_> = inputs.iter().flatten().copied().collect();
+    let outputs: Vec<_> = outputs.iter().flatten().copied().collect();
+    pam::data::check_outputs(&inputs, &outputs).map_err(|e| anyhow!(e))
+}
+
+/// The format of a table output, refused before any work when it cannot be told or when it
+/// is binary and stdout is a terminal.
+pub fn table_output(path: &Option<PathBuf>, flag: Option<Format>) -> anyhow::Result<Format> {
+    use std::io::IsTerminal;
+    let Some(format) = out_format(path, flag) else {
+        bail!(
+            "cannot tell the output format of {}; use --format",
+            output_name(path)
+        );
+    };
+    let to_stdout = path.as_ref().is_none_or(|p| p.as_os_str() == "-");
+    if to_stdout && format.is_binary() && std::io::stdout().is_terminal() {
+        bail!(
+            "refusing to write binary {format} to a terminal; redirect stdout or use --format csv"
+        );
+    }
+    Ok(format)
+}
+
+/// Whether `--plot FILE` asks for PNG (else SVG); any other extension is refused up front.
+pub fn plot_is_png(plot: &Option<PathBuf>) -> anyhow::Result<bool> {
+    match plot {
+        None => Ok(false),
+        Some(p) => match p.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("svg") => Ok(false),
+            Some(e) if e.eq_ignore_ascii_case("png") => Ok(true),
+            _ => bail!("--plot {}: the name must end in .svg or .png", p.display()),
+        },
+    }
+}
+
+/// Writes a figure to `path` as SVG, or as PNG (rendered in-process, `report::svg_to_png`)
+/// when `png`.
+pub fn write_plot(path: &Path, fig: &pam::report::Figure, png: bool) -> anyhow::Result<()> {
+    let svg = fig.to_svg();
+    let bytes = if png {
+        pam::report::svg_to_png(&svg).map_err(|e| anyhow!("{}: {e}", path.display()))?
+    } else {
+        svg.into_bytes()
+    };
+    pam::data::write_file(path, &bytes).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// The input's display name for messages.
+pub fn input_name(p: &Option<PathBuf>) -> String {
+    match p {
+        Some(p) if p.as_os_str() != "-" => p.display().to_string(),
+        _ => "<stdin>".to_string(),
+    }
+}
+
+/// The output's display name for messages.
+pub fn output_name(p: &Option<PathBuf>) -> String {
+    match p {
+        Some(p) if p.as_os_str() != "-" => p.display().to_string(),
+        _ => "<stdout>".to_string(),
+    }
+}
+
+/// Writes a text output (a model file, a report) whole to `path` (atomically), or to stdout
+/// when it is `None` or `-`.
+pub fn write_text(path: &Option<PathBuf>, text: &str) -> anyhow::Result<()> {
+    match path {
+        Some(p) if p.as_os_str() != "-" => pam::data::write_file(p, text.as_bytes())
+            .with_context(|| format!("{}: cannot write", p.display())),
+        _ => {
+            use std::io::Write;
+            let mut o = std::io::stdout().lock();
+            o.write_all(text.as_bytes())
+                .and_then(|()| o.flush())
+                .context("<stdout>: cannot write")
+        }
+    }
+}
+
+/// Output format: the flag, else the extension, else CSV on stdout.
+pub fn out_format(path: &Option<PathBuf>, flag: Option<Format>) -> Option<Format> {
+    flag.or_else(|| match path {
+        Some(p) if p.as_os_str() != "-" => Format::from_path(p),
+        _ => Some(Format::Csv),
+    })
+}
+
+/// The command line as one string, shell-quoted where needed (for provenance).
+pub fn command_line() -> String {
+    std::env::args()
+        .map(|a| {
+            if !a.is_empty()
+                && a.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_./=:,@+".contains(c))
+            {
+                a
+            } else {
+                format!("'{}'", a.replace('\'', r"'\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Four per-joint values and their mean, as the reports print them.
+pub fn fmt4(v: &[f64; 4]) -> String {
+    let mean = v.iter().sum::<f64>() / 4.0;
+    format!(
+        "{} (mean {mean:.4e})",
+        v.iter()
+            .map(|x| format!("{x:.4e}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    )
+}
