@@ -14,37 +14,12 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::data::features::{contiguous_rows, design, FeatureSpec};
-use crate::data::subsample;
+use crate::data::subsample::{self, Selection};
 use crate::data::{Table, N_JOINTS};
 use crate::gp::{FitOptions, Gp};
 
 pub const MODEL_FORMAT: &str = "pam-model";
 pub const MODEL_VERSION: u32 = 1;
-
-/// How training points are chosen from the usable rows (thesis 3.2.2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Selection {
-    Random,
-    Equidistant,
-    Kmeans,
-    All,
-}
-
-impl std::str::FromStr for Selection {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "random" => Ok(Selection::Random),
-            "equidistant" => Ok(Selection::Equidistant),
-            "kmeans" => Ok(Selection::Kmeans),
-            "all" => Ok(Selection::All),
-            _ => Err(format!(
-                "unknown selection `{s}` (random, equidistant, kmeans, all)"
-            )),
-        }
-    }
-}
 
 /// The GP of one joint, with its input normalisation.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -138,21 +113,16 @@ impl DynamicsModel {
                     "cannot select {k} training points from {n_all} usable rows"
                 ));
             }
-            let pick = match spec.selection {
-                Selection::All => Ok((0..n_all).collect()),
-                Selection::Random => subsample::random(n_all, k, spec.seed),
-                Selection::Equidistant => subsample::equidistant(n_all, k),
-                // k-means over the standardised GP inputs (thesis 3.2.2).
-                Selection::Kmeans => subsample::kmeans_select(
-                    &des.x,
-                    n_all,
-                    des.d,
-                    k,
-                    spec.seed,
-                    subsample::DEFAULT_MAX_ITER,
-                    subsample::DEFAULT_TOL,
-                ),
-            }
+            // k-means over the standardised GP inputs (thesis 3.2.2).
+            let pick = subsample::select(
+                spec.selection,
+                &des.x,
+                n_all,
+                des.d,
+                k,
+                spec.seed,
+                subsample::DEFAULT_MAX_ITER,
+            )
             .map_err(|e| e.to_string())?;
             let d = des.d;
             let mut x: Vec<f64> = pick
@@ -303,12 +273,7 @@ impl DynamicsModel {
     /// features).
     pub fn fit_flags(&self) -> String {
         let spec = self.fit_spec(self.spec());
-        let select = match spec.selection {
-            Selection::Random => "random",
-            Selection::Equidistant => "equidistant",
-            Selection::Kmeans => "kmeans",
-            Selection::All => "all",
-        };
+        let select = spec.selection.name();
         let mut f = format!(
             "--select {select} -n {} --kernel {} --restarts {} --seed {}",
             spec.points,
@@ -362,10 +327,14 @@ fn inputs_for(
     Ok((x, des.rows))
 }
 
+/// NRMSE (Eq. 3.15, `stats::nrmse`) and RMSE of every error, a non-finite one included (a
+/// free run that diverged scores NaN).
 fn nrmse(err: &[f64], truth_range: f64) -> (f64, f64) {
-    let rmse = (err.iter().map(|e| e * e).sum::<f64>() / err.len() as f64).sqrt();
-    let range = if truth_range > 0.0 { truth_range } else { 1.0 };
-    (rmse / range, rmse)
+    let e = || err.iter().copied();
+    (
+        crate::stats::nrmse(e(), truth_range),
+        crate::stats::rms(e()),
+    )
 }
 
 /// One joint's one-step predictions: joint, rows `t`, predicted change, its variance.

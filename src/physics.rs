@@ -294,22 +294,18 @@ fn run_anchored(cfg: &PlantConfig, data: &Prepared, every: usize, stepping: Step
 
 /// NRMSE per joint of a rollout's angles against the measured (raw) angles.
 pub fn nrmse(data: &Prepared, r: &Rollout) -> [f64; N_JOINTS] {
+    nrmse_from(data, r, 0)
+}
+
+/// [`nrmse`] on the rows from `from` on, over the ranges of the whole recording: the finite
+/// errors of the rows the rollout predicted (Eq. 3.15).
+pub fn nrmse_from(data: &Prepared, r: &Rollout, from: usize) -> [f64; N_JOINTS] {
     std::array::from_fn(|j| {
-        let (mut s, mut k) = (0.0, 0usize);
-        for i in 0..data.n {
-            if r.valid[i] {
-                let e = data.q[i][j] - r.q[i][j];
-                if e.is_finite() {
-                    s += e * e;
-                    k += 1;
-                }
-            }
-        }
-        if k == 0 {
-            f64::NAN
-        } else {
-            (s / k as f64).sqrt() / data.range_of_joint(j)
-        }
+        let errors = (from..data.n)
+            .filter(|&i| r.valid[i])
+            .map(|i| data.q[i][j] - r.q[i][j])
+            .filter(|e| e.is_finite());
+        crate::stats::nrmse(errors, data.range_of_joint(j))
     })
 }
 

@@ -9,8 +9,29 @@
 //!   with the small-sample correction of Harvey, Leybourne and Newbold (1997).
 //! - [`holm`]: Holm's (1979) step-down adjustment of several p-values, which keeps the
 //!   family-wise error rate at alpha whatever the dependence between the tests.
+//! - [`nrmse`]: the error measure of Eq. 3.15, the one every comparison reports.
 //! - [`normal_sf`]: the upper tail of the standard normal, from a complementary error
 //!   function accurate to about 1e-15 relative (W. J. Cody's rational approximations).
+
+/// The root mean square of `errors`; NaN without any.
+pub fn rms(errors: impl IntoIterator<Item = f64>) -> f64 {
+    let (s, k) = errors
+        .into_iter()
+        .fold((0.0, 0usize), |(s, k), e| (s + e * e, k + 1));
+    if k == 0 {
+        f64::NAN
+    } else {
+        (s / k as f64).sqrt()
+    }
+}
+
+/// The NRMSE of Eq. 3.15 in its standard form: the RMS of the prediction errors over the
+/// range (max - min) of the true values they are errors of, or over 1 where that range is
+/// not above 0 (a constant truth); NaN without errors. Every NRMSE of pam is this one; the
+/// callers choose the errors (a rollout's valid rows, the finite ones, a free run's all).
+pub fn nrmse(errors: impl IntoIterator<Item = f64>, range: f64) -> f64 {
+    rms(errors) / if range > 0.0 { range } else { 1.0 }
+}
 
 /// The outcome of a one-sided Diebold-Mariano test of `E[d] > 0`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -224,6 +245,17 @@ fn tail(ax: f64, r: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::rng::Rng;
+
+    /// Eq. 3.15 by hand: errors 3 and -4 have an RMS of sqrt(12.5); over a range of 10, and
+    /// over 1 for a constant truth; no errors give NaN, a non-finite one propagates.
+    #[test]
+    fn nrmse_is_the_rms_over_the_range() {
+        assert_eq!(rms([3.0, -4.0]), 12.5f64.sqrt());
+        assert_eq!(nrmse([3.0, -4.0], 10.0), 12.5f64.sqrt() / 10.0);
+        assert_eq!(nrmse([3.0, -4.0], 0.0), 12.5f64.sqrt());
+        assert!(nrmse([], 1.0).is_nan());
+        assert!(nrmse([1.0, f64::NAN], 1.0).is_nan());
+    }
 
     #[test]
     fn erfc_matches_known_values_in_every_range() {

@@ -9,13 +9,25 @@ use anyhow::{anyhow, bail};
 
 use crate::cmd::args::IoArgs;
 use crate::cmd::io::command_line;
-use pam::data::{subsample, table::meta_keys};
+use pam::data::subsample::{self, Selection};
+use pam::data::table::meta_keys;
 
+/// `--method`: the library's `Selection` but `all`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
     Random,
     Equidistant,
     Kmeans,
+}
+
+impl From<Method> for Selection {
+    fn from(m: Method) -> Selection {
+        match m {
+            Method::Random => Selection::Random,
+            Method::Equidistant => Selection::Equidistant,
+            Method::Kmeans => Selection::Kmeans,
+        }
+    }
 }
 
 /// Select N rows of a time series as a training set.
@@ -96,7 +108,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     }
     .map_err(|e| anyhow!("{name}: {e}"))?;
     let mut out = table.take_rows(&idx);
-    let method = format!("{:?}", args.method).to_lowercase();
+    let method = Selection::from(args.method).name();
     out.meta.insert(
         meta_keys::SUBSET.into(),
         format!("{method}, {} of {n_rows} rows", out.nrows()),

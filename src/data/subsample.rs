@@ -37,56 +37,74 @@ pub enum SubsampleError {
     },
     #[error("feature matrix has a non-finite value at row {row}, column {col}")]
     NonFinite { row: usize, col: usize },
-    #[error("unknown subsampling method {0:?} (expected random, equidistant or kmeans)")]
+    #[error("unknown selection {0:?} (expected random, equidistant, kmeans or all)")]
     UnknownMethod(String),
+    #[error("selection `all` takes every one of the {n_rows} rows, not {k}")]
+    AllIsEvery { k: usize, n_rows: usize },
 }
 
-/// The selection methods of Table 3.1.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
+/// How training points are chosen from the rows (thesis 3.2.2): the selection methods of
+/// Table 3.1, or every row. The one selection enum of pam: `pam subsample` offers the first
+/// three, `pam fit-gp` all four, and the GP model file records it by its name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Selection {
     Random,
     Equidistant,
-    KMeans,
+    Kmeans,
+    All,
 }
 
-impl std::str::FromStr for Method {
+impl Selection {
+    pub fn name(self) -> &'static str {
+        match self {
+            Selection::Random => "random",
+            Selection::Equidistant => "equidistant",
+            Selection::Kmeans => "kmeans",
+            Selection::All => "all",
+        }
+    }
+}
+
+impl std::str::FromStr for Selection {
     type Err = SubsampleError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
-            "random" => Ok(Method::Random),
-            "equidistant" => Ok(Method::Equidistant),
-            "kmeans" | "k-means" => Ok(Method::KMeans),
+            "random" => Ok(Selection::Random),
+            "equidistant" => Ok(Selection::Equidistant),
+            "kmeans" | "k-means" => Ok(Selection::Kmeans),
+            "all" => Ok(Selection::All),
             _ => Err(SubsampleError::UnknownMethod(s.to_owned())),
         }
     }
 }
 
-impl std::fmt::Display for Method {
+impl std::fmt::Display for Selection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Method::Random => "random",
-            Method::Equidistant => "equidistant",
-            Method::KMeans => "kmeans",
-        })
+        f.write_str(self.name())
     }
 }
 
-/// `k` sorted distinct row indices of the `n_rows x n_cols` matrix `x` chosen by `method`
-/// (k-means with scikit-learn's default `max_iter` and `tol`, on standardised columns).
-/// `seed` drives the random and k-means methods; equidistant ignores it.
+/// `k` sorted distinct row indices of the `n_rows x n_cols` matrix `x` chosen by
+/// `selection` (k-means with `max_iter` and scikit-learn's default `tol`, on standardised
+/// columns; `All` takes every row and needs `k = n_rows`). `seed` drives the random and
+/// k-means methods; equidistant ignores it.
 pub fn select(
-    method: Method,
+    selection: Selection,
     x: &[f64],
     n_rows: usize,
     n_cols: usize,
     k: usize,
     seed: u64,
+    max_iter: usize,
 ) -> Result<Vec<usize>, SubsampleError> {
     check(x, n_rows, n_cols, k)?;
-    match method {
-        Method::Random => random(n_rows, k, seed),
-        Method::Equidistant => equidistant(n_rows, k),
-        Method::KMeans => kmeans_select(x, n_rows, n_cols, k, seed, DEFAULT_MAX_ITER, DEFAULT_TOL),
+    match selection {
+        Selection::Random => random(n_rows, k, seed),
+        Selection::Equidistant => equidistant(n_rows, k),
+        Selection::Kmeans => kmeans_select(x, n_rows, n_cols, k, seed, max_iter, DEFAULT_TOL),
+        Selection::All if k == n_rows => Ok((0..n_rows).collect()),
+        Selection::All => Err(SubsampleError::AllIsEvery { k, n_rows }),
     }
 }
 
@@ -1187,21 +1205,31 @@ mod tests {
     #[test]
     fn argument_errors() {
         let x = [0.0; 6];
-        for m in [Method::Random, Method::Equidistant, Method::KMeans] {
-            assert_eq!(select(m, &x, 3, 2, 0, 0), Err(SubsampleError::ZeroPoints));
+        for m in [
+            Selection::Random,
+            Selection::Equidistant,
+            Selection::Kmeans,
+            Selection::All,
+        ] {
+            let sel = |x: &[f64], n, d, k| select(m, x, n, d, k, 0, 300);
+            assert_eq!(sel(&x, 3, 2, 0), Err(SubsampleError::ZeroPoints));
             assert_eq!(
-                select(m, &x, 3, 2, 4, 0),
+                sel(&x, 3, 2, 4),
                 Err(SubsampleError::TooManyPoints { k: 4, n_rows: 3 })
             );
-            assert_eq!(select(m, &[], 3, 0, 1, 0), Err(SubsampleError::NoColumns));
+            assert_eq!(sel(&[], 3, 0, 1), Err(SubsampleError::NoColumns));
             assert!(matches!(
-                select(m, &x, 4, 2, 1, 0),
+                sel(&x, 4, 2, 1),
                 Err(SubsampleError::Shape { .. })
             ));
-            assert_eq!(select(m, &x, 3, 2, 3, 0).unwrap(), [0, 1, 2]);
-            assert_eq!(m.to_string().parse::<Method>(), Ok(m));
+            assert_eq!(sel(&x, 3, 2, 3).unwrap(), [0, 1, 2]);
+            assert_eq!(m.to_string().parse::<Selection>(), Ok(m));
         }
-        assert!("median".parse::<Method>().is_err());
+        assert_eq!(
+            select(Selection::All, &x, 3, 2, 2, 0, 300),
+            Err(SubsampleError::AllIsEvery { k: 2, n_rows: 3 })
+        );
+        assert!("median".parse::<Selection>().is_err());
         let mut y = x;
         y[3] = f64::NAN;
         assert_eq!(

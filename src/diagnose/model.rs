@@ -73,16 +73,8 @@ pub(super) fn gp_one_step(
 /// a joint without any.
 pub(super) fn nrmse_of(err: &[[f64; N_JOINTS]], data: &Prepared) -> [f64; N_JOINTS] {
     std::array::from_fn(|j| {
-        let (s, k) = err
-            .iter()
-            .map(|e| e[j])
-            .filter(|x| x.is_finite())
-            .fold((0.0, 0usize), |(s, k), x| (s + x * x, k + 1));
-        if k == 0 {
-            f64::NAN
-        } else {
-            (s / k as f64).sqrt() / data.range_of_joint(j)
-        }
+        let errors = err.iter().map(|e| e[j]).filter(|x| x.is_finite());
+        crate::stats::nrmse(errors, data.range_of_joint(j))
     })
 }
 

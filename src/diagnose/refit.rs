@@ -18,8 +18,8 @@ use super::candidates::enable;
 use super::{mean_of, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::physics::{
-    at_strength, calibrate, calibrate_from_starts, default_free_of, effect_starts, nrmse, rollout,
-    CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
+    at_strength, calibrate, calibrate_from_starts, default_free_of, effect_starts, nrmse,
+    nrmse_from, rollout, CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
 };
 use crate::plant::config::{effect_spec, Diagnosis};
 use crate::plant::PlantConfig;
@@ -525,21 +525,6 @@ fn at_limit(c: &Refit, other: &str) -> Option<String> {
             range.unit,
             l.why
         )
-    })
-}
-
-/// NRMSE per joint of a rollout on the rows from `from` on (ranges of the whole data).
-fn nrmse_from(data: &Prepared, r: &Rollout, from: usize) -> [f64; N_JOINTS] {
-    std::array::from_fn(|j| {
-        let (mut s, mut k) = (0.0, 0usize);
-        for i in from..data.n {
-            let e = data.q[i][j] - r.q[i][j];
-            if r.valid[i] && e.is_finite() {
-                s += e * e;
-                k += 1;
-            }
-        }
-        (s / k.max(1) as f64).sqrt() / data.range_of_joint(j)
     })
 }
 
