@@ -458,6 +458,65 @@ pub fn default_free_of(cfg: &PlantConfig, effect: &str) -> Vec<FreeParam> {
         .collect()
 }
 
+/// The free set of a model once `effect` is added to it: whatever of the effect's parameters
+/// was free gives way to its defaults ([`default_free_of`], at their values in `cfg`). The
+/// one rule behind `pam calibrate --model M --with E`, a ladder's step and a candidate's
+/// refit.
+pub fn free_with(cfg: &PlantConfig, free: &[FreeParam], effect: &str) -> Vec<FreeParam> {
+    let mut out: Vec<FreeParam> = free
+        .iter()
+        .filter(|f| f.effect != effect)
+        .cloned()
+        .collect();
+    out.extend(default_free_of(cfg, effect));
+    out
+}
+
+/// The free set as `pam calibrate --free` and `--fix` change it: `free` (names as
+/// [`parse_free`] reads them) replaces `default` when given, then `fix` removes parameters;
+/// one named by both is refused, and so is a free parameter of an effect `cfg` leaves off
+/// (it has no influence and no defined uncertainty).
+pub fn choose_free(
+    cfg: &PlantConfig,
+    default: Vec<FreeParam>,
+    free: &[String],
+    fix: &[String],
+) -> Result<Vec<FreeParam>, String> {
+    let mut out = default;
+    if !free.is_empty() {
+        out = Vec::new();
+        for f in free {
+            out.extend(parse_free(cfg, f).map_err(|e| format!("--free: {e}"))?);
+        }
+    }
+    for f in fix {
+        let fixed = parse_free(cfg, f).map_err(|e| format!("--fix: {e}"))?;
+        if let Some(both) = free.iter().find(|x| {
+            parse_free(cfg, x).is_ok_and(|xs| {
+                xs.iter()
+                    .any(|a| fixed.iter().any(|b| a.name() == b.name()))
+            })
+        }) {
+            return Err(format!(
+                "--fix {f} and --free {both} name the same parameter: free it or fix it"
+            ));
+        }
+        out.retain(|x| !fixed.iter().any(|y| y.name() == x.name()));
+    }
+    if let Some(f) = out
+        .iter()
+        .find(|f| f.effect != "arm" && !cfg.enabled(&f.effect))
+    {
+        return Err(format!(
+            "free parameter {} belongs to effect `{}`, which the model does not include (add --with {})",
+            f.name(),
+            f.effect,
+            f.effect
+        ));
+    }
+    Ok(out)
+}
+
 /// A refinement of its effect's law (the effect table's `refine_free`): [`calibrate_staged`]
 /// frees it only once the other parameters have converged.
 pub fn is_refinement(fp: &FreeParam) -> bool {
@@ -1863,6 +1922,47 @@ mod tests {
         assert!(stalled(&[5.0, 2.0, 1.0, 1.0, 0.9999, 1.0, 1.0, 0.9998]));
         // A rise is no gain.
         assert!(stalled(&[1.0, 1.1, 1.2, 1.3, 1.4, 1.5]));
+    }
+
+    /// Adding an effect frees its defaults once, in place of any of its parameters that
+    /// were free; --free replaces the set, --fix removes from it, and the contradictions are
+    /// refused.
+    #[test]
+    fn the_free_set_follows_the_effects_and_the_flags() {
+        let mut cfg = model_config(&PlantConfig::preset("ideal").unwrap());
+        cfg.set_enabled("friction", true).unwrap();
+        let names = |v: &[FreeParam]| v.iter().map(FreeParam::name).collect::<Vec<_>>();
+        let only = parse_free(&cfg, "friction.coulomb").unwrap();
+        let with = free_with(&cfg, &only, "friction");
+        assert_eq!(names(&with), names(&default_free_of(&cfg, "friction")));
+        let base = parse_free(&cfg, "arm.inertia").unwrap();
+        let with = free_with(&cfg, &base, "friction");
+        assert_eq!(
+            with.len(),
+            base.len() + default_free_of(&cfg, "friction").len()
+        );
+        assert_eq!(names(&with[..base.len()]), names(&base));
+
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        let all = default_free(&cfg);
+        assert_eq!(
+            names(&choose_free(&cfg, all.clone(), &[], &[]).unwrap()),
+            names(&all)
+        );
+        let fixed = choose_free(&cfg, all.clone(), &[], &s(&["arm.inertia"])).unwrap();
+        assert_eq!(fixed.len() + 4, all.len());
+        assert!(fixed.iter().all(|f| f.param != "inertia"));
+        let chosen = choose_free(&cfg, all.clone(), &s(&["friction.coulomb"]), &[]).unwrap();
+        assert_eq!(names(&chosen), names(&only));
+        let both = choose_free(
+            &cfg,
+            all.clone(),
+            &s(&["arm.inertia"]),
+            &s(&["arm.inertia[1]"]),
+        );
+        assert!(both.unwrap_err().contains("name the same parameter"));
+        let off = choose_free(&cfg, all, &s(&["hysteresis.shape"]), &[]);
+        assert!(off.is_err(), "{off:?}");
     }
 
     #[test]

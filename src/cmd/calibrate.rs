@@ -10,13 +10,13 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, Context};
 
 use crate::cmd::args::{LimitArgs, PlantArgs, ReportFormat, TableFormat};
 use crate::cmd::io::{check_outputs, command_line, fmt4, input_name};
 use pam::data::read_series;
 use pam::physics::{
-    calibrate_from_starts, calibrate_starts, default_free, default_free_of, parse_free,
+    calibrate_from_starts, calibrate_starts, choose_free, default_free, free_with,
     CalibrateOptions, FreeParam, PhysicsModel, Prepared,
 };
 
@@ -177,8 +177,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     if args.model.is_some() {
         for item in &args.plant.with {
             let e = crate::cmd::args::switch_on(&mut cfg, item)?;
-            free.retain(|f| f.effect != e);
-            free.extend(default_free_of(&cfg, e));
+            free = free_with(&cfg, &free, e);
         }
         for e in &args.plant.without {
             cfg.set_enabled(e, false).context("--without")?;
@@ -186,37 +185,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         }
     }
     let cfg = pam::physics::model_config(&cfg);
-    if !args.free.is_empty() {
-        free = Vec::new();
-        for f in &args.free {
-            free.extend(parse_free(&cfg, f).map_err(|e| anyhow!("--free: {e}"))?);
-        }
-    }
-    for f in &args.fix {
-        let fixed = parse_free(&cfg, f).map_err(|e| anyhow!("--fix: {e}"))?;
-        if let Some(both) = args.free.iter().find(|x| {
-            parse_free(&cfg, x).is_ok_and(|xs| {
-                xs.iter()
-                    .any(|a| fixed.iter().any(|b| a.name() == b.name()))
-            })
-        }) {
-            bail!("--fix {f} and --free {both} name the same parameter: free it or fix it");
-        }
-        free.retain(|x| !fixed.iter().any(|y| y.name() == x.name()));
-    }
-    // Every free parameter's effect must be on (a parameter of a switched-off effect has no
-    // influence and no defined uncertainty).
-    if let Some(f) = free
-        .iter()
-        .find(|f| f.effect != "arm" && !cfg.enabled(&f.effect))
-    {
-        bail!(
-            "free parameter {} belongs to effect `{}`, which the model does not include (add --with {})",
-            f.name(),
-            f.effect,
-            f.effect
-        );
-    }
+    let mut free = choose_free(&cfg, free, &args.free, &args.fix).map_err(|e| anyhow!(e))?;
     let table = read_series(
         args.input.as_deref(),
         args.input_format.map(Into::into),

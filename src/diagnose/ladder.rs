@@ -11,8 +11,8 @@ use super::{diagnose, mean_of, Model, Options, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::dynamics::DynamicsModel;
 use crate::physics::{
-    calibrate, default_free_of, nrmse, rollout, CalibrateOptions, FitReport, PhysicsModel,
-    Prepared, Rollout,
+    calibrate, free_with, nrmse, rollout, CalibrateOptions, FitReport, PhysicsModel, Prepared,
+    Rollout,
 };
 use crate::rng::Rng;
 
@@ -185,8 +185,7 @@ pub fn by_screen(
                 Model::Physics(pm) => {
                     let mut cfg = pm.config()?;
                     enable(&mut cfg, &e);
-                    let mut free = pm.free.clone();
-                    free.extend(default_free_of(&cfg, &e));
+                    let mut free = free_with(&cfg, &pm.free, &e);
                     let copts = CalibrateOptions {
                         horizon: pm.horizon,
                         ..CalibrateOptions::default()

@@ -18,8 +18,8 @@ use super::candidates::enable;
 use super::{mean_of, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::physics::{
-    at_strength, calibrate, calibrate_from_starts, default_free_of, effect_starts, nrmse,
-    nrmse_from, rollout, CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
+    at_strength, calibrate, calibrate_from_starts, effect_starts, free_with, nrmse, nrmse_from,
+    rollout, CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
 };
 use crate::plant::config::{effect_spec, Diagnosis};
 use crate::plant::PlantConfig;
@@ -212,7 +212,7 @@ pub(super) fn fit(
     if let Some(e) = extra {
         // From the effect's default strength and from a weak one, the better end kept.
         enable(&mut cfg, e);
-        free.extend(default_free_of(&cfg, e));
+        free = free_with(&cfg, &free, e);
         let starts = effect_starts(&cfg, &[e]);
         return calibrate_from_starts(&starts, &mut free, |c, f| {
             calibrate(c, data, f, budget, |_, _| {})
