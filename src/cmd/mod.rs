@@ -80,6 +80,35 @@ mod tests {
         super::Cli::command().debug_assert();
     }
 
+    /// ARCHITECTURE.md's "adding a subcommand": every subcommand has its module file, its
+    /// row in README.md's table of commands and its man page.
+    #[test]
+    fn every_subcommand_has_its_file_page_and_row() {
+        use clap::CommandFactory;
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+        let cli = super::Cli::command();
+        let names: Vec<&str> = cli.get_subcommands().map(|c| c.get_name()).collect();
+        assert!(names.len() >= 12, "{names:?}");
+        for name in names {
+            let module = name.replace('-', "_");
+            let file = root.join(format!("src/cmd/{module}.rs"));
+            let folder = root.join(format!("src/cmd/{module}/mod.rs"));
+            assert!(
+                file.exists() || folder.exists(),
+                "`pam {name}` has no src/cmd/{module}.rs"
+            );
+            assert!(
+                readme.contains(&format!("| `pam {name}` |")),
+                "README.md's table of commands lacks `pam {name}`"
+            );
+            assert!(
+                root.join(format!("man/pam-{name}.1")).exists(),
+                "no man/pam-{name}.1: run `pam generate man man`"
+            );
+        }
+    }
+
     /// A command module imports the shared `args` and `io` (and `Cli` for `generate`), never
     /// another command: every `crate::cmd::NAME` in a command's files names one of those.
     #[test]
