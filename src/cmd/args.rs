@@ -210,11 +210,11 @@ impl IoArgs {
     pub fn read(&self) -> anyhow::Result<Table> {
         crate::cmd::io::check_outputs(&[self.input.as_deref()], &[self.output.as_deref()])?;
         self.output_format()?;
-        pam::data::read_series(
+        Ok(pam::data::read_series(
             self.input.as_deref(),
             self.input_format.map(Format::from),
             &self.limits.limits(),
-        )
+        )?)
     }
 
     /// The output's format: --format, else the output's extension, else CSV on stdout.
@@ -224,7 +224,12 @@ impl IoArgs {
 
     /// Writes the table whole to the output (atomically) or to stdout.
     pub fn write(&self, table: &Table) -> anyhow::Result<()> {
-        pam::data::write_table(table, self.output.as_deref(), Some(self.output_format()?))
+        let format = self.output_format()?;
+        Ok(pam::data::write_table(
+            table,
+            self.output.as_deref(),
+            Some(format),
+        )?)
     }
 
     /// The input's name in messages (`<stdin>` for the stream).
@@ -247,7 +252,12 @@ impl OutArgs {
 
     /// Writes the table whole to the output (atomically) or to stdout.
     pub fn write(&self, table: &Table) -> anyhow::Result<()> {
-        pam::data::write_table(table, self.output.as_deref(), Some(self.output_format()?))
+        let format = self.output_format()?;
+        Ok(pam::data::write_table(
+            table,
+            self.output.as_deref(),
+            Some(format),
+        )?)
     }
 
     /// The output's name in messages (`<stdout>` for the stream).

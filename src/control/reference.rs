@@ -14,13 +14,13 @@ pub struct RefPoint {
 }
 
 /// Why [`Reference::resolve`] found no reference.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum ReferenceError {
     #[error("no such reference (named: sine0.05, sine0.1, triangle, triangle-fast, hit) and no such file")]
     Unknown(String),
     /// The file's reader failed (its message names the file).
-    #[error("{0}")]
-    Read(String),
+    #[error(transparent)]
+    Read(#[from] crate::data::FileError),
     #[error("{file}: {msg}")]
     Invalid { file: String, msg: String },
 }
@@ -85,8 +85,7 @@ impl Reference {
         if !path.exists() {
             return Err(ReferenceError::Unknown(name_or_file.to_string()));
         }
-        let table = crate::data::read_series(Some(path), None, &crate::data::Limits::default())
-            .map_err(|e| ReferenceError::Read(format!("{e:#}")))?;
+        let table = crate::data::read_series(Some(path), None, &crate::data::Limits::default())?;
         Reference::from_table(&table).map_err(|msg| ReferenceError::Invalid {
             file: name_or_file.to_string(),
             msg,

@@ -24,7 +24,7 @@ use std::borrow::Cow;
 
 use csv::{ErrorKind, Position, ReaderBuilder, StringRecord, WriterBuilder};
 
-use super::format::{one_line, DataError, Format};
+use super::codec::{one_line, DataError, Format};
 use super::table::{Column, ColumnData, Table, N_JOINTS, N_MUSCLES};
 
 pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {

@@ -45,7 +45,7 @@ use ::mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use ::mcap::{McapError, WriteOptions};
 use serde_json::{json, Map, Value};
 
-use super::format::{guard, one_line, DataError, Format};
+use super::codec::{guard, one_line, DataError, Format};
 use super::table::{Column, ColumnData, Table, N_JOINTS, N_MUSCLES};
 
 pub const TOPIC_JOINTS: &str = "/pam/joints";

@@ -2,6 +2,7 @@
 //! CSV), and the signal processing that `pam filter` and `pam subsample` expose.
 
 pub mod check;
+pub mod codec;
 pub mod csvio;
 pub mod features;
 pub mod filter;
@@ -16,6 +17,7 @@ pub mod table;
 pub mod thrift;
 
 pub use check::Limits;
-pub use format::{decode, encode, read_series, read_table, write_table, DataError, Format};
+pub use codec::{DataError, Format};
+pub use format::{decode, encode, read_series, read_table, write_table, FileError};
 pub use output::{check_outputs, write_file};
 pub use table::{Column, ColumnData, ContractError, Table, N_JOINTS, N_MUSCLES};

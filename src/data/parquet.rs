@@ -22,7 +22,7 @@ use polars::prelude::{
     SchemaExt, SerReader,
 };
 
-use super::format::{guard, one_line, DataError, Format};
+use super::codec::{guard, one_line, DataError, Format};
 use super::table::{Column, ColumnData, Table};
 use super::thrift::{Struct, Value};
 

@@ -483,7 +483,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 ))
             )
         })?;
-        read_series(Some(p), None, &limits)
+        Ok(read_series(Some(p), None, &limits)?)
     };
     let budget = match &model {
         Model::Physics(pm) => pam::physics::CalibrateOptions {
