@@ -53,23 +53,42 @@ pub struct Space {
     hi: Vec<f64>,
 }
 
+/// Why an optimiser could not be set up or told a point.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoError {
+    #[error("search space: need as many lower as upper bounds, at least one (got {lo} and {hi})")]
+    Shape { lo: usize, hi: usize },
+    #[error(
+        "search space: dimension {k} has bounds [{lo}, {hi}]; they must be finite with lo < hi"
+    )]
+    Bounds { k: usize, lo: f64, hi: f64 },
+    #[error("BO options: need at least one initial point")]
+    NoInitial,
+    #[error("BO options: need at least one candidate per acquisition")]
+    NoCandidates,
+    #[error("BO options: xi must be finite and non-negative (got {0})")]
+    Xi(f64),
+    #[error("BO: point {x:?} is not in the search space [{lo:?}, {hi:?}]")]
+    OutOfSpace {
+        x: Vec<f64>,
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+    },
+}
+
 impl Space {
     /// The box `[lo_k, hi_k]`; rejects empty or mismatched bounds, non-finite bounds,
     /// `lo_k >= hi_k`, and widths that overflow.
-    pub fn new(lo: Vec<f64>, hi: Vec<f64>) -> Result<Space, String> {
+    pub fn new(lo: Vec<f64>, hi: Vec<f64>) -> Result<Space, BoError> {
         if lo.is_empty() || lo.len() != hi.len() {
-            return Err(format!(
-                "search space: need as many lower as upper bounds, at least one (got {} and {})",
-                lo.len(),
-                hi.len()
-            ));
+            return Err(BoError::Shape {
+                lo: lo.len(),
+                hi: hi.len(),
+            });
         }
         for (k, (&l, &h)) in lo.iter().zip(&hi).enumerate() {
             if !l.is_finite() || !h.is_finite() || l >= h || !(h - l).is_finite() {
-                return Err(format!(
-                    "search space: dimension {k} has bounds [{l}, {h}]; they must be finite \
-                     with lo < hi"
-                ));
+                return Err(BoError::Bounds { k, lo: l, hi: h });
             }
         }
         Ok(Space { lo, hi })
@@ -308,18 +327,15 @@ impl Default for BoOptions {
 }
 
 impl BoOptions {
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), BoError> {
         if self.initial == 0 {
-            return Err("BO options: need at least one initial point".into());
+            return Err(BoError::NoInitial);
         }
         if self.candidates == 0 {
-            return Err("BO options: need at least one candidate per acquisition".into());
+            return Err(BoError::NoCandidates);
         }
         if !self.xi.is_finite() || self.xi < 0.0 {
-            return Err(format!(
-                "BO options: xi must be finite and non-negative (got {})",
-                self.xi
-            ));
+            return Err(BoError::Xi(self.xi));
         }
         Ok(())
     }
@@ -350,7 +366,7 @@ pub struct Optimizer {
 }
 
 impl Optimizer {
-    pub fn new(space: Space, opts: BoOptions) -> Result<Self, String> {
+    pub fn new(space: Space, opts: BoOptions) -> Result<Self, BoError> {
         opts.validate()?;
         let d = space.dim();
         let design = latin_hypercube(
@@ -394,12 +410,13 @@ impl Optimizer {
     /// recorded). A non-finite `y` is recorded (see [`Optimizer`]). If the GP fit fails the
     /// observation stays, a warning is kept ([`Optimizer::warnings`]) and the next
     /// proposal is random.
-    pub fn tell(&mut self, x: Vec<f64>, y: f64) -> Result<(), String> {
+    pub fn tell(&mut self, x: Vec<f64>, y: f64) -> Result<(), BoError> {
         if !self.space.contains(&x) {
-            return Err(format!(
-                "BO: point {x:?} is not in the search space [{:?}, {:?}]",
-                self.space.lo, self.space.hi
-            ));
+            return Err(BoError::OutOfSpace {
+                x,
+                lo: self.space.lo.clone(),
+                hi: self.space.hi.clone(),
+            });
         }
         self.unit.extend(self.space.to_unit(&x));
         self.history.push((x, y));
@@ -654,7 +671,7 @@ pub fn minimize(
     space: Space,
     budget: usize,
     opts: BoOptions,
-) -> Result<BoResult, String> {
+) -> Result<BoResult, BoError> {
     let mut opt = Optimizer::new(space, opts)?;
     for _ in 0..budget {
         let x = opt.ask();

@@ -249,7 +249,7 @@ fn invalid_spaces_options_and_points_are_rejected() {
         (vec![0.0], vec![1.0, 2.0], "as many"),
         (vec![], vec![], "at least one"),
     ] {
-        let err = Space::new(lo.clone(), hi.clone()).unwrap_err();
+        let err = Space::new(lo.clone(), hi.clone()).unwrap_err().to_string();
         assert!(err.contains(what), "[{lo:?}, {hi:?}]: {err}");
     }
     let space = Space::new(vec![0.0], vec![1.0]).unwrap();
@@ -283,7 +283,10 @@ fn invalid_spaces_options_and_points_are_rejected() {
             "xi",
         ),
     ] {
-        let err = Optimizer::new(space.clone(), opts).err().unwrap();
+        let err = Optimizer::new(space.clone(), opts)
+            .err()
+            .unwrap()
+            .to_string();
         assert!(err.contains(what), "{err}");
     }
     let mut opt = Optimizer::new(space, BoOptions::default()).unwrap();

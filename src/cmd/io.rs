@@ -14,7 +14,7 @@ use pam::data::Format;
 pub fn check_outputs(inputs: &[Option<&Path>], outputs: &[Option<&Path>]) -> anyhow::Result<()> {
     let inputs: Vec<_> = inputs.iter().flatten().copied().collect();
     let outputs: Vec<_> = outputs.iter().flatten().copied().collect();
-    pam::data::check_outputs(&inputs, &outputs).map_err(|e| anyhow!(e))
+    Ok(pam::data::check_outputs(&inputs, &outputs)?)
 }
 
 /// The format of a table output, refused before any work when it cannot be told or when it

@@ -12,9 +12,9 @@ use anyhow::{anyhow, bail, Context};
 use crate::cmd::args::PlantArgs;
 use crate::cmd::io::command_line;
 use pam::control::{pid, Reference, ReferenceError};
-use pam::data::{encode, read_table, write_file, Format, N_JOINTS};
+use pam::data::{encode, read_table, write_file, FileError, Format, N_JOINTS};
 use pam::report::{Figure, Panel, Series};
-use pam::tune::{self, Spec, Trial, Weights, DEFAULT_BOUNDS};
+use pam::tune::{self, Spec, Trial, TuneError, Weights, DEFAULT_BOUNDS};
 
 /// Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation
 /// (thesis Algorithm 1).
@@ -203,10 +203,20 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             done.last().map_or(0, |t| t.joint),
             best.unwrap_or(f64::NAN)
         ));
-        let bytes = encode(&log, Format::Parquet).map_err(|e| e.to_string())?;
-        write_file(&args.output, &bytes).map_err(|e| format!("cannot write: {e}"))
+        let file = || out.clone();
+        let bytes = encode(&log, Format::Parquet).map_err(|error| FileError::Encode {
+            file: file(),
+            error,
+        })?;
+        write_file(&args.output, &bytes).map_err(|source| FileError::Write {
+            file: file(),
+            source,
+        })
     })
-    .map_err(|e| anyhow!("{out}: {e}"))?;
+    .map_err(|e| match e {
+        TuneError::Log(e) => anyhow!(e),
+        e => anyhow!("{out}: {e}"),
+    })?;
     bar.finish_and_clear();
     if trials.len() == logged.len() {
         // Nothing new (a resumed, finished run): the log stays as it is.

@@ -65,29 +65,30 @@ pub fn hand_tuned() -> [JointGains; N_JOINTS] {
 
 /// Gains from TOML: `joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0]` ... `joint_3`; joints not
 /// named keep their hand-tuned values.
-pub fn gains_from_toml(text: &str) -> Result<[JointGains; N_JOINTS], String> {
-    let table: toml::Table = toml::from_str(text).map_err(|e| e.message().to_string())?;
+pub fn gains_from_toml(text: &str) -> Result<[JointGains; N_JOINTS], GainsError> {
+    let table: toml::Table =
+        toml::from_str(text).map_err(|e| GainsError::Toml(e.message().to_string()))?;
     let mut g = hand_tuned();
     for (k, v) in &table {
         let j = k
             .strip_prefix("joint_")
             .and_then(|j| j.parse::<usize>().ok())
             .filter(|&j| j < N_JOINTS)
-            .ok_or_else(|| format!("unknown key `{k}` (expected joint_0 .. joint_3)"))?;
+            .ok_or_else(|| GainsError::UnknownKey(k.clone()))?;
         let a = v
             .as_array()
             .filter(|a| a.len() == 7)
-            .ok_or_else(|| format!("`{k}` must be [kP, kD, kI, kpos, kvel, kacc, p0]"))?;
+            .ok_or_else(|| GainsError::NotSeven(k.clone()))?;
         let mut x = [0.0; 7];
         for (i, e) in a.iter().enumerate() {
             x[i] = e
                 .as_float()
                 .or_else(|| e.as_integer().map(|i| i as f64))
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| format!("`{k}` must hold numbers"))?;
+                .ok_or_else(|| GainsError::NotNumbers(k.clone()))?;
         }
         if !(0.0..=1.0).contains(&x[6]) {
-            return Err(format!("`{k}`: p0 must be in [0, 1]"));
+            return Err(GainsError::P0(k.clone()));
         }
         g[j] = JointGains::from_array(x);
     }
@@ -113,16 +114,32 @@ pub fn read_gains(path: &std::path::Path) -> Result<[JointGains; N_JOINTS], Gain
         file: file.clone(),
         why: e.to_string(),
     })?;
-    gains_from_toml(&text).map_err(|why| GainsError::Invalid { file, why })
+    gains_from_toml(&text).map_err(|error| GainsError::InFile {
+        file,
+        error: Box::new(error),
+    })
 }
 
-/// Why [`read_gains`] read no gains.
+/// Why a gains file gave no gains.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum GainsError {
+    #[error("{0}")]
+    Toml(String),
+    #[error("unknown key `{0}` (expected joint_0 .. joint_3)")]
+    UnknownKey(String),
+    #[error("`{0}` must be [kP, kD, kI, kpos, kvel, kacc, p0]")]
+    NotSeven(String),
+    #[error("`{0}` must hold numbers")]
+    NotNumbers(String),
+    #[error("`{0}`: p0 must be in [0, 1]")]
+    P0(String),
     #[error("{file}: cannot read: {why}")]
     Read { file: String, why: String },
-    #[error("{file}: {why}")]
-    Invalid { file: String, why: String },
+    #[error("{file}: {error}")]
+    InFile {
+        file: String,
+        error: Box<GainsError>,
+    },
 }
 
 /// sat(x, lo, hi) of Fig. 2.6.
@@ -218,7 +235,14 @@ mod tests {
                 g[j].to_array().map(f64::to_bits)
             );
         }
-        assert!(gains_from_toml("joint_4 = [1, 2, 3, 4, 5, 6, 0.5]").is_err());
+        assert_eq!(
+            gains_from_toml("joint_4 = [1, 2, 3, 4, 5, 6, 0.5]"),
+            Err(GainsError::UnknownKey("joint_4".into()))
+        );
+        assert_eq!(
+            gains_from_toml("joint_1 = [1, 2, 3, 4, 5, 6, 1.5]"),
+            Err(GainsError::P0("joint_1".into()))
+        );
     }
 
     #[test]

@@ -21,8 +21,26 @@ pub enum ReferenceError {
     /// The file's reader failed (its message names the file).
     #[error(transparent)]
     Read(#[from] crate::data::FileError),
-    #[error("{file}: {msg}")]
-    Invalid { file: String, msg: String },
+    #[error("{file}: {error}")]
+    Invalid {
+        file: String,
+        error: ReferenceTableError,
+    },
+}
+
+/// Why a table is no reference.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReferenceTableError {
+    #[error("reference needs a column `t`")]
+    NoTime,
+    #[error("reference needs a column `q_ref_{0}` (or `q_{0}`)")]
+    NoAngle(usize),
+    #[error("reference needs at least 2 rows")]
+    TooShort,
+    #[error("reference `t` is not strictly increasing at row {0}")]
+    NotIncreasing(usize),
+    #[error("reference has non-finite values")]
+    NonFinite,
 }
 
 #[derive(Debug, Clone)]
@@ -86,39 +104,34 @@ impl Reference {
             return Err(ReferenceError::Unknown(name_or_file.to_string()));
         }
         let table = crate::data::read_series(Some(path), None, &crate::data::Limits::default())?;
-        Reference::from_table(&table).map_err(|msg| ReferenceError::Invalid {
+        Reference::from_table(&table).map_err(|error| ReferenceError::Invalid {
             file: name_or_file.to_string(),
-            msg,
+            error,
         })
     }
 
     /// A reference from a table with `t` and `q_ref_0..q_ref_3` (or `q_0..q_3`).
-    pub fn from_table(table: &Table) -> Result<Reference, String> {
-        let t = table
-            .f64("t")
-            .ok_or("reference needs a column `t`")?
-            .to_vec();
+    pub fn from_table(table: &Table) -> Result<Reference, ReferenceTableError> {
+        let t = table.f64("t").ok_or(ReferenceTableError::NoTime)?.to_vec();
         let mut cols = Vec::new();
         for j in 0..N_JOINTS {
             let c = table
                 .f64(&format!("q_ref_{j}"))
                 .or_else(|| table.f64(&format!("q_{j}")))
-                .ok_or(format!("reference needs a column `q_ref_{j}` (or `q_{j}`)"))?;
+                .ok_or(ReferenceTableError::NoAngle(j))?;
             cols.push(c);
         }
         if t.len() < 2 {
-            return Err("reference needs at least 2 rows".into());
+            return Err(ReferenceTableError::TooShort);
         }
         if let Some(i) = (1..t.len()).find(|&i| t[i] <= t[i - 1] || t[i].is_nan()) {
-            return Err(format!(
-                "reference `t` is not strictly increasing at row {i}"
-            ));
+            return Err(ReferenceTableError::NotIncreasing(i));
         }
         let q: Vec<[f64; N_JOINTS]> = (0..t.len())
             .map(|i| std::array::from_fn(|j| cols[j][i]))
             .collect();
         if q.iter().flatten().chain(&t).any(|x| !x.is_finite()) {
-            return Err("reference has non-finite values".into());
+            return Err(ReferenceTableError::NonFinite);
         }
         Ok(Reference::Table { t, q })
     }

@@ -37,10 +37,25 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
     }
 }
 
+/// Why an output is refused before any work.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OutputError {
+    #[error("{file}: cannot write: {why}")]
+    Unwritable { file: String, why: String },
+    #[error("{0}: is a directory, not an output file")]
+    Directory(String),
+    #[error("{file}: {why}")]
+    Refused { file: String, why: String },
+    #[error("{file}: is the input file {input}; refusing to overwrite an input (write elsewhere)")]
+    IsInput { file: String, input: String },
+    #[error("{0}: is named as two outputs; give each output its own file")]
+    Twice(String),
+}
+
 /// Refuses outputs that would destroy an input or each other, before any work. `inputs` and
 /// `outputs` are the paths as the user gave them; `-` (standard streams) is skipped. The
 /// message names the output and says what it clashes with.
-pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<(), String> {
+pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<(), OutputError> {
     let real = |p: &Path| p.as_os_str() != "-";
     let mut seen: Vec<(&Path, Identity)> = Vec::new();
     for &input in inputs.iter().filter(|p| real(p)) {
@@ -51,13 +66,20 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<(), String> 
     let n_inputs = seen.len();
     for &out in outputs.iter().filter(|p| real(p)) {
         let name = out.display();
-        let target = resolve_links(out).map_err(|e| format!("{name}: cannot write: {e}"))?;
+        let file = || name.to_string();
+        let target = resolve_links(out).map_err(|e| OutputError::Unwritable {
+            file: file(),
+            why: e.to_string(),
+        })?;
         if let Ok(m) = std::fs::metadata(&target) {
             if m.is_dir() {
-                return Err(format!("{name}: is a directory, not an output file"));
+                return Err(OutputError::Directory(file()));
             }
             if m.is_file() {
-                refuse_read_only(&target, &m).map_err(|e| format!("{name}: {e}"))?;
+                refuse_read_only(&target, &m).map_err(|e| OutputError::Refused {
+                    file: file(),
+                    why: e.to_string(),
+                })?;
             } else {
                 // Devices and FIFOs are streams: writing one twice or reading it is no loss.
                 continue;
@@ -68,12 +90,12 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<(), String> 
         };
         if let Some((k, (other, _))) = seen.iter().enumerate().find(|(_, (_, o))| *o == id) {
             return Err(if k < n_inputs {
-                format!(
-                    "{name}: is the input file {}; refusing to overwrite an input (write elsewhere)",
-                    other.display()
-                )
+                OutputError::IsInput {
+                    file: file(),
+                    input: other.display().to_string(),
+                }
             } else {
-                format!("{name}: is named as two outputs; give each output its own file")
+                OutputError::Twice(file())
             });
         }
         seen.push((out, id));
@@ -256,7 +278,7 @@ mod tests {
         std::os::unix::fs::symlink(&a, &sym).unwrap();
         let other = d.path().join("b.parquet");
         for out in [&a, &hard, &sym] {
-            let e = check_outputs(&[&a], &[out]).unwrap_err();
+            let e = check_outputs(&[&a], &[out]).unwrap_err().to_string();
             assert!(e.contains("is the input file"), "{e}");
         }
         // The same path spelled another way.
@@ -264,10 +286,12 @@ mod tests {
         assert!(check_outputs(&[&a], &[&dotted]).is_err());
         assert!(check_outputs(&[&a], &[&other]).is_ok());
         // Two outputs naming one new file.
-        let e = check_outputs(&[&a], &[&other, &d.path().join("./b.parquet")]).unwrap_err();
+        let e = check_outputs(&[&a], &[&other, &d.path().join("./b.parquet")])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("two outputs"), "{e}");
         assert!(check_outputs(&[Path::new("-")], &[Path::new("-")]).is_ok());
-        let e = check_outputs(&[], &[d.path()]).unwrap_err();
+        let e = check_outputs(&[], &[d.path()]).unwrap_err().to_string();
         assert!(e.contains("is a directory"), "{e}");
     }
 }

@@ -146,13 +146,18 @@ pub(crate) fn exp_nonpositive(x: f64) -> f64 {
     p * scale
 }
 
+/// A kernel name that names no kernel.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unknown kernel {0:?} (expected se or matern52)")]
+pub struct UnknownKernel(pub String);
+
 impl std::str::FromStr for Kernel {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownKernel;
+    fn from_str(s: &str) -> Result<Self, UnknownKernel> {
         match s {
             "se" | "rbf" => Ok(Kernel::SquaredExp),
             "matern52" => Ok(Kernel::Matern52),
-            _ => Err(format!("unknown kernel {s:?} (expected se or matern52)")),
+            _ => Err(UnknownKernel(s.to_string())),
         }
     }
 }

@@ -203,6 +203,28 @@ pub fn trial_seed(seed: u64, joint: usize, iteration: usize) -> u64 {
     Rng::stream(seed, 1 + (joint as u64) * 100_000 + iteration as u64).next_u64()
 }
 
+/// Why a tuning run stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    #[error(transparent)]
+    Bo(#[from] crate::bo::BoError),
+    #[error(
+        "trial {k} of the log (joint {}, iteration {}) is not the one these settings ask for \
+         (joint {}, iteration {}): the log was made with other settings",
+        logged.0, logged.1, asked.0, asked.1
+    )]
+    NotThisRun {
+        k: usize,
+        logged: (usize, usize),
+        asked: (usize, usize),
+    },
+    #[error("the log has {logged} trials, more than these settings make ({made})")]
+    LongerLog { logged: usize, made: usize },
+    /// Writing the log after a trial failed.
+    #[error(transparent)]
+    Log(#[from] crate::data::FileError),
+}
+
 /// Algorithm 1. `logged` are trials of an earlier, interrupted run with the same spec, in
 /// order: they are replayed into the optimisers instead of being run again (each must be the
 /// point the optimiser asks for, else the log belongs to other settings). `on_trial` is
@@ -211,8 +233,8 @@ pub fn trial_seed(seed: u64, joint: usize, iteration: usize) -> u64 {
 pub fn run(
     spec: &Spec,
     logged: &[Trial],
-    mut on_trial: impl FnMut(&[Trial]) -> Result<(), String>,
-) -> Result<(Vec<Trial>, [JointGains; N_JOINTS]), String> {
+    mut on_trial: impl FnMut(&[Trial]) -> Result<(), crate::data::FileError>,
+) -> Result<(Vec<Trial>, [JointGains; N_JOINTS]), TuneError> {
     let mut gains = spec.initial_gains;
     let mut trials: Vec<Trial> = Vec::with_capacity(spec.joints.len() * spec.trials);
     let (lo, hi): (Vec<f64>, Vec<f64>) = spec.bounds.iter().copied().unzip();
@@ -232,12 +254,11 @@ pub fn run(
             let trial = match logged.get(k) {
                 Some(t) => {
                     if t.joint != joint || t.iteration != it || t.theta != theta {
-                        return Err(format!(
-                            "trial {k} of the log (joint {}, iteration {}) is not the one these \
-                             settings ask for (joint {joint}, iteration {it}): the log was made \
-                             with other settings",
-                            t.joint, t.iteration
-                        ));
+                        return Err(TuneError::NotThisRun {
+                            k,
+                            logged: (t.joint, t.iteration),
+                            asked: (joint, it),
+                        });
                     }
                     t.clone()
                 }
@@ -274,11 +295,10 @@ pub fn run(
         }
     }
     if logged.len() > trials.len() {
-        return Err(format!(
-            "the log has {} trials, more than these settings make ({})",
-            logged.len(),
-            trials.len()
-        ));
+        return Err(TuneError::LongerLog {
+            logged: logged.len(),
+            made: trials.len(),
+        });
     }
     Ok((trials, gains))
 }
