@@ -589,8 +589,10 @@ fn perturbed_recording(secs: f64, seed: u64) -> pam::data::Table {
 
 fn bench_diagnosis() {
     use pam::diagnose::refit::refit_check;
-    use pam::physics::{calibrate_starts, default_free, CalibrateOptions, PhysicsModel, Prepared};
-    let start_cfg = pam::physics::model_config(&PlantConfig::preset("ideal").unwrap());
+    use pam::model::physics::{
+        calibrate_starts, default_free, CalibrateOptions, PhysicsModel, Prepared,
+    };
+    let start_cfg = pam::model::physics::model_config(&PlantConfig::preset("ideal").unwrap());
     let opts = CalibrateOptions::default();
     // `pam calibrate`'s default: three starts (the first two stages from each).
     let fit = |t: &pam::data::Table, starts: usize| {
@@ -614,7 +616,7 @@ fn bench_diagnosis() {
         (m, s)
     };
     let long = perturbed_recording(120.0, 1);
-    for starts in [1, pam::physics::DEFAULT_STARTS] {
+    for starts in [1, pam::model::physics::DEFAULT_STARTS] {
         let (m, s) = fit(&long, starts);
         println!(
             "calibrate_default: {} rows at 100 Hz, {} free parameters, staged, {starts} start(s), in {s:.1} s (target <= 60 s); 25-step NRMSE {:.2e}",
@@ -625,7 +627,7 @@ fn bench_diagnosis() {
     }
     let train = perturbed_recording(60.0, 1);
     let test = perturbed_recording(30.0, 101);
-    let (m, s_cal) = fit(&train, pam::physics::DEFAULT_STARTS);
+    let (m, s_cal) = fit(&train, pam::model::physics::DEFAULT_STARTS);
     let cands = pam::diagnose::refit::missing(&m);
     let t0 = Instant::now();
     let model = pam::diagnose::Model::Physics(m.clone());

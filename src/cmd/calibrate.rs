@@ -15,7 +15,7 @@ use anyhow::{anyhow, Context};
 use crate::cmd::args::{LimitArgs, PlantArgs, ReportFormat, TableFormat};
 use crate::cmd::io::{check_outputs, command_line, fmt4, input_name};
 use pam::data::read_series;
-use pam::physics::{
+use pam::model::physics::{
     calibrate_from_starts, calibrate_starts, choose_free, default_free, free_with,
     CalibrateOptions, FreeParam, PhysicsModel, Prepared,
 };
@@ -104,7 +104,7 @@ pub struct Args {
     /// bound, force-velocity doing the damping's work); 1 fits once. The starts run side by
     /// side (as many at once as there are cores, at least three), each fitting as it would
     /// alone, so they fill the cores one fit leaves idle.
-    #[arg(long, default_value_t = pam::physics::DEFAULT_STARTS as u32, value_parser = clap::value_parser!(u32).range(1..=64))]
+    #[arg(long, default_value_t = pam::model::physics::DEFAULT_STARTS as u32, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub starts: u32,
     /// Seed of the further starts' draw.
     #[arg(long, default_value_t = 0)]
@@ -117,7 +117,7 @@ pub struct Args {
     #[arg(long)]
     pub one_stage: bool,
     /// The prior's standard deviation, relative to each parameter's starting value.
-    #[arg(long, value_name = "F", default_value_t = pam::physics::PRIOR_STD, value_parser = crate::cmd::args::positive)]
+    #[arg(long, value_name = "F", default_value_t = pam::model::physics::PRIOR_STD, value_parser = crate::cmd::args::positive)]
     pub prior_std: f64,
     /// No prior: plain (robust) least squares.
     #[arg(long, conflicts_with = "prior_std")]
@@ -170,7 +170,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         }
         None => {
             let cfg = args.plant.load()?;
-            let free = default_free(&pam::physics::model_config(&cfg));
+            let free = default_free(&pam::model::physics::model_config(&cfg));
             (cfg, free, args.cutoff)
         }
     };
@@ -184,7 +184,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             free.retain(|f| &f.effect != e);
         }
     }
-    let cfg = pam::physics::model_config(&cfg);
+    let cfg = pam::model::physics::model_config(&cfg);
     let mut free = choose_free(&cfg, free, &args.free, &args.fix).map_err(|e| anyhow!(e))?;
     let table = read_series(
         args.input.as_deref(),
@@ -206,7 +206,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         Vec::new()
     };
     // One start when nothing is added (or nothing with a strength).
-    let effect_starts = pam::physics::effect_starts(&cfg, &added);
+    let effect_starts = pam::model::physics::effect_starts(&cfg, &added);
     let n_effect = effect_starts.len();
     // Added to a calibrated model, each effect start is fitted twice: staged with drawn
     // starts, and as `pam diagnose` refits a candidate, in one stage from the model's own
@@ -346,7 +346,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                     line,
                     " started at default strength ({}) and at {} of it ({})",
                     cost(0),
-                    pam::physics::WEAK_START,
+                    pam::model::physics::WEAK_START,
                     cost(1),
                 );
             } else {

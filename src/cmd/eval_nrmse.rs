@@ -12,7 +12,7 @@ use anyhow::{anyhow, Context};
 use crate::cmd::args::{LimitArgs, TableFormat};
 use crate::cmd::io::input_name;
 use pam::data::read_series;
-use pam::dynamics::{free_run, one_step, DynamicsModel, JointScore};
+use pam::model::dynamics::{free_run, one_step, DynamicsModel, JointScore};
 
 /// Evaluate a model file on a (held-out) recording: NRMSE per joint.
 ///

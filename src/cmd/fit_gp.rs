@@ -13,8 +13,8 @@ use crate::cmd::io::{check_outputs, command_line, input_name, output_name};
 use pam::data::features::FeatureSpec;
 use pam::data::subsample::Selection;
 use pam::data::{read_series, N_JOINTS};
-use pam::dynamics::{DynamicsModel, FitSpec, PROV_FIT_RESTARTS, PROV_FIT_SEED};
 use pam::gp::{FitOptions, Kernel};
+use pam::model::dynamics::{DynamicsModel, FitSpec, PROV_FIT_RESTARTS, PROV_FIT_SEED};
 
 /// Fit GP forward-dynamics models (thesis ch. 3) on a recording.
 ///

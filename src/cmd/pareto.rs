@@ -102,7 +102,7 @@ fn fronts(t: &Table, name: &str, objectives: &[String]) -> anyhow::Result<Vec<Jo
                 .iter()
                 .map(|&i| cols.iter().map(|c| c[i]).collect())
                 .collect();
-            let front: Vec<FrontTrial> = pam::pareto::front(&obj)
+            let front: Vec<FrontTrial> = pam::tune::pareto::front(&obj)
                 .into_iter()
                 .map(|k| {
                     let i = rows[k];

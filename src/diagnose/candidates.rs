@@ -6,7 +6,7 @@
 
 use crate::data::features::FeatureSpec;
 use crate::data::N_JOINTS;
-use crate::physics::{rollout, rollout_mechanics, Prepared};
+use crate::model::physics::{rollout, rollout_mechanics, Prepared};
 use crate::plant::config::{effect_spec, Diagnosis, EFFECTS};
 use crate::plant::PlantConfig;
 use crate::rng::Rng;
@@ -310,7 +310,7 @@ pub(super) fn signature(
 /// of its typical size (columns without any effect dropped).
 pub(super) fn nuisance(
     base: &PlantConfig,
-    free: &[crate::physics::FreeParam],
+    free: &[crate::model::physics::FreeParam],
     data: &Prepared,
     rows: &[usize],
     ch: Channels,
@@ -318,7 +318,7 @@ pub(super) fn nuisance(
 ) -> Vec<Vec<Vec<f64>>> {
     let mut out: Vec<Vec<Vec<f64>>> = vec![Vec::new(); r0.len()];
     for fp in free {
-        let v = crate::physics::get_param(base, fp);
+        let v = crate::model::physics::get_param(base, fp);
         let step = 0.05 * v.abs().max(1e-3 * (fp.max - fp.min)).max(1e-9);
         let v2 = if v + step <= fp.max {
             v + step
@@ -326,7 +326,7 @@ pub(super) fn nuisance(
             v - step
         };
         let mut c = base.clone();
-        crate::physics::set_param(&mut c, fp, v2);
+        crate::model::physics::set_param(&mut c, fp, v2);
         if c.validate().is_err() {
             continue;
         }
@@ -428,7 +428,7 @@ mod tests {
 
     #[test]
     fn every_effect_has_one_role_and_candidates_can_be_added() {
-        use crate::physics::{parse_free, sensor_effects};
+        use crate::model::physics::{parse_free, sensor_effects};
         let mut cfg = PlantConfig::preset("realistic").unwrap();
         let mut seen = 0;
         for e in EFFECTS {

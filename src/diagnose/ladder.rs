@@ -9,8 +9,8 @@ use super::model::{gp_errors, GP_CUTOFF_HZ};
 use super::refit::{fit, missing, refit_check, Fit, RefitReport};
 use super::{diagnose, mean_of, Model, Options, Report};
 use crate::data::{Table, N_JOINTS};
-use crate::dynamics::DynamicsModel;
-use crate::physics::{
+use crate::model::dynamics::DynamicsModel;
+use crate::model::physics::{
     calibrate, free_with, nrmse, rollout, CalibrateOptions, FitReport, PhysicsModel, Prepared,
     Rollout,
 };
@@ -560,7 +560,7 @@ fn weakest(backs: &[Back], min_gain: f64) -> Option<usize> {
 mod tests {
     use super::*;
     use crate::control::record_random as record;
-    use crate::physics::default_free_of;
+    use crate::model::physics::default_free_of;
     use crate::plant::PlantConfig;
 
     #[test]

@@ -34,7 +34,7 @@ pub use model::Model;
 pub use regimes::{Regime, RegimeBin, Window};
 
 use crate::data::{Table, N_JOINTS};
-use crate::physics::{nrmse, rollout, rollout_mechanics, Prepared};
+use crate::model::physics::{nrmse, rollout, rollout_mechanics, Prepared};
 use crate::plant::PlantConfig;
 use crate::rng::Rng;
 use candidates::*;
@@ -62,7 +62,7 @@ pub enum Refit {
     /// effect's default free parameters added to its own.
     Calibrate,
     /// `pam fit-gp --features FEATURES` with the model's other fit settings (`flags`, as
-    /// [`crate::dynamics::DynamicsModel::fit_flags`] writes them).
+    /// [`crate::model::dynamics::DynamicsModel::fit_flags`] writes them).
     FitGp { features: String, flags: String },
 }
 
@@ -252,7 +252,7 @@ pub fn diagnose(
         Model::Gp(g) => {
             let (y, q1) = gp_one_step(g, table, &data)?;
             let one = nrmse_of(&y, &data);
-            let (_, free) = crate::dynamics::free_run(g, table, "", 0.05)?;
+            let (_, free) = crate::model::dynamics::free_run(g, table, "", 0.05)?;
             let fr: Vec<[f64; N_JOINTS]> = (0..n)
                 .map(|i| std::array::from_fn(|j| free.get(j).map_or(f64::NAN, |f| f[i])))
                 .collect();

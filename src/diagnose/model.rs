@@ -2,8 +2,8 @@
 //! the diagnosis needs of a GP (its one-step residual and its held-out errors).
 
 use crate::data::{Table, N_JOINTS};
-use crate::dynamics::{one_step_rows, DynamicsModel};
-use crate::physics::{PhysicsModel, Prepared};
+use crate::model::dynamics::{one_step_rows, DynamicsModel};
+use crate::model::physics::{PhysicsModel, Prepared};
 
 /// A model to diagnose.
 #[derive(Debug, Clone)]
@@ -18,10 +18,12 @@ impl Model {
         let v: serde_json::Value =
             serde_json::from_str(text).map_err(|e| format!("not a model file (JSON: {e})"))?;
         match v.get("format").and_then(|f| f.as_str()) {
-            Some(crate::physics::PHYSICS_FORMAT) => {
+            Some(crate::model::physics::PHYSICS_FORMAT) => {
                 PhysicsModel::from_json(text).map(Model::Physics)
             }
-            Some(crate::dynamics::MODEL_FORMAT) => DynamicsModel::from_json(text).map(Model::Gp),
+            Some(crate::model::dynamics::MODEL_FORMAT) => {
+                DynamicsModel::from_json(text).map(Model::Gp)
+            }
             Some(other) => Err(format!("unknown model format `{other}`")),
             None => Err("not a pam model file (no `format` field)".into()),
         }

@@ -17,7 +17,7 @@ use serde::Serialize;
 use super::candidates::enable;
 use super::{mean_of, Report};
 use crate::data::{Table, N_JOINTS};
-use crate::physics::{
+use crate::model::physics::{
     at_strength, calibrate, calibrate_from_starts, effect_starts, free_with, nrmse, nrmse_from,
     rollout, CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
 };
@@ -205,7 +205,7 @@ pub(super) fn fit(
         .iter()
         .map(|f| {
             let mut f = f.clone();
-            f.value = crate::physics::get_param(&cfg, &f);
+            f.value = crate::model::physics::get_param(&cfg, &f);
             f
         })
         .collect();
@@ -797,7 +797,7 @@ mod tests {
         // a fifth of it) on an arm without friction ends above the base it nests; two_link
         // does not nest the base, so its fit is judged wherever it ended.
         let base = PlantConfig::preset("ideal").unwrap();
-        let free = crate::physics::parse_free(&base, "viscous.damping").unwrap();
+        let free = crate::model::physics::parse_free(&base, "viscous.damping").unwrap();
         let model = PhysicsModel::new(&base, free, 10.0, 25);
         let budget = CalibrateOptions {
             max_iter: 0,

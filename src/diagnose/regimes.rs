@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::mean_of;
 use crate::data::{Table, N_JOINTS};
-use crate::physics::Prepared;
+use crate::model::physics::Prepared;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct RegimeBin {

@@ -25,6 +25,7 @@
 
 pub mod bounds;
 pub mod log;
+pub mod pareto;
 
 use crate::bo::{BoOptions, Optimizer, Space};
 use crate::control::{JointGains, Pid, Reference};

@@ -258,7 +258,7 @@ fn fuzzed_model_files_never_panic_and_accepted_ones_run() {
     let d = Dir::new();
     let (phys, gp) = models(&d);
     let table = d.read("train.parquet");
-    let data = pam::physics::Prepared::from_table(&table, 10.0).unwrap();
+    let data = pam::model::physics::Prepared::from_table(&table, 10.0).unwrap();
     let mut rng = Rng::new(11);
     let (mut accepted, mut refused) = (0, 0);
     for case in 0..2000 {
@@ -278,18 +278,19 @@ fn fuzzed_model_files_never_panic_and_accepted_ones_run() {
             match &m {
                 Model::Physics(pm) => {
                     let cfg = pm.config().unwrap();
-                    let r = pam::physics::rollout(&cfg, &data, Some(pm.horizon));
-                    let _ = pam::physics::nrmse(&data, &r);
+                    let r = pam::model::physics::rollout(&cfg, &data, Some(pm.horizon));
+                    let _ = pam::model::physics::nrmse(&data, &r);
                     let mut free = pm.free.clone();
-                    let opts = pam::physics::CalibrateOptions {
+                    let opts = pam::model::physics::CalibrateOptions {
                         horizon: pm.horizon.min(25),
                         max_iter: 1,
                         ..Default::default()
                     };
-                    let _ = pam::physics::calibrate(&cfg, &data, &mut free, &opts, |_, _| {});
+                    let _ =
+                        pam::model::physics::calibrate(&cfg, &data, &mut free, &opts, |_, _| {});
                 }
                 Model::Gp(gm) => {
-                    let _ = pam::dynamics::one_step(gm, &table, "");
+                    let _ = pam::model::dynamics::one_step(gm, &table, "");
                 }
             }
             true

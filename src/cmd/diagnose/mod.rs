@@ -365,7 +365,7 @@ fn render_refit(rep: &Report, r: &RefitReport) -> String {
             "  base calibrated from one start: had it stopped far from its best fit, a \
              candidate would gain by finishing it; `pam calibrate --starts {}` (the default) \
              guards against that",
-            pam::physics::DEFAULT_STARTS
+            pam::model::physics::DEFAULT_STARTS
         );
     }
     if r.significant().nth(1).is_some() {
@@ -486,7 +486,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         Ok(read_series(Some(p), None, &limits)?)
     };
     let budget = match &model {
-        Model::Physics(pm) => pam::physics::CalibrateOptions {
+        Model::Physics(pm) => pam::model::physics::CalibrateOptions {
             horizon: pm.horizon,
             ..Default::default()
         },
