@@ -2,7 +2,7 @@
 """scikit-learn reference timing for the k-means speed requirement (thesis section 3.2.2).
 
 Reads the raw little-endian f64 matrix that the Rust speed benchmark writes
-(`pam::data::subsample::benchmark_data(100_000, 10, 0)`: i.i.d. standard normal values,
+(`pam::cluster::benchmark_data(100_000, 10, 0)`: i.i.d. standard normal values,
 row-major, shape (100000, 10)), runs
 KMeans(n_clusters=100, n_init=1, init='k-means++', algorithm='lloyd', random_state=0,
 max_iter=300, tol=1e-4) three times and prints one line:

@@ -15,8 +15,8 @@
 
 use std::time::Instant;
 
+use pam::cluster::{benchmark_data, kmeans};
 use pam::control::{run, Driver, Excitation};
-use pam::data::subsample::{benchmark_data, kmeans};
 use pam::gp::{FitOptions, Gp};
 use pam::plant::{Plant, PlantConfig, SimArm};
 

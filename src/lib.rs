@@ -8,6 +8,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bo;
+pub mod cluster;
 pub mod control;
 pub mod data;
 pub mod diagnose;

@@ -93,7 +93,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 x.extend(cols.iter().map(|c| c[i]));
             }
             let spin = crate::progress::spinner(quiet, "k-means");
-            let sel = subsample::kmeans_select(
+            let sel = pam::cluster::kmeans_select(
                 &x,
                 n_rows,
                 cols.len(),
