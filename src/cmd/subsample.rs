@@ -81,22 +81,14 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             if columns.is_empty() {
                 bail!("--columns names no column");
             }
-            table
-                .check_finite_f64(&columns)
+            let x = table
+                .row_major(&columns)
                 .map_err(|e| anyhow!("{name}: {e}"))?;
-            let cols: Vec<&[f64]> = columns
-                .iter()
-                .map(|c| table.f64(c).expect("checked"))
-                .collect();
-            let mut x = Vec::with_capacity(n_rows * cols.len());
-            for i in 0..n_rows {
-                x.extend(cols.iter().map(|c| c[i]));
-            }
             let spin = crate::progress::spinner(quiet, "k-means");
             let sel = pam::cluster::kmeans_select(
                 &x,
                 n_rows,
-                cols.len(),
+                columns.len(),
                 args.n,
                 args.seed,
                 args.max_iter,

@@ -269,6 +269,22 @@ impl Table {
         Ok(())
     }
 
+    /// The f64 columns `names` as one row-major matrix (`nrows x names.len()`), refused
+    /// where a column is missing, not f64 or holds a non-finite value (as
+    /// [`Table::check_finite_f64`]).
+    pub fn row_major(&self, names: &[String]) -> Result<Vec<f64>, ContractError> {
+        self.check_finite_f64(names)?;
+        let cols: Vec<&[f64]> = names
+            .iter()
+            .map(|c| self.f64(c).expect("checked above"))
+            .collect();
+        let mut x = Vec::with_capacity(self.nrows() * cols.len());
+        for i in 0..self.nrows() {
+            x.extend(cols.iter().map(|c| c[i]));
+        }
+        Ok(x)
+    }
+
     /// The full time-series contract: shape, non-empty, required columns f64 and finite,
     /// `t` strictly increasing.
     pub fn validate_contract(&self) -> Result<(), ContractError> {
@@ -360,6 +376,32 @@ impl Table {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn row_major_interleaves_the_columns_and_refuses_a_bad_one() {
+        let mut t = Table::new();
+        t.set_f64("a", vec![1.0, 2.0, 3.0]);
+        t.set_f64("b", vec![10.0, 20.0, 30.0]);
+        t.set("n", ColumnData::U32(vec![1, 2, 3]));
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        assert_eq!(
+            t.row_major(&s(&["b", "a"])).unwrap(),
+            [10.0, 1.0, 20.0, 2.0, 30.0, 3.0]
+        );
+        assert!(matches!(
+            t.row_major(&s(&["a", "n"])),
+            Err(ContractError::WrongType(..))
+        ));
+        assert!(matches!(
+            t.row_major(&s(&["z"])),
+            Err(ContractError::Missing(_))
+        ));
+        t.set_f64("a", vec![1.0, f64::NAN, 3.0]);
+        assert!(matches!(
+            t.row_major(&s(&["a"])),
+            Err(ContractError::NonFinite { row: 1, .. })
+        ));
+    }
 
     /// Gaps (over 1.5 median periods), steps back or standing still, and episode changes
     /// each start a segment; every row is in exactly one.
