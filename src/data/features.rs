@@ -46,8 +46,38 @@ pub const PRESETS: &[(&str, &str)] = &[
 
 const GROUPS: &[&str] = &["q", "dq", "p", "dp", "p_des"];
 
-fn parse_lags(s: &str) -> Result<Vec<usize>, String> {
-    let one = |x: &str| -> Result<usize, String> {
+/// Why a state composition or a design matrix could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FeatureError {
+    #[error("bad lag `{0}` (expected t, t-1, t-2, ...)")]
+    BadLag(String),
+    #[error("lag range `{0}` must go from newer to older, e.g. t..t-2")]
+    LagOrder(String),
+    #[error("term `{0}` lacks its lags, e.g. q[t..t-2]")]
+    NoLags(String),
+    #[error("unclosed `[` in `{0}`")]
+    Unclosed(String),
+    #[error("a term without a name in `{0}`")]
+    NoName(String),
+    #[error("empty state composition")]
+    Empty,
+    #[error("the model needs column `{name}` (state composition `{spec}`)")]
+    MissingColumn { name: String, spec: String },
+    #[error("the model needs the target column `{0}`")]
+    MissingTarget(String),
+    #[error("{n} rows are too few for lags up to t-{lag}: need at least {need}")]
+    TooFewRows { n: usize, lag: usize, need: usize },
+    #[error(
+        "no {0} consecutive rows (gaps in `t` or `episode` changes everywhere): models need the \
+         full recording, they select training points themselves"
+    )]
+    NoWindow(usize),
+    #[error("non-finite input or target value (design entry {0})")]
+    NonFinite(usize),
+}
+
+fn parse_lags(s: &str) -> Result<Vec<usize>, FeatureError> {
+    let one = |x: &str| -> Result<usize, FeatureError> {
         let x = x.trim();
         if x == "t" {
             return Ok(0);
@@ -55,14 +85,12 @@ fn parse_lags(s: &str) -> Result<Vec<usize>, String> {
         x.strip_prefix("t-")
             .and_then(|k| k.trim().parse::<usize>().ok())
             .filter(|&k| k <= 1000)
-            .ok_or_else(|| format!("bad lag `{x}` (expected t, t-1, t-2, ...)"))
+            .ok_or_else(|| FeatureError::BadLag(x.to_string()))
     };
     if let Some((a, b)) = s.split_once("..") {
         let (a, b) = (one(a)?, one(b)?);
         if b < a {
-            return Err(format!(
-                "lag range `{s}` must go from newer to older, e.g. t..t-2"
-            ));
+            return Err(FeatureError::LagOrder(s.to_string()));
         }
         Ok((a..=b).collect())
     } else {
@@ -72,7 +100,7 @@ fn parse_lags(s: &str) -> Result<Vec<usize>, String> {
 
 impl FeatureSpec {
     /// Parses a spec or a preset name (`s1`..`s5`).
-    pub fn parse(text: &str) -> Result<FeatureSpec, String> {
+    pub fn parse(text: &str) -> Result<FeatureSpec, FeatureError> {
         let text = PRESETS
             .iter()
             .find(|(n, _)| *n == text.trim())
@@ -82,18 +110,18 @@ impl FeatureSpec {
         while !rest.is_empty() {
             let open = rest
                 .find('[')
-                .ok_or_else(|| format!("term `{rest}` lacks its lags, e.g. q[t..t-2]"))?;
+                .ok_or_else(|| FeatureError::NoLags(rest.to_string()))?;
             let close = rest[open..]
                 .find(']')
                 .map(|c| open + c)
-                .ok_or_else(|| format!("unclosed `[` in `{rest}`"))?;
+                .ok_or_else(|| FeatureError::Unclosed(rest.to_string()))?;
             let name = rest[..open]
                 .trim()
                 .trim_start_matches(',')
                 .trim()
                 .to_string();
             if name.is_empty() {
-                return Err(format!("a term without a name in `{text}`"));
+                return Err(FeatureError::NoName(text.to_string()));
             }
             terms.push(Term {
                 name,
@@ -103,7 +131,7 @@ impl FeatureSpec {
             rest = rest.strip_prefix(',').unwrap_or(rest).trim_start();
         }
         if terms.is_empty() {
-            return Err("empty state composition".into());
+            return Err(FeatureError::Empty);
         }
         Ok(FeatureSpec { terms })
     }
@@ -134,7 +162,7 @@ impl FeatureSpec {
     /// The spec with the terms of `extra` added, each (name, lag) once: lags it already has
     /// are left out, and what remains of a term is split into runs of consecutive lags
     /// (`s4` plus `q[t-1..t-3]` adds `q[t-3]`).
-    pub fn extended(&self, extra: &str) -> Result<FeatureSpec, String> {
+    pub fn extended(&self, extra: &str) -> Result<FeatureSpec, FeatureError> {
         let mut out = self.clone();
         for t in FeatureSpec::parse(extra)?.terms {
             let has = |l: usize| {
@@ -271,7 +299,7 @@ pub fn design(
     spec: &FeatureSpec,
     joint: usize,
     target: &str,
-) -> Result<Design, String> {
+) -> Result<Design, FeatureError> {
     let inputs = spec.inputs(joint);
     let mut cols: Vec<(Cow<[f64]>, usize)> = Vec::with_capacity(inputs.len());
     let mut derived = false;
@@ -281,10 +309,10 @@ pub fn design(
             None => {
                 derived = true;
                 Cow::Owned(derived_velocity(table, name).ok_or_else(|| {
-                    format!(
-                        "the model needs column `{name}` (state composition `{}`)",
-                        spec.to_text()
-                    )
+                    FeatureError::MissingColumn {
+                        name: name.clone(),
+                        spec: spec.to_text(),
+                    }
                 })?)
             }
         };
@@ -292,23 +320,20 @@ pub fn design(
     }
     let y_col = table
         .f64(target)
-        .ok_or_else(|| format!("the model needs the target column `{target}`"))?;
+        .ok_or_else(|| FeatureError::MissingTarget(target.to_string()))?;
     let n = table.nrows();
     // A derived velocity at lag l reads the angle at t - l - 1 too.
     let lag = spec.max_lag() + usize::from(derived);
     if n < lag + 2 {
-        return Err(format!(
-            "{n} rows are too few for lags up to t-{lag}: need at least {}",
-            lag + 2
-        ));
+        return Err(FeatureError::TooFewRows {
+            n,
+            lag,
+            need: lag + 2,
+        });
     }
     let rows = contiguous_rows(table, lag);
     if rows.is_empty() {
-        return Err(format!(
-            "no {} consecutive rows (gaps in `t` or `episode` changes everywhere): models need the \
-             full recording, they select training points themselves",
-            lag + 2
-        ));
+        return Err(FeatureError::NoWindow(lag + 2));
     }
     let d = cols.len();
     let mut x = Vec::with_capacity(rows.len() * d);
@@ -318,9 +343,7 @@ pub fn design(
         y.push(y_col[t + 1] - y_col[t]);
     }
     if let Some(i) = x.iter().chain(&y).position(|v| !v.is_finite()) {
-        return Err(format!(
-            "non-finite input or target value (design entry {i})"
-        ));
+        return Err(FeatureError::NonFinite(i));
     }
     Ok(Design { x, y, d, rows })
 }
@@ -361,13 +384,16 @@ mod tests {
 
     #[test]
     fn bad_specs_are_explained() {
-        assert!(FeatureSpec::parse("q").unwrap_err().contains("lags"));
-        assert!(FeatureSpec::parse("q[t+1]")
-            .unwrap_err()
-            .contains("bad lag"));
-        assert!(FeatureSpec::parse("q[t-2..t]")
-            .unwrap_err()
-            .contains("newer to older"));
+        assert_eq!(
+            FeatureSpec::parse("q"),
+            Err(FeatureError::NoLags("q".into()))
+        );
+        assert_eq!(
+            FeatureSpec::parse("q[t+1]"),
+            Err(FeatureError::BadLag("t+1".into()))
+        );
+        let e = FeatureSpec::parse("q[t-2..t]").unwrap_err();
+        assert!(e.to_string().contains("newer to older"), "{e}");
         assert!(FeatureSpec::parse("").is_err());
     }
 
@@ -388,7 +414,7 @@ mod tests {
             "q_0",
         )
         .unwrap_err();
-        assert!(err.contains("too few"), "{err}");
+        assert!(matches!(err, FeatureError::TooFewRows { .. }), "{err}");
         // A subsampled table has gaps: windows across them are left out.
         let gappy = t.take_rows(&[0, 1, 2, 5, 6, 7, 8]);
         assert_eq!(contiguous_rows(&gappy, 1), vec![1, 4, 5]);
@@ -443,6 +469,6 @@ mod tests {
         assert!(d.x.chunks(d.d).all(|row| row[1] == 7.0));
         // Nothing else is derived.
         let err = design(&t, &FeatureSpec::parse("dp[t]").unwrap(), 0, "q_0").unwrap_err();
-        assert!(err.contains("`dp_0`"), "{err}");
+        assert!(err.to_string().contains("`dp_0`"), "{err}");
     }
 }

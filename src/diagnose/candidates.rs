@@ -31,8 +31,9 @@ pub fn gp_terms(effect: &str) -> &'static str {
 
 /// The GP features `base` with the terms that carry `effect` added, each input once.
 pub fn gp_features(base: &str, effect: &str) -> Result<String, String> {
-    Ok(FeatureSpec::parse(base)?
-        .extended(gp_terms(effect))?
+    Ok(FeatureSpec::parse(base)
+        .and_then(|s| s.extended(gp_terms(effect)))
+        .map_err(|e| e.to_string())?
         .to_text())
 }
 

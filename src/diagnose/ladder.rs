@@ -200,6 +200,7 @@ pub fn by_screen(
                 Model::Gp(g) => {
                     let refit = crate::data::features::FeatureSpec::parse(&g.features)
                         .and_then(|spec| spec.extended(gp_terms(&e)))
+                        .map_err(|e| e.to_string())
                         .and_then(|spec| DynamicsModel::fit(train, &g.fit_spec(spec)));
                     match refit {
                         Ok(mut m) => {

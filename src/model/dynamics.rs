@@ -101,7 +101,7 @@ impl DynamicsModel {
         let mut joints = Vec::new();
         for &j in &spec.joints {
             let target = format!("q_{j}{}", spec.target_suffix);
-            let des = design(table, &spec.features, j, &target)?;
+            let des = design(table, &spec.features, j, &target).map_err(|e| e.to_string())?;
             let n_all = des.rows.len();
             let k = if spec.selection == Selection::All {
                 n_all
@@ -193,7 +193,7 @@ impl DynamicsModel {
         if self.kind != "gp" {
             return Err(format!("kind `{}` is not `gp`", self.kind));
         }
-        let spec = FeatureSpec::parse(&self.features)?;
+        let spec = FeatureSpec::parse(&self.features).map_err(|e| e.to_string())?;
         if self.joints.is_empty() {
             return Err("no joints".into());
         }
@@ -318,10 +318,12 @@ fn inputs_for(
     table: &Table,
     spec: &FeatureSpec,
 ) -> Result<(Vec<f64>, Vec<usize>), String> {
-    let des = design(table, spec, jm.joint, &jm.target_column).or_else(|_| {
-        // The target column itself is not needed for inputs: fall back to q_j.
-        design(table, spec, jm.joint, &format!("q_{}", jm.joint))
-    })?;
+    let des = design(table, spec, jm.joint, &jm.target_column)
+        .or_else(|_| {
+            // The target column itself is not needed for inputs: fall back to q_j.
+            design(table, spec, jm.joint, &format!("q_{}", jm.joint))
+        })
+        .map_err(|e| e.to_string())?;
     let mut x = des.x;
     normalise(&mut x, &jm.x_mean, &jm.x_std);
     Ok((x, des.rows))
