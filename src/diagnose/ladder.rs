@@ -201,7 +201,9 @@ pub fn by_screen(
                     let refit = crate::data::features::FeatureSpec::parse(&g.features)
                         .and_then(|spec| spec.extended(gp_terms(&e)))
                         .map_err(|e| e.to_string())
-                        .and_then(|spec| DynamicsModel::fit(train, &g.fit_spec(spec)));
+                        .and_then(|spec| {
+                            DynamicsModel::fit(train, &g.fit_spec(spec)).map_err(|e| e.to_string())
+                        });
                     match refit {
                         Ok(mut m) => {
                             m.provenance = g.provenance.clone();

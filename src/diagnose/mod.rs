@@ -252,7 +252,8 @@ pub fn diagnose(
         Model::Gp(g) => {
             let (y, q1) = gp_one_step(g, table, &data)?;
             let one = nrmse_of(&y, &data);
-            let (_, free) = crate::model::dynamics::free_run(g, table, "", 0.05)?;
+            let (_, free) =
+                crate::model::dynamics::free_run(g, table, "", 0.05).map_err(|e| e.to_string())?;
             let fr: Vec<[f64; N_JOINTS]> = (0..n)
                 .map(|i| std::array::from_fn(|j| free.get(j).map_or(f64::NAN, |f| f[i])))
                 .collect();

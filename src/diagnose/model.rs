@@ -21,9 +21,9 @@ impl Model {
             Some(crate::model::physics::PHYSICS_FORMAT) => {
                 PhysicsModel::from_json(text).map(Model::Physics)
             }
-            Some(crate::model::dynamics::MODEL_FORMAT) => {
-                DynamicsModel::from_json(text).map(Model::Gp)
-            }
+            Some(crate::model::dynamics::MODEL_FORMAT) => DynamicsModel::from_json(text)
+                .map(Model::Gp)
+                .map_err(|e| e.to_string()),
             Some(other) => Err(format!("unknown model format `{other}`")),
             None => Err("not a pam model file (no `format` field)".into()),
         }
@@ -60,7 +60,7 @@ pub(super) fn gp_one_step(
     let n = data.n;
     let mut res = vec![[f64::NAN; N_JOINTS]; n];
     let mut pred = vec![[f64::NAN; N_JOINTS]; n];
-    for (j, rows, mean, _) in one_step_rows(g, table)? {
+    for (j, rows, mean, _) in one_step_rows(g, table).map_err(|e| e.to_string())? {
         for (k, &t) in rows.iter().enumerate() {
             if t + 1 < n {
                 res[t + 1][j] = (data.q[t + 1][j] - data.q[t][j]) - mean[k];

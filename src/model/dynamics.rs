@@ -13,10 +13,11 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use crate::data::features::FeatureError;
 use crate::data::features::{contiguous_rows, design, FeatureSpec};
-use crate::data::subsample::{self, Selection};
+use crate::data::subsample::{self, Selection, SubsampleError};
 use crate::data::{Table, N_JOINTS};
-use crate::gp::{FitOptions, Gp};
+use crate::gp::{FitOptions, Gp, GpError};
 
 pub const MODEL_FORMAT: &str = "pam-model";
 pub const MODEL_VERSION: u32 = 1;
@@ -95,13 +96,43 @@ fn normalise(x: &mut [f64], mean: &[f64], std: &[f64]) {
     }
 }
 
+/// Why a GP dynamics model could not be fitted, read or evaluated.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error(transparent)]
+    Features(#[from] FeatureError),
+    #[error("cannot select {k} training points from {n_all} usable rows")]
+    TooFewRows { k: usize, n_all: usize },
+    #[error(transparent)]
+    Select(#[from] SubsampleError),
+    #[error("joint {joint}: {error}")]
+    Gp { joint: usize, error: GpError },
+    #[error("not a JSON model file: {0}")]
+    NotJson(String),
+    #[error("not a pam model file (no \"format\": \"pam-model\")")]
+    NotAModel,
+    #[error("model file version {0} is not supported (this pam reads version {MODEL_VERSION})")]
+    Version(u64),
+    #[error("model file has no version")]
+    NoVersion,
+    /// The file parses but a field is wrong or disagrees with another.
+    #[error("corrupt model file: {0}")]
+    Corrupt(String),
+    #[error("the evaluation needs column `{0}`")]
+    NoTruth(String),
+    #[error("the model needs column `{0}`")]
+    NoInput(String),
+    #[error("no contiguous rows to roll out from")]
+    NoRows,
+}
+
 impl DynamicsModel {
     /// Fits one GP per joint on `points` rows chosen by `selection` over the GP inputs.
-    pub fn fit(table: &Table, spec: &FitSpec) -> Result<DynamicsModel, String> {
+    pub fn fit(table: &Table, spec: &FitSpec) -> Result<DynamicsModel, ModelError> {
         let mut joints = Vec::new();
         for &j in &spec.joints {
             let target = format!("q_{j}{}", spec.target_suffix);
-            let des = design(table, &spec.features, j, &target).map_err(|e| e.to_string())?;
+            let des = design(table, &spec.features, j, &target)?;
             let n_all = des.rows.len();
             let k = if spec.selection == Selection::All {
                 n_all
@@ -109,9 +140,7 @@ impl DynamicsModel {
                 spec.points
             };
             if k == 0 || k > n_all {
-                return Err(format!(
-                    "cannot select {k} training points from {n_all} usable rows"
-                ));
+                return Err(ModelError::TooFewRows { k, n_all });
             }
             // k-means over the standardised GP inputs (thesis 3.2.2).
             let pick = subsample::select(
@@ -122,8 +151,7 @@ impl DynamicsModel {
                 k,
                 spec.seed,
                 subsample::DEFAULT_MAX_ITER,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             let d = des.d;
             let mut x: Vec<f64> = pick
                 .iter()
@@ -136,7 +164,8 @@ impl DynamicsModel {
                 seed: spec.gp.seed.wrapping_add(j as u64),
                 ..spec.gp.clone()
             };
-            let gp = Gp::fit(&x, k, d, &y, &opts).map_err(|e| format!("joint {j}: {e}"))?;
+            let gp =
+                Gp::fit(&x, k, d, &y, &opts).map_err(|error| ModelError::Gp { joint: j, error })?;
             joints.push(JointModel {
                 joint: j,
                 inputs: spec.features.input_names(j),
@@ -164,25 +193,20 @@ impl DynamicsModel {
     }
 
     /// Reads a model file, checking its format and version first.
-    pub fn from_json(text: &str) -> Result<DynamicsModel, String> {
+    pub fn from_json(text: &str) -> Result<DynamicsModel, ModelError> {
         let v: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| format!("not a JSON model file: {e}"))?;
+            serde_json::from_str(text).map_err(|e| ModelError::NotJson(e.to_string()))?;
         if v.get("format").and_then(|f| f.as_str()) != Some(MODEL_FORMAT) {
-            return Err("not a pam model file (no \"format\": \"pam-model\")".into());
+            return Err(ModelError::NotAModel);
         }
         match v.get("version").and_then(|f| f.as_u64()) {
             Some(x) if x == MODEL_VERSION as u64 => {}
-            Some(x) => {
-                return Err(format!(
-                "model file version {x} is not supported (this pam reads version {MODEL_VERSION})"
-            ))
-            }
-            None => return Err("model file has no version".into()),
+            Some(x) => return Err(ModelError::Version(x)),
+            None => return Err(ModelError::NoVersion),
         }
         let m: DynamicsModel =
-            serde_json::from_value(v).map_err(|e| format!("corrupt model file: {e}"))?;
-        m.validate()
-            .map_err(|e| format!("corrupt model file: {e}"))?;
+            serde_json::from_value(v).map_err(|e| ModelError::Corrupt(e.to_string()))?;
+        m.validate().map_err(ModelError::Corrupt)?;
         Ok(m)
     }
 
@@ -317,13 +341,11 @@ fn inputs_for(
     jm: &JointModel,
     table: &Table,
     spec: &FeatureSpec,
-) -> Result<(Vec<f64>, Vec<usize>), String> {
-    let des = design(table, spec, jm.joint, &jm.target_column)
-        .or_else(|_| {
-            // The target column itself is not needed for inputs: fall back to q_j.
-            design(table, spec, jm.joint, &format!("q_{}", jm.joint))
-        })
-        .map_err(|e| e.to_string())?;
+) -> Result<(Vec<f64>, Vec<usize>), ModelError> {
+    let des = design(table, spec, jm.joint, &jm.target_column).or_else(|_| {
+        // The target column itself is not needed for inputs: fall back to q_j.
+        design(table, spec, jm.joint, &format!("q_{}", jm.joint))
+    })?;
     let mut x = des.x;
     normalise(&mut x, &jm.x_mean, &jm.x_std);
     Ok((x, des.rows))
@@ -347,7 +369,7 @@ pub type JointPredictions = (usize, Vec<usize>, Vec<f64>, Vec<f64>);
 pub fn one_step_rows(
     model: &DynamicsModel,
     table: &Table,
-) -> Result<Vec<JointPredictions>, String> {
+) -> Result<Vec<JointPredictions>, ModelError> {
     let spec = model.spec();
     model
         .joints
@@ -366,7 +388,7 @@ pub fn one_step(
     model: &DynamicsModel,
     table: &Table,
     truth_suffix: &str,
-) -> Result<Vec<JointScore>, String> {
+) -> Result<Vec<JointScore>, ModelError> {
     let truths: Vec<(String, &[f64])> = model
         .joints
         .iter()
@@ -374,10 +396,10 @@ pub fn one_step(
             let name = format!("q_{}{truth_suffix}", jm.joint);
             let col = table
                 .f64(&name)
-                .ok_or_else(|| format!("the evaluation needs column `{name}`"))?;
+                .ok_or_else(|| ModelError::NoTruth(name.clone()))?;
             Ok((name, col))
         })
-        .collect::<Result<_, String>>()?;
+        .collect::<Result<_, ModelError>>()?;
     let mut out = Vec::new();
     for ((joint, rows, mean, var), (truth_name, truth)) in
         one_step_rows(model, table)?.into_iter().zip(truths)
@@ -413,7 +435,7 @@ pub fn free_run(
     table: &Table,
     truth_suffix: &str,
     threshold: f64,
-) -> Result<(Vec<JointScore>, Vec<Vec<f64>>), String> {
+) -> Result<(Vec<JointScore>, Vec<Vec<f64>>), ModelError> {
     let spec = model.spec();
     let n = table.nrows();
     let inputs: Vec<Vec<(String, usize)>> =
@@ -437,13 +459,15 @@ pub fn free_run(
     let any_derived = derived.iter().flatten().any(|d| d.is_some());
     let lag = spec.max_lag().max(1) + usize::from(any_derived);
     let rows = contiguous_rows(table, lag);
-    let start = *rows.first().ok_or("no contiguous rows to roll out from")?;
+    let start = *rows.first().ok_or(ModelError::NoRows)?;
     // The run lasts while rows stay contiguous.
     let mut end = start;
     while rows.binary_search(&(end + 1)).is_ok() {
         end += 1;
     }
-    let t = table.f64("t").ok_or("the evaluation needs column `t`")?;
+    let t = table
+        .f64("t")
+        .ok_or_else(|| ModelError::NoTruth("t".into()))?;
     let dt = table.dt().unwrap_or(0.01);
     let nj = crate::data::N_JOINTS;
     // Predicted angle series per joint (data before `start`, predictions after).
@@ -469,7 +493,7 @@ pub fn free_run(
     for (k, inp) in inputs.iter().enumerate() {
         for (i, (c, _)) in inp.iter().enumerate() {
             if data_cols[k][i].is_none() && !c.starts_with("q_") && !c.starts_with("dq_") {
-                return Err(format!("the model needs column `{c}`"));
+                return Err(ModelError::NoInput(c.to_string()));
             }
         }
     }
@@ -509,7 +533,7 @@ pub fn free_run(
         let truth_name = format!("q_{}{truth_suffix}", jm.joint);
         let truth = table
             .f64(&truth_name)
-            .ok_or_else(|| format!("the evaluation needs column `{truth_name}`"))?;
+            .ok_or_else(|| ModelError::NoTruth(truth_name.clone()))?;
         let span = start + 1..end + 2;
         let err: Vec<f64> = span.clone().map(|r| qhat[jm.joint][r] - truth[r]).collect();
         let used = &truth[span.clone()];
@@ -583,13 +607,16 @@ mod tests {
 
     #[test]
     fn model_file_checks_format_and_version() {
-        assert!(DynamicsModel::from_json("{}")
-            .unwrap_err()
-            .contains("not a pam model"));
+        assert!(matches!(
+            DynamicsModel::from_json("{}"),
+            Err(ModelError::NotAModel)
+        ));
         let e = DynamicsModel::from_json("{\"format\":\"pam-model\",\"version\":9}").unwrap_err();
-        assert!(e.contains("version 9"), "{e}");
-        assert!(DynamicsModel::from_json("[1, 2")
-            .unwrap_err()
-            .contains("not a JSON"));
+        assert!(matches!(e, ModelError::Version(9)), "{e}");
+        assert!(e.to_string().contains("version 9 is not supported"), "{e}");
+        assert!(matches!(
+            DynamicsModel::from_json("[1, 2"),
+            Err(ModelError::NotJson(_))
+        ));
     }
 }
