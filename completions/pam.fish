@@ -58,7 +58,7 @@ csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand record" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand record" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand filter" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand filter" -s o -l output -d 'Output file; `-` or omitted writes stdout (csv unless --format says otherwise)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand filter" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
 mcap\t''
 csv\t''"
@@ -77,7 +77,7 @@ complete -c pam -n "__fish_pam_using_subcommand filter" -l derivatives-only -d '
 complete -c pam -n "__fish_pam_using_subcommand filter" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand filter" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand filter" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand subsample" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand subsample" -s o -l output -d 'Output file; `-` or omitted writes stdout (csv unless --format says otherwise)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
 mcap\t''
 csv\t''"
@@ -110,7 +110,7 @@ json\t'The same for scripts'"
 complete -c pam -n "__fish_pam_using_subcommand plant" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand plant" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand plant" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand convert" -s o -l output -d 'Output file; `-` or omitted writes stdout (then --format is needed for binary formats and defaults to csv)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand convert" -s o -l output -d 'Output file; `-` or omitted writes stdout (csv unless --format says otherwise)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand convert" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
 mcap\t''
 csv\t''"

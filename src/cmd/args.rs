@@ -59,13 +59,8 @@ impl Preset {
 pub struct IoArgs {
     /// Input time series (.parquet, .mcap, .csv); `-` or omitted reads stdin.
     pub input: Option<PathBuf>,
-    /// Output file; `-` or omitted writes stdout (then --format is needed for binary formats
-    /// and defaults to csv).
-    #[arg(short, long)]
-    pub output: Option<PathBuf>,
-    /// Output format (default: from the output's extension, csv on stdout).
-    #[arg(long, value_enum)]
-    pub format: Option<TableFormat>,
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Input format (default: from the input's extension, else sniffed from its content).
     #[arg(long, value_enum)]
     pub input_format: Option<TableFormat>,
@@ -208,8 +203,8 @@ impl IoArgs {
     /// destroy the input refused, the output format told (and binary refused on a terminal),
     /// then the input read as a time series with its plausibility checks.
     pub fn read(&self) -> anyhow::Result<Table> {
-        crate::cmd::io::check_outputs(&[self.input.as_deref()], &[self.output.as_deref()])?;
-        self.output_format()?;
+        crate::cmd::io::check_outputs(&[self.input.as_deref()], &[self.out.output.as_deref()])?;
+        self.out.output_format()?;
         Ok(pam::data::read_series(
             self.input.as_deref(),
             self.input_format.map(Format::from),
@@ -217,19 +212,9 @@ impl IoArgs {
         )?)
     }
 
-    /// The output's format: --format, else the output's extension, else CSV on stdout.
-    pub fn output_format(&self) -> anyhow::Result<Format> {
-        crate::cmd::io::table_output(&self.output, self.format.map(Format::from))
-    }
-
     /// Writes the table whole to the output (atomically) or to stdout.
     pub fn write(&self, table: &Table) -> anyhow::Result<()> {
-        let format = self.output_format()?;
-        Ok(pam::data::write_table(
-            table,
-            self.output.as_deref(),
-            Some(format),
-        )?)
+        self.out.write(table)
     }
 
     /// The input's name in messages (`<stdin>` for the stream).
@@ -239,7 +224,7 @@ impl IoArgs {
 
     /// The output's name in messages (`<stdout>` for the stream).
     pub fn output_name(&self) -> String {
-        crate::cmd::io::output_name(&self.output)
+        self.out.name()
     }
 }
 
