@@ -17,23 +17,10 @@ pub fn check_outputs(inputs: &[Option<&Path>], outputs: &[Option<&Path>]) -> any
     Ok(pam::data::check_outputs(&inputs, &outputs)?)
 }
 
-/// The format of a table output, refused before any work when it cannot be told or when it
-/// is binary and stdout is a terminal.
+/// The format of a table output (`pam::data::output_format`), refused before any work when
+/// it cannot be told or when it is binary and stdout is a terminal.
 pub fn table_output(path: &Option<PathBuf>, flag: Option<Format>) -> anyhow::Result<Format> {
-    use std::io::IsTerminal;
-    let Some(format) = out_format(path, flag) else {
-        bail!(
-            "cannot tell the output format of {}; use --format",
-            output_name(path)
-        );
-    };
-    let to_stdout = path.as_ref().is_none_or(|p| p.as_os_str() == "-");
-    if to_stdout && format.is_binary() && std::io::stdout().is_terminal() {
-        bail!(
-            "refusing to write binary {format} to a terminal; redirect stdout or use --format csv"
-        );
-    }
-    Ok(format)
+    Ok(pam::data::output_format(path.as_deref(), flag)?)
 }
 
 /// Whether `--plot FILE` asks for PNG (else SVG); any other extension is refused up front.
@@ -90,14 +77,6 @@ pub fn write_text(path: &Option<PathBuf>, text: &str) -> anyhow::Result<()> {
                 .context("<stdout>: cannot write")
         }
     }
-}
-
-/// Output format: the flag, else the extension, else CSV on stdout.
-pub fn out_format(path: &Option<PathBuf>, flag: Option<Format>) -> Option<Format> {
-    flag.or_else(|| match path {
-        Some(p) if p.as_os_str() != "-" => Format::from_path(p),
-        _ => Some(Format::Csv),
-    })
 }
 
 /// The command line as one string, shell-quoted where needed (for provenance).

@@ -119,8 +119,27 @@ pub fn read_series(
     Ok(table)
 }
 
+/// The format an output gets: `format` if given, else the file's extension, else CSV on
+/// stdout (`None`/`-`); refused when it cannot be told, or when it is binary and stdout is a
+/// terminal. [`write_table`] asks it, and a command asks it before any work.
+pub fn output_format(path: Option<&Path>, format: Option<Format>) -> Result<Format, FileError> {
+    let to_stdout = is_std(path);
+    let format = match (format, path.filter(|_| !to_stdout)) {
+        (Some(f), _) => f,
+        (None, None) => Format::Csv,
+        (None, Some(p)) => Format::from_path(p).ok_or_else(|| FileError::NoFormat {
+            file: p.display().to_string(),
+        })?,
+    };
+    if to_stdout && format.is_binary() && std::io::stdout().is_terminal() {
+        return Err(FileError::BinaryToTerminal(format));
+    }
+    Ok(format)
+}
+
 /// Writes a table to a file, or to stdout for `None`/`-`. The format is `format` if given,
-/// else the file's extension; stdout needs `format`. Binary formats are refused on a terminal.
+/// else the file's extension, else CSV on stdout ([`output_format`]). Binary formats are
+/// refused on a terminal.
 ///
 /// The table is encoded fully in memory before anything is written, then written by
 /// [`super::output::write_file`] (atomic replace of a regular file, streaming into a device or
@@ -132,15 +151,9 @@ pub fn write_table(
     path: Option<&Path>,
     format: Option<Format>,
 ) -> Result<(), FileError> {
+    let format = output_format(path, format)?;
     let file = display_name(path, "<stdout>");
     let to_stdout = is_std(path);
-    let Some(format) = format.or_else(|| path.filter(|_| !to_stdout).and_then(Format::from_path))
-    else {
-        return Err(FileError::NoFormat { file });
-    };
-    if to_stdout && format.is_binary() && std::io::stdout().is_terminal() {
-        return Err(FileError::BinaryToTerminal(format));
-    }
     let bytes = match encode(table, format) {
         Ok(b) => b,
         Err(error) => return Err(FileError::Encode { file, error }),
@@ -187,6 +200,23 @@ mod tests {
         assert_eq!(Format::sniff(b"PAR"), Format::Csv);
         assert!(Format::Parquet.is_binary() && Format::Mcap.is_binary());
         assert!(!Format::Csv.is_binary());
+    }
+
+    /// The flag, else the extension, else CSV on stdout; a name that says nothing is refused.
+    #[test]
+    fn an_output_gets_the_flag_the_extension_or_csv_on_stdout() {
+        let p = |s: &'static str| Some(Path::new(s));
+        assert_eq!(output_format(None, None).unwrap(), Format::Csv);
+        assert_eq!(output_format(p("-"), None).unwrap(), Format::Csv);
+        assert_eq!(output_format(p("x.mcap"), None).unwrap(), Format::Mcap);
+        assert_eq!(
+            output_format(p("x.dat"), Some(Format::Parquet)).unwrap(),
+            Format::Parquet
+        );
+        assert!(matches!(
+            output_format(p("x.dat"), None),
+            Err(FileError::NoFormat { file }) if file == "x.dat"
+        ));
     }
 
     #[test]

@@ -18,6 +18,6 @@ pub mod thrift;
 
 pub use check::Limits;
 pub use codec::{DataError, Format};
-pub use format::{decode, encode, read_series, read_table, write_table, FileError};
+pub use format::{decode, encode, output_format, read_series, read_table, write_table, FileError};
 pub use output::{check_outputs, write_file};
 pub use table::{Column, ColumnData, ContractError, Table, N_JOINTS, N_MUSCLES};
