@@ -16,7 +16,7 @@ pub struct RefPoint {
 /// Why [`Reference::resolve`] found no reference.
 #[derive(Debug, thiserror::Error)]
 pub enum ReferenceError {
-    #[error("no such reference (named: sine0.05, sine0.1, triangle, triangle-fast, hit) and no such file")]
+    #[error("no such reference (named: {}) and no such file", Reference::NAMES.join(", "))]
     Unknown(String),
     /// The file's reader failed (its message names the file).
     #[error(transparent)]

@@ -8,7 +8,7 @@ use super::{DEFAULT_BOUNDS, PARAMS};
 pub enum BoundsError {
     #[error("{0}")]
     Toml(String),
-    #[error("unknown parameter `{0}` (known: kp, kd, ki, kpos, kvel, kacc, p0)")]
+    #[error("unknown parameter `{0}` (known: {known})", known = PARAMS.join(", "))]
     Unknown(String),
     #[error("`{0}` must be [lower, upper], two numbers")]
     NotAPair(String),
