@@ -29,7 +29,7 @@ fn bench_plant() {
     let cfg = PlantConfig::preset("realistic").unwrap();
     let steps = 200_000;
     // The plant alone: commands precomputed from the broadband excitation.
-    let exc = Excitation::new("random", steps as f64 * 0.01, 0).unwrap();
+    let exc = Excitation::new(pam::control::excite::Kind::Random, steps as f64 * 0.01, 0);
     let cmds: Vec<[f64; 8]> = (0..steps)
         .map(|k| exc.at(k as f64 * 0.01, &[0.3; 8], &[3.0; 8]))
         .collect();
@@ -57,8 +57,11 @@ fn bench_plant() {
     let times: Vec<f64> = (0..3)
         .map(|_| {
             let mut arm = SimArm::new(&cfg, 0);
-            let mut driver =
-                Driver::OpenLoop(Excitation::new("random", steps as f64 * 0.01, 0).unwrap());
+            let mut driver = Driver::OpenLoop(Excitation::new(
+                pam::control::excite::Kind::Random,
+                steps as f64 * 0.01,
+                0,
+            ));
             let start = Instant::now();
             let table = run(&mut arm, &mut driver, steps, |_| {});
             let s = start.elapsed().as_secs_f64();
@@ -581,7 +584,11 @@ fn perturbed_recording(secs: f64, seed: u64) -> pam::data::Table {
         cfg.set_enabled(e, true).unwrap();
     }
     let mut arm = SimArm::new(&cfg, seed);
-    let mut driver = Driver::OpenLoop(Excitation::new("random", secs, seed).unwrap());
+    let mut driver = Driver::OpenLoop(Excitation::new(
+        pam::control::excite::Kind::Random,
+        secs,
+        seed,
+    ));
     let mut t = run(&mut arm, &mut driver, (secs * 100.0) as usize, |_| {});
     t.push_provenance("bench");
     t

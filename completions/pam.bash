@@ -888,7 +888,7 @@ _pam() {
                     return 0
                     ;;
                 --excite)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "slow fast mixed steps chirp random ballistic sweep pid:sine0.05 pid:sine0.1 pid:triangle pid:triangle-fast pid:hit" -- "${cur}"))
                     return 0
                     ;;
                 --duration)

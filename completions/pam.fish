@@ -47,7 +47,19 @@ complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effec
 complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
-complete -c pam -n "__fish_pam_using_subcommand record" -l excite -d 'What drives the arm (see above)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l excite -d 'What drives the arm (see above)' -r -f -a "slow\t''
+fast\t''
+mixed\t''
+steps\t''
+chirp\t''
+random\t''
+ballistic\t''
+sweep\t''
+pid:sine0.05\t''
+pid:sine0.1\t''
+pid:triangle\t''
+pid:triangle-fast\t''
+pid:hit\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -l duration -d 'Length of the recording in seconds (default 60, or the reference\'s own length)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l gains -d 'PID gains for pid:REF (TOML: joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0], ...; joints not named keep the hand-tuned gains)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand record" -l seed -d 'Seed of every random choice (excitation, sensor noise): same seed, same bytes' -r
@@ -91,7 +103,7 @@ complete -c pam -n "__fish_pam_using_subcommand subsample" -l method -d 'Selecti
 equidistant\t''
 kmeans\t''"
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s n -l count -d 'Number of rows to keep' -r
-complete -c pam -n "__fish_pam_using_subcommand subsample" -l columns -d 'Columns that span the space k-means clusters in (`*` stands for a number: q_*, dq_*_f)' -r
+complete -c pam -n "__fish_pam_using_subcommand subsample" -l columns -d 'Columns that span the space k-means clusters in (`*` stands for a number: q_*, dq_*_f); every method checks that they name columns' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l seed -d 'Seed of random and k-means selection' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -l max-iter -d 'Largest number of Lloyd iterations of k-means' -r
 complete -c pam -n "__fish_pam_using_subcommand subsample" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'

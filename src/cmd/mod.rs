@@ -111,18 +111,19 @@ mod tests {
 
     /// A command module imports the shared `args` and `io` (and `Cli` for `generate`), never
     /// another command: every `crate::cmd::NAME` in a command's files names one of those.
-    #[test]
-    fn no_command_imports_another() {
-        fn files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
-            for e in std::fs::read_dir(dir).unwrap() {
-                let p = e.unwrap().path();
-                if p.is_dir() {
-                    files(&p, out);
-                } else if p.extension().is_some_and(|x| x == "rs") {
-                    out.push(p);
-                }
+    fn files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                files(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
             }
         }
+    }
+
+    #[test]
+    fn no_command_imports_another() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/cmd");
         let mut all = Vec::new();
         files(&dir, &mut all);
@@ -141,5 +142,32 @@ mod tests {
             }
         }
         assert!(bad.is_empty(), "imports between commands: {bad:?}");
+    }
+
+    /// One error style: outside the binary (`cmd/`, `main.rs`) no function returns a
+    /// `String` error and nothing uses anyhow, tests aside (from a file's `#[cfg(test)]` on).
+    #[test]
+    fn the_library_returns_typed_errors_only() {
+        let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+        let mut all = Vec::new();
+        files(&src, &mut all);
+        let mut bad = Vec::new();
+        for p in all
+            .iter()
+            .filter(|p| !p.starts_with(src.join("cmd")) && !p.ends_with("src/main.rs"))
+        {
+            let text = std::fs::read_to_string(p).unwrap();
+            let code = text.split("#[cfg(test)]").next().unwrap_or("");
+            for (k, line) in code.lines().enumerate() {
+                // A map of strings is not an error.
+                let line = line.replace("<String, String>", "<..>");
+                let string_error = line.contains("Result<") && line.contains(", String>");
+                if string_error || line.contains("anyhow") {
+                    bad.push(format!("{}:{}: {}", p.display(), k + 1, line.trim()));
+                }
+            }
+        }
+        assert!(all.len() > 40, "{}: the library's files", src.display());
+        assert!(bad.is_empty(), "untyped errors in the library: {bad:#?}");
     }
 }

@@ -10,7 +10,8 @@ use anyhow::{anyhow, bail};
 
 use crate::cmd::args::{OutArgs, PlantArgs};
 use crate::cmd::io::command_line;
-use pam::control::{excite, pid, Driver, Excitation, Pid, Reference, ReferenceError};
+use pam::control::excite::Kind;
+use pam::control::{pid, Driver, Excitation, Pid, Reference, ReferenceError};
 use pam::data::table::meta_keys;
 use pam::plant::{Plant, SimArm};
 
@@ -33,8 +34,8 @@ pub struct Args {
     #[command(flatten)]
     pub plant: PlantArgs,
     /// What drives the arm (see above).
-    #[arg(long, default_value = "slow", value_name = "KIND", value_parser = excitation)]
-    pub excite: String,
+    #[arg(long, default_value = "slow", value_name = "KIND", value_parser = ExciteParser)]
+    pub excite: Excite,
     /// Length of the recording in seconds (default 60, or the reference's own length).
     #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = duration)]
     pub duration: Option<f64>,
@@ -49,14 +50,86 @@ pub struct Args {
     pub out: OutArgs,
 }
 
-/// `--excite`: a kind of excitation or `pid:REF` (whose REF is checked when it is read).
-fn excitation(s: &str) -> Result<String, String> {
-    if s.starts_with("pid:") || excite::KINDS.contains(&s) {
-        Ok(s.to_string())
-    } else {
-        Err(format!(
-            "unknown excitation `{s}` (known: {}, pid:REF)",
-            excite::KINDS.join(", ")
+/// What `--excite` names: an open-loop excitation, or tracking a reference (a name of
+/// [`Reference::NAMES`] or a file, checked when it is read).
+#[derive(Debug, Clone)]
+pub enum Excite {
+    Open(Kind),
+    Track(String),
+}
+
+impl std::fmt::Display for Excite {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Excite::Open(k) => f.write_str(k.name()),
+            Excite::Track(r) => write!(f, "pid:{r}"),
+        }
+    }
+}
+
+/// `--excite`'s parser: the kinds and `pid:NAME` for the named references are its possible
+/// values (help and completions offer them); `pid:FILE` is accepted too.
+#[derive(Clone)]
+struct ExciteParser;
+
+impl clap::builder::TypedValueParser for ExciteParser {
+    type Value = Excite;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<Excite, clap::Error> {
+        let s = value.to_string_lossy();
+        if let Some(r) = s.strip_prefix("pid:") {
+            return Ok(Excite::Track(r.to_string()));
+        }
+        Kind::from_name(&s).map(Excite::Open).ok_or_else(|| {
+            let known: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
+            let mut e = clap::Error::new(clap::error::ErrorKind::InvalidValue).with_cmd(cmd);
+            use clap::error::{ContextKind, ContextValue};
+            if let Some(arg) = arg {
+                e.insert(
+                    ContextKind::InvalidArg,
+                    ContextValue::String(arg.to_string()),
+                );
+            }
+            e.insert(
+                ContextKind::InvalidValue,
+                ContextValue::String(s.to_string()),
+            );
+            e.insert(
+                ContextKind::ValidValue,
+                ContextValue::Strings(
+                    known
+                        .iter()
+                        .map(|k| k.to_string())
+                        .chain(["pid:REF".to_string()])
+                        .collect(),
+                ),
+            );
+            e
+        })
+    }
+
+    fn possible_values(
+        &self,
+    ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        // `pid:NAME` built once: clap's values are `&'static str`.
+        static TRACK: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+        let track = TRACK.get_or_init(|| {
+            Reference::NAMES
+                .iter()
+                .map(|n| &*Box::leak(format!("pid:{n}").into_boxed_str()))
+                .collect()
+        });
+        Some(Box::new(
+            Kind::ALL
+                .iter()
+                .map(|k| k.name())
+                .chain(track.iter().copied())
+                .map(clap::builder::PossibleValue::new),
         ))
     }
 }
@@ -73,11 +146,10 @@ fn duration(s: &str) -> Result<f64, String> {
 }
 
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
-    let reference_file = args
-        .excite
-        .strip_prefix("pid:")
-        .filter(|r| Reference::named(r).is_none())
-        .map(std::path::Path::new);
+    let reference_file = match &args.excite {
+        Excite::Track(r) if Reference::named(r).is_none() => Some(std::path::Path::new(r)),
+        _ => None,
+    };
     crate::cmd::io::check_outputs(
         &[
             reference_file,
@@ -92,34 +164,31 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let mut plant = SimArm::new(&cfg, args.seed);
     let dt = plant.control_period();
 
-    let (mut driver, natural) = if let Some(r) = args.excite.strip_prefix("pid:") {
-        let reference = Reference::resolve(r).map_err(|e| match e {
-            ReferenceError::Unknown(_) => anyhow!("--excite pid:{r}: {e}"),
-            e => anyhow!(e),
-        })?;
-        let natural = reference.duration();
-        let gains = match &args.gains {
-            Some(path) => pid::read_gains(path)?,
-            None => pid::hand_tuned(),
-        };
-        let pid = Pid::new(gains, plant.pressure_range(), dt);
-        (
-            Driver::Track {
-                pid: Box::new(pid),
-                reference,
-            },
-            natural,
-        )
-    } else {
-        let d = args.duration.unwrap_or(60.0);
-        let e = Excitation::new(&args.excite, d, args.seed).ok_or_else(|| {
-            anyhow!(
-                "--excite: unknown excitation `{}` (known: {}, pid:REF)",
-                args.excite,
-                excite::KINDS.join(", ")
+    let (mut driver, natural) = match &args.excite {
+        Excite::Track(r) => {
+            let reference = Reference::resolve(r).map_err(|e| match e {
+                ReferenceError::Unknown(_) => anyhow!("--excite pid:{r}: {e}"),
+                e => anyhow!(e),
+            })?;
+            let natural = reference.duration();
+            let gains = match &args.gains {
+                Some(path) => pid::read_gains(path)?,
+                None => pid::hand_tuned(),
+            };
+            let pid = Pid::new(gains, plant.pressure_range(), dt);
+            (
+                Driver::Track {
+                    pid: Box::new(pid),
+                    reference,
+                },
+                natural,
             )
-        })?;
-        (Driver::OpenLoop(e), None)
+        }
+        &Excite::Open(kind) => {
+            let d = args.duration.unwrap_or(60.0);
+            let e = Excitation::new(kind, d, args.seed);
+            (Driver::OpenLoop(e), None)
+        }
     };
     let duration = args.duration.or(natural).unwrap_or(60.0);
     if !(duration.is_finite() && duration > 0.0 && duration <= 1e5) {
@@ -138,7 +207,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     table
         .meta
         .insert(meta_keys::SEED.into(), args.seed.to_string());
-    table.meta.insert("excitation".into(), args.excite.clone());
+    table
+        .meta
+        .insert("excitation".into(), args.excite.to_string());
     table.push_provenance(&command_line());
 
     args.out.write(&table)?;

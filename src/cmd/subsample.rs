@@ -49,7 +49,8 @@ pub struct Args {
     /// Number of rows to keep.
     #[arg(short = 'n', long = "count", value_name = "N", value_parser = crate::cmd::args::count)]
     pub n: usize,
-    /// Columns that span the space k-means clusters in (`*` stands for a number: q_*, dq_*_f).
+    /// Columns that span the space k-means clusters in (`*` stands for a number: q_*, dq_*_f);
+    /// every method checks that they name columns.
     #[arg(long, value_delimiter = ',', default_value = "q_*,p_*")]
     pub columns: Vec<String>,
     /// Seed of random and k-means selection.
@@ -73,34 +74,28 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             args.n
         );
     }
-    let idx = match args.method {
-        Method::Random => subsample::random(n_rows, args.n, args.seed),
-        Method::Equidistant => subsample::equidistant(n_rows, args.n),
-        Method::Kmeans => {
-            let columns = table.expand_columns(&args.columns);
-            if columns.is_empty() {
-                bail!("--columns names no column");
-            }
-            let x = table
-                .row_major(&columns)
-                .map_err(|e| anyhow!("{name}: {e}"))?;
-            let spin = crate::progress::spinner(quiet, "k-means");
-            let sel = pam::cluster::kmeans_select(
-                &x,
-                n_rows,
-                columns.len(),
-                args.n,
-                args.seed,
-                args.max_iter,
-                1e-4,
-            );
-            spin.finish_and_clear();
-            sel
-        }
+    let columns = table.expand_columns(&args.columns);
+    if columns.is_empty() {
+        bail!("--columns names no column");
     }
-    .map_err(|e| anyhow!("{name}: {e}"))?;
+    let x = table
+        .row_major(&columns)
+        .map_err(|e| anyhow!("{name}: {e}"))?;
+    let selection = Selection::from(args.method);
+    let spin = crate::progress::spinner(quiet || selection != Selection::Kmeans, "k-means");
+    let idx = subsample::select(
+        selection,
+        &x,
+        n_rows,
+        columns.len(),
+        args.n,
+        args.seed,
+        args.max_iter,
+    );
+    spin.finish_and_clear();
+    let idx = idx.map_err(|e| anyhow!("{name}: {e}"))?;
     let mut out = table.take_rows(&idx);
-    let method = Selection::from(args.method).name();
+    let method = selection.name();
     out.meta.insert(
         meta_keys::SUBSET.into(),
         format!("{method}, {} of {n_rows} rows", out.nrows()),

@@ -72,16 +72,49 @@ pub struct Excitation {
     switch: Option<(f64, Box<Excitation>)>,
 }
 
-pub const KINDS: &[&str] = &[
-    "slow",
-    "fast",
-    "mixed",
-    "steps",
-    "chirp",
-    "random",
-    "ballistic",
-    "sweep",
-];
+/// The open-loop excitations (the data sets of Fig. 3.2 and the thesis's identification
+/// signals), by the names `pam record --excite` takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Slow,
+    Fast,
+    Mixed,
+    Steps,
+    Chirp,
+    Random,
+    Ballistic,
+    Sweep,
+}
+
+impl Kind {
+    pub const ALL: [Kind; 8] = [
+        Kind::Slow,
+        Kind::Fast,
+        Kind::Mixed,
+        Kind::Steps,
+        Kind::Chirp,
+        Kind::Random,
+        Kind::Ballistic,
+        Kind::Sweep,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Slow => "slow",
+            Kind::Fast => "fast",
+            Kind::Mixed => "mixed",
+            Kind::Steps => "steps",
+            Kind::Chirp => "chirp",
+            Kind::Random => "random",
+            Kind::Ballistic => "ballistic",
+            Kind::Sweep => "sweep",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Kind> {
+        Kind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
 
 fn sines(rng: &mut Rng, n: usize, f_lo: f64, f_hi: f64, amp: f64) -> Signal {
     // Frequencies drawn log-uniformly, amplitudes normalised so the sum stays within +-amp.
@@ -106,31 +139,32 @@ fn cocontraction(rng: &mut Rng, level: f64, swing: f64) -> Signal {
 }
 
 impl Excitation {
-    /// One of `KINDS`, seeded. `duration` sets the switch time of `mixed` and the chirp's span.
-    pub fn new(kind: &str, duration: f64, seed: u64) -> Option<Excitation> {
+    /// A seeded excitation of `kind`. `duration` sets the switch time of `mixed` and the
+    /// chirp's span.
+    pub fn new(kind: Kind, duration: f64, seed: u64) -> Excitation {
         let mut rng = Rng::stream(seed, 0xe7c1);
         let per_joint = |rng: &mut Rng, f: &mut dyn FnMut(&mut Rng, usize) -> (Signal, Signal)| {
             (0..N_JOINTS).map(|j| f(rng, j)).collect::<Vec<_>>()
         };
         let joints = match kind {
             // Slow periodic pressure trajectories: 0.05-0.3 Hz (Fig. 3.2a).
-            "slow" => per_joint(&mut rng, &mut |r, _| {
+            Kind::Slow => per_joint(&mut rng, &mut |r, _| {
                 (sines(r, 3, 0.05, 0.3, 0.8), cocontraction(r, 0.5, 0.1))
             }),
             // Fast periodic trajectories: 0.8-2.5 Hz, larger swings (Fig. 3.2c, d).
-            "fast" => per_joint(&mut rng, &mut |r, _| {
+            Kind::Fast => per_joint(&mut rng, &mut |r, _| {
                 (sines(r, 3, 0.8, 2.5, 0.95), cocontraction(r, 0.5, 0.1))
             }),
-            "mixed" => {
-                let slow = Excitation::new("slow", duration, seed)?;
-                let fast = Excitation::new("fast", duration, seed.wrapping_add(1))?;
-                return Some(Excitation {
+            Kind::Mixed => {
+                let slow = Excitation::new(Kind::Slow, duration, seed);
+                let fast = Excitation::new(Kind::Fast, duration, seed.wrapping_add(1));
+                return Excitation {
                     joints: slow.joints,
                     switch: Some((0.5 * duration, Box::new(fast))),
-                });
+                };
             }
             // Random pressure steps held 0.3-1.5 s.
-            "steps" => per_joint(&mut rng, &mut |r, _| {
+            Kind::Steps => per_joint(&mut rng, &mut |r, _| {
                 let mut v = Vec::new();
                 let mut t = 0.0;
                 while t < duration {
@@ -140,7 +174,7 @@ impl Excitation {
                 (Signal::Holds(v), cocontraction(r, 0.5, 0.0))
             }),
             // A linear chirp 0.05 -> 3 Hz over the recording.
-            "chirp" => per_joint(&mut rng, &mut |r, _| {
+            Kind::Chirp => per_joint(&mut rng, &mut |r, _| {
                 (
                     Signal::Chirp {
                         f0: 0.05,
@@ -152,12 +186,12 @@ impl Excitation {
                 )
             }),
             // Broadband random: many sinusoids 0.05-3 Hz, varying co-contraction.
-            "random" => per_joint(&mut rng, &mut |r, _| {
+            Kind::Random => per_joint(&mut rng, &mut |r, _| {
                 (sines(r, 10, 0.05, 3.0, 1.0), cocontraction(r, 0.5, 0.2))
             }),
             // Fig. 2.8: min/max pressures switched every second on every joint (the joints
             // start one after the other). p0 = 0.5 maps u = +-1 to (max, min) / (min, max).
-            "ballistic" => (0..N_JOINTS)
+            Kind::Ballistic => (0..N_JOINTS)
                 .map(|j| {
                     (
                         Signal::Bang {
@@ -169,7 +203,7 @@ impl Excitation {
                 })
                 .collect(),
             // A slow up-and-down sweep of every pair (0.05 Hz sinusoid): hysteresis loops.
-            "sweep" => (0..N_JOINTS)
+            Kind::Sweep => (0..N_JOINTS)
                 .map(|_| {
                     (
                         Signal::Sines(vec![(0.9, 0.05, 0.0)]),
@@ -177,12 +211,11 @@ impl Excitation {
                     )
                 })
                 .collect(),
-            _ => return None,
         };
-        Some(Excitation {
+        Excitation {
             joints,
             switch: None,
-        })
+        }
     }
 
     /// Desired pressures at time t.
@@ -220,27 +253,30 @@ mod tests {
     #[test]
     fn excitations_stay_in_range_and_are_seeded() {
         let (lo, hi) = ([0.3; 8], [3.0; 8]);
-        for kind in KINDS {
-            let e = Excitation::new(kind, 20.0, 3).unwrap();
-            let e2 = Excitation::new(kind, 20.0, 3).unwrap();
+        for kind in Kind::ALL {
+            let e = Excitation::new(kind, 20.0, 3);
+            let e2 = Excitation::new(kind, 20.0, 3);
             for i in 0..2000 {
                 let t = i as f64 * 0.01;
                 let p = e.at(t, &lo, &hi);
                 assert_eq!(p, e2.at(t, &lo, &hi));
                 assert!(
                     p.iter().all(|x| (0.3..=3.0).contains(x)),
-                    "{kind} t={t} {p:?}"
+                    "{kind:?} t={t} {p:?}"
                 );
             }
         }
-        assert!(Excitation::new("warp", 1.0, 0).is_none());
+        assert_eq!(Kind::from_name("warp"), None);
+        for kind in Kind::ALL {
+            assert_eq!(Kind::from_name(kind.name()), Some(kind));
+        }
     }
 
     #[test]
     fn fast_moves_faster_than_slow() {
         // Mean absolute rate of change of the agonist pressure.
         let rate = |kind| {
-            let e = Excitation::new(kind, 20.0, 1).unwrap();
+            let e = Excitation::new(kind, 20.0, 1);
             let (lo, hi) = ([0.3; 8], [3.0; 8]);
             (1..2000)
                 .map(|i| {
@@ -249,6 +285,6 @@ mod tests {
                 })
                 .sum::<f64>()
         };
-        assert!(rate("fast") > 4.0 * rate("slow"));
+        assert!(rate(Kind::Fast) > 4.0 * rate(Kind::Slow));
     }
 }

@@ -23,7 +23,7 @@ pub enum Driver {
 /// excitation from `seed`: the recording the library's tests fit to.
 #[cfg(test)]
 pub(crate) fn record_random(cfg: &crate::plant::PlantConfig, secs: f64, seed: u64) -> Table {
-    let ex = Excitation::new("random", secs, seed).unwrap();
+    let ex = Excitation::new(excite::Kind::Random, secs, seed);
     let mut plant = crate::plant::SimArm::new(cfg, seed);
     run(
         &mut plant,

@@ -44,7 +44,7 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
     }
     let df = data_frame(table)?;
     let out = write_polars(df, &table.meta, None)?;
-    with_page_crcs(&out).map_err(encode_error)
+    with_page_crcs(&out).map_err(|e| encode_error(e.to_string()))
 }
 
 fn encode_error(message: String) -> DataError {
@@ -466,9 +466,20 @@ struct Edit {
     new: Vec<u8>,
 }
 
+/// A layout of polars' file that the CRC pass does not know: a bug, not bad input.
+#[derive(Debug, thiserror::Error)]
+enum LayoutError {
+    #[error("cannot parse the footer polars wrote")]
+    Footer,
+    #[error("offset {0} points inside a rewritten structure")]
+    Inside(i64),
+    #[error("unexpected layout: {0}")]
+    Unexpected(&'static str),
+}
+
 /// Where an old offset of the file lands after `edits` (sorted and disjoint): shifted by the
 /// growth of every edit before it. An offset strictly inside an edited range has no image.
-fn moved(edits: &[Edit], x: i64) -> Result<i64, String> {
+fn moved(edits: &[Edit], x: i64) -> Result<i64, LayoutError> {
     let mut shift = 0i64;
     for e in edits {
         let (a, b) = (e.at as i64, (e.at + e.old) as i64);
@@ -476,7 +487,7 @@ fn moved(edits: &[Edit], x: i64) -> Result<i64, String> {
             break;
         }
         if x < b {
-            return Err(format!("offset {x} points inside a rewritten structure"));
+            return Err(LayoutError::Inside(x));
         }
         shift += e.new.len() as i64 - e.old as i64;
     }
@@ -529,10 +540,10 @@ enum Site {
 /// copies of the column metadata after each chunk, and the offset indexes. The column indexes
 /// hold no offsets and are copied as they are. Fails (a bug, not bad input) on a layout it
 /// does not know rather than write a file whose offsets are wrong.
-fn with_page_crcs(b: &[u8]) -> Result<Vec<u8>, String> {
+fn with_page_crcs(b: &[u8]) -> Result<Vec<u8>, LayoutError> {
     use field::*;
-    let (mut fmd, fstart) = footer(b).ok_or("cannot parse the footer polars wrote")?;
-    let bad = |what: &str| format!("unexpected layout: {what}");
+    let (mut fmd, fstart) = footer(b).ok_or(LayoutError::Footer)?;
+    let bad = LayoutError::Unexpected;
     let chunk_meta = |fmd: &Struct, rg: usize, col: usize| -> Option<(Struct, Struct)> {
         let Value::Struct(g) = fmd.list(ROW_GROUPS)?.get(rg)? else {
             return None;
@@ -589,7 +600,7 @@ fn with_page_crcs(b: &[u8]) -> Result<Vec<u8>, String> {
     sites.sort_by_key(|(at, _)| *at);
 
     // The new ColumnMetaData of a chunk, given the edits up to its end, and its growth.
-    let patch_meta = |md: &Struct, edits: &[Edit], growth: i64| -> Result<Struct, String> {
+    let patch_meta = |md: &Struct, edits: &[Edit], growth: i64| -> Result<Struct, LayoutError> {
         let mut md = md.clone();
         for id in [
             DATA_PAGE_OFFSET,

@@ -4,7 +4,7 @@
 //! blocks (`Scoring`), against a circular-shift null. The screen orders the candidates; for a
 //! physics model the refit (`super::refit`) decides.
 
-use crate::data::features::FeatureSpec;
+use crate::data::features::{FeatureError, FeatureSpec};
 use crate::data::N_JOINTS;
 use crate::model::physics::{rollout, rollout_mechanics, Prepared};
 use crate::plant::config::{effect_spec, Diagnosis, EFFECTS};
@@ -30,10 +30,9 @@ pub fn gp_terms(effect: &str) -> &'static str {
 }
 
 /// The GP features `base` with the terms that carry `effect` added, each input once.
-pub fn gp_features(base: &str, effect: &str) -> Result<String, String> {
+pub fn gp_features(base: &str, effect: &str) -> Result<String, FeatureError> {
     Ok(FeatureSpec::parse(base)
-        .and_then(|s| s.extended(gp_terms(effect)))
-        .map_err(|e| e.to_string())?
+        .and_then(|s| s.extended(gp_terms(effect)))?
         .to_text())
 }
 

@@ -7,12 +7,12 @@ use serde::Serialize;
 use super::candidates::{candidates, enable, gp_terms};
 use super::model::{gp_errors, GP_CUTOFF_HZ};
 use super::refit::{fit, missing, refit_check, Fit, RefitReport};
-use super::{diagnose, mean_of, Model, Options, Report};
+use super::{diagnose, mean_of, DiagnoseError, Model, Options, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::model::dynamics::DynamicsModel;
 use crate::model::physics::{
-    calibrate, free_with, nrmse, rollout, CalibrateOptions, FitReport, PhysicsModel, Prepared,
-    Rollout,
+    calibrate, free_with, nrmse, rollout, CalibrateOptions, FitReport, ModelFileError,
+    PhysicsModel, Prepared, Rollout,
 };
 use crate::rng::Rng;
 
@@ -109,20 +109,20 @@ pub fn by_screen(
     model_path: &str,
     max_steps: usize,
     mut log: impl FnMut(&str),
-) -> Result<(Vec<LadderStep>, Model, Vec<Report>), String> {
+) -> Result<(Vec<LadderStep>, Model, Vec<Report>), DiagnoseError> {
     let cutoff = match model {
         Model::Physics(m) => m.cutoff_hz,
         Model::Gp(_) => GP_CUTOFF_HZ,
     };
     let test_data = Prepared::from_table(test, cutoff)?;
     let train_data = Prepared::from_table(train, cutoff)?;
-    let evaluate = |m: &Model| -> Result<([f64; N_JOINTS], Vec<f64>), String> {
+    let evaluate = |m: &Model| -> Result<([f64; N_JOINTS], Vec<f64>), DiagnoseError> {
         match m {
             Model::Physics(pm) => {
                 let r = rollout(&pm.config()?, &test_data, Some(opts.horizon.max(1)));
                 Ok((nrmse(&test_data, &r), block_mse(&test_data, &r, opts.block)))
             }
-            Model::Gp(g) => gp_errors(g, test, &test_data, opts.block),
+            Model::Gp(g) => Ok(gp_errors(g, test, &test_data, opts.block)?),
         }
     };
     let mut current = model.clone();
@@ -200,10 +200,8 @@ pub fn by_screen(
                 Model::Gp(g) => {
                     let refit = crate::data::features::FeatureSpec::parse(&g.features)
                         .and_then(|spec| spec.extended(gp_terms(&e)))
-                        .map_err(|e| e.to_string())
-                        .and_then(|spec| {
-                            DynamicsModel::fit(train, &g.fit_spec(spec)).map_err(|e| e.to_string())
-                        });
+                        .map_err(DiagnoseError::from)
+                        .and_then(|spec| Ok(DynamicsModel::fit(train, &g.fit_spec(spec))?));
                     match refit {
                         Ok(mut m) => {
                             m.provenance = g.provenance.clone();
@@ -292,11 +290,11 @@ pub fn by_refit(
     max_steps: usize,
     progress: &mut (dyn FnMut(usize, usize, &str) + Send),
     log: &mut dyn FnMut(&str),
-) -> Result<(Vec<LadderStep>, PhysicsModel, Vec<RefitReport>), String> {
+) -> Result<(Vec<LadderStep>, PhysicsModel, Vec<RefitReport>), DiagnoseError> {
     let test_d = Prepared::from_table(test, model.cutoff_hz)?;
     let train_d = Prepared::from_table(train, model.cutoff_hz)?;
     let h = model.horizon.max(1);
-    let test_nrmse = |m: &PhysicsModel| -> Result<[f64; N_JOINTS], String> {
+    let test_nrmse = |m: &PhysicsModel| -> Result<[f64; N_JOINTS], ModelFileError> {
         Ok(nrmse(&test_d, &rollout(&m.config()?, &test_d, Some(h))))
     };
     let first = test_nrmse(model)?;
@@ -321,7 +319,7 @@ pub fn by_refit(
                   removed: Option<String>,
                   p_value: Option<f64>,
                   gain_back: Option<f64>|
-     -> Result<(PhysicsModel, LadderStep), String> {
+     -> Result<(PhysicsModel, LadderStep), ModelFileError> {
         let mut next = PhysicsModel::new(&fitted, free, current.cutoff_hz, current.horizon);
         next.fit = Some(rep.clone());
         next.data = current.data.clone();
@@ -463,7 +461,7 @@ pub fn by_refit(
 }
 
 /// `model` without the effect `e`: switched off, its free parameters dropped.
-fn without_effect(model: &PhysicsModel, e: &str) -> Result<PhysicsModel, String> {
+fn without_effect(model: &PhysicsModel, e: &str) -> Result<PhysicsModel, ModelFileError> {
     let mut cfg = model.config()?;
     if let Some(spec) = cfg.effects.get_mut(e) {
         spec.enabled = false;
@@ -499,7 +497,7 @@ fn backward_check(
     min_gain: f64,
     budget: &CalibrateOptions,
     progress: &mut (dyn FnMut(usize, usize, &str) + Send),
-) -> Result<Option<(String, f64, f64, PhysicsModel)>, String> {
+) -> Result<Option<(String, f64, f64, PhysicsModel)>, DiagnoseError> {
     let mut backs = Vec::new();
     let mut withouts = Vec::new();
     for a in earlier {

@@ -28,13 +28,47 @@ pub mod model;
 pub mod refit;
 pub mod regimes;
 
+/// Why a diagnosis, a refit or a ladder cannot run. The commands add the file name in front.
+#[derive(Debug, thiserror::Error)]
+pub enum DiagnoseError {
+    #[error(transparent)]
+    Physics(#[from] PhysicsError),
+    #[error(transparent)]
+    ModelFile(#[from] ModelFileError),
+    #[error(transparent)]
+    Gp(#[from] ModelError),
+    #[error(transparent)]
+    Features(#[from] FeatureError),
+    #[error("not a model file (JSON: {0})")]
+    NotJson(String),
+    #[error("unknown model format `{0}`")]
+    UnknownFormat(String),
+    #[error("not a pam model file (no `format` field)")]
+    NoFormat,
+    #[error("{rows} usable rows; the diagnosis needs at least {need} (4 blocks)")]
+    TooFewRows { rows: usize, need: usize },
+    /// A part of the training recording the refit splits off (`first` or `last`, its share).
+    #[error("its {part} {percent:.0} %: {error}")]
+    Split {
+        part: &'static str,
+        percent: f64,
+        error: PhysicsError,
+    },
+    #[error(transparent)]
+    Stranded(#[from] refit::Stranded),
+}
+
 pub use candidates::{candidates, gp_features, gp_terms};
 pub use ladder::LadderStep;
 pub use model::Model;
 pub use regimes::{Regime, RegimeBin, Window};
 
+use crate::data::features::FeatureError;
 use crate::data::{Table, N_JOINTS};
-use crate::model::physics::{nrmse, rollout, rollout_mechanics, Prepared};
+use crate::model::dynamics::ModelError;
+use crate::model::physics::{
+    nrmse, rollout, rollout_mechanics, ModelFileError, PhysicsError, Prepared,
+};
 use crate::plant::PlantConfig;
 use crate::rng::Rng;
 use candidates::*;
@@ -200,7 +234,7 @@ pub fn diagnose(
     opts: &Options,
     train_path: Option<&str>,
     model_path: &str,
-) -> Result<Report, String> {
+) -> Result<Report, DiagnoseError> {
     let cutoff = match model {
         Model::Physics(m) => m.cutoff_hz,
         Model::Gp(_) => GP_CUTOFF_HZ,
@@ -252,8 +286,7 @@ pub fn diagnose(
         Model::Gp(g) => {
             let (y, q1) = gp_one_step(g, table, &data)?;
             let one = nrmse_of(&y, &data);
-            let (_, free) =
-                crate::model::dynamics::free_run(g, table, "", 0.05).map_err(|e| e.to_string())?;
+            let (_, free) = crate::model::dynamics::free_run(g, table, "", 0.05)?;
             let fr: Vec<[f64; N_JOINTS]> = (0..n)
                 .map(|i| std::array::from_fn(|j| free.get(j).map_or(f64::NAN, |f| f[i])))
                 .collect();
@@ -276,11 +309,10 @@ pub fn diagnose(
         .collect();
     let rows = scored_rows(&valid);
     if rows.len() < 4 * opts.block {
-        return Err(format!(
-            "{} usable rows; the diagnosis needs at least {} (4 blocks)",
-            rows.len(),
-            4 * opts.block
-        ));
+        return Err(DiagnoseError::TooFewRows {
+            rows: rows.len(),
+            need: 4 * opts.block,
+        });
     }
     let base_mech = predict_channels(&base, &data, &rows, Channels::Mechanics);
     let base_pneu = predict_channels(&base, &data, &rows, Channels::Pressures);

@@ -1,7 +1,9 @@
 //! The model adapter: a physics model or a GP, read from its file by its `format`, and what
 //! the diagnosis needs of a GP (its one-step residual and its held-out errors).
 
+use super::DiagnoseError;
 use crate::data::{Table, N_JOINTS};
+use crate::model::dynamics::ModelError;
 use crate::model::dynamics::{one_step_rows, DynamicsModel};
 use crate::model::physics::{PhysicsModel, Prepared};
 
@@ -14,18 +16,18 @@ pub enum Model {
 
 impl Model {
     /// Reads a model file of either kind (by its `format` field).
-    pub fn from_json(text: &str) -> Result<Model, String> {
+    pub fn from_json(text: &str) -> Result<Model, DiagnoseError> {
         let v: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| format!("not a model file (JSON: {e})"))?;
+            serde_json::from_str(text).map_err(|e| DiagnoseError::NotJson(e.to_string()))?;
         match v.get("format").and_then(|f| f.as_str()) {
             Some(crate::model::physics::PHYSICS_FORMAT) => {
-                PhysicsModel::from_json(text).map(Model::Physics)
+                Ok(Model::Physics(PhysicsModel::from_json(text)?))
             }
-            Some(crate::model::dynamics::MODEL_FORMAT) => DynamicsModel::from_json(text)
-                .map(Model::Gp)
-                .map_err(|e| e.to_string()),
-            Some(other) => Err(format!("unknown model format `{other}`")),
-            None => Err("not a pam model file (no `format` field)".into()),
+            Some(crate::model::dynamics::MODEL_FORMAT) => {
+                Ok(Model::Gp(DynamicsModel::from_json(text)?))
+            }
+            Some(other) => Err(DiagnoseError::UnknownFormat(other.into())),
+            None => Err(DiagnoseError::NoFormat),
         }
     }
 
@@ -56,11 +58,11 @@ pub(super) fn gp_one_step(
     g: &DynamicsModel,
     table: &Table,
     data: &Prepared,
-) -> Result<(Vec<[f64; N_JOINTS]>, Vec<[f64; N_JOINTS]>), String> {
+) -> Result<(Vec<[f64; N_JOINTS]>, Vec<[f64; N_JOINTS]>), ModelError> {
     let n = data.n;
     let mut res = vec![[f64::NAN; N_JOINTS]; n];
     let mut pred = vec![[f64::NAN; N_JOINTS]; n];
-    for (j, rows, mean, _) in one_step_rows(g, table).map_err(|e| e.to_string())? {
+    for (j, rows, mean, _) in one_step_rows(g, table)? {
         for (k, &t) in rows.iter().enumerate() {
             if t + 1 < n {
                 res[t + 1][j] = (data.q[t + 1][j] - data.q[t][j]) - mean[k];
@@ -87,7 +89,7 @@ pub(super) fn gp_errors(
     test: &Table,
     data: &Prepared,
     block: usize,
-) -> Result<([f64; N_JOINTS], Vec<f64>), String> {
+) -> Result<([f64; N_JOINTS], Vec<f64>), ModelError> {
     let (res, _) = gp_one_step(g, test, data)?;
     let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
     let mut blocks = Vec::new();

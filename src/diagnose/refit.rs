@@ -15,11 +15,11 @@
 use serde::Serialize;
 
 use super::candidates::enable;
-use super::{mean_of, Report};
+use super::{mean_of, DiagnoseError, Report};
 use crate::data::{Table, N_JOINTS};
 use crate::model::physics::{
     at_strength, calibrate, calibrate_from_starts, effect_starts, free_with, nrmse, nrmse_from,
-    rollout, CalibrateOptions, FitReport, FreeParam, PhysicsModel, Prepared, Rollout,
+    rollout, CalibrateOptions, FitReport, FreeParam, PhysicsError, PhysicsModel, Prepared, Rollout,
 };
 use crate::plant::config::{effect_spec, Diagnosis};
 use crate::plant::PlantConfig;
@@ -198,7 +198,7 @@ pub(super) fn fit(
     extra: Option<&str>,
     data: &Prepared,
     budget: &CalibrateOptions,
-) -> Result<Fit, String> {
+) -> Result<Fit, PhysicsError> {
     let mut cfg = cfg.clone();
     let mut free: Vec<_> = model
         .free
@@ -239,16 +239,30 @@ pub const STRANDED_TOL: f64 = 0.01;
 /// part), so the rule never takes away a candidate the test could find significant. `None`
 /// for a fit that reached the base, gains, or does not nest it (`two_link` at zero moment
 /// still couples the joints).
-pub fn stranded(fit: f64, base: f64, nests: bool, gain: f64, horizon: usize) -> Option<String> {
-    (nests && fit > base * (1.0 + STRANDED_TOL) && (gain <= 0.0 || gain.is_nan())).then(|| {
-        format!(
-            "its fit stopped above the base it nests on the fitting part ({horizon}-step \
-             NRMSE {fit:.3e} against {base:.3e}) from every start and predicts the \
-             validation rows worse than the base (gain {:.1} %): a fit that failed, not a \
-             measurement of the effect",
-            100.0 * gain
-        )
-    })
+pub fn stranded(fit: f64, base: f64, nests: bool, gain: f64, horizon: usize) -> Option<Stranded> {
+    (nests && fit > base * (1.0 + STRANDED_TOL) && (gain <= 0.0 || gain.is_nan())).then_some(
+        Stranded {
+            fit,
+            base,
+            gain,
+            horizon,
+        },
+    )
+}
+
+/// A candidate's fit that [`stranded`] sets aside.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "its fit stopped above the base it nests on the fitting part ({horizon}-step NRMSE \
+     {fit:.3e} against {base:.3e}) from every start and predicts the validation rows worse \
+     than the base (gain {:.1} %): a fit that failed, not a measurement of the effect",
+    100.0 * .gain
+)]
+pub struct Stranded {
+    pub fit: f64,
+    pub base: f64,
+    pub gain: f64,
+    pub horizon: usize,
 }
 
 /// Base parameters a better fit needs: at a bound of their range, or as uncertain as their
@@ -305,19 +319,26 @@ pub fn refit_check(
     min_gain: f64,
     budget: &CalibrateOptions,
     progress: &mut (dyn FnMut(usize, usize, &str) + Send),
-) -> Result<RefitReport, String> {
+) -> Result<RefitReport, DiagnoseError> {
     let n = train.nrows();
     let cut = (n as f64 * FIT_FRACTION).round() as usize;
     let (fit_t, val_t) = (
         train.take_rows(&(0..cut).collect::<Vec<_>>()),
         train.take_rows(&(cut..n).collect::<Vec<_>>()),
     );
-    let fit_d = Prepared::from_table(&fit_t, model.cutoff_hz)
-        .map_err(|e| format!("its first {:.0} %: {e}", FIT_FRACTION * 100.0))?;
+    let fit_d =
+        Prepared::from_table(&fit_t, model.cutoff_hz).map_err(|error| DiagnoseError::Split {
+            part: "first",
+            percent: FIT_FRACTION * 100.0,
+            error,
+        })?;
     // The validation part is predicted within the whole recording, so that the unobserved
     // states (temperatures, braid states, slack) arrive there as they are, not reset.
-    Prepared::from_table(&val_t, model.cutoff_hz)
-        .map_err(|e| format!("its last {:.0} %: {e}", (1.0 - FIT_FRACTION) * 100.0))?;
+    Prepared::from_table(&val_t, model.cutoff_hz).map_err(|error| DiagnoseError::Split {
+        part: "last",
+        percent: (1.0 - FIT_FRACTION) * 100.0,
+        error,
+    })?;
     let all_d = Prepared::from_table(train, model.cutoff_hz)?;
     let test_d = test
         .map(|t| Prepared::from_table(t, model.cutoff_hz))
@@ -374,12 +395,13 @@ pub fn refit_check(
         if let Ok(mut show) = shown.lock() {
             show(2 + k, total, e);
         }
-        fit(start_cfg, model, Some(e), &fit_d, budget).and_then(|(cfg, free, rep)| {
+        let fitted = fit(start_cfg, model, Some(e), &fit_d, budget).map_err(DiagnoseError::from);
+        fitted.and_then(|(cfg, free, rep)| {
             let (v, loss, t) = evaluate(&cfg);
             let gain = 1.0 - mean_finite(&loss) / base_mse;
             let (on_fit, base_fit) = (mean_of(&rep.nrmse_horizon), mean_of(&base.2.nrmse_horizon));
             if let Some(why) = stranded(on_fit, base_fit, nests(e), gain, h) {
-                return Err(why);
+                return Err(DiagnoseError::from(why));
             }
             Ok((free, v, loss, t, rep.nrmse_horizon))
         })
@@ -393,7 +415,7 @@ pub fn refit_check(
         let (free, v, loss, t, on_fit) = match got {
             Ok(f) => f,
             Err(why) => {
-                failed.push((e.to_string(), why));
+                failed.push((e.to_string(), why.to_string()));
                 continue;
             }
         };

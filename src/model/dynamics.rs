@@ -206,58 +206,59 @@ impl DynamicsModel {
         }
         let m: DynamicsModel =
             serde_json::from_value(v).map_err(|e| ModelError::Corrupt(e.to_string()))?;
-        m.validate().map_err(ModelError::Corrupt)?;
+        m.validate()?;
         Ok(m)
     }
 
     /// Every field that is read agrees with the others: the inputs and target are the ones
     /// the features and suffix define (they are stored for readers of the file, so they must
     /// not say something else), the normalisation is finite, each joint appears once.
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), ModelError> {
+        let corrupt = ModelError::Corrupt;
         if self.kind != "gp" {
-            return Err(format!("kind `{}` is not `gp`", self.kind));
+            return Err(corrupt(format!("kind `{}` is not `gp`", self.kind)));
         }
-        let spec = FeatureSpec::parse(&self.features).map_err(|e| e.to_string())?;
+        let spec = FeatureSpec::parse(&self.features).map_err(|e| corrupt(e.to_string()))?;
         if self.joints.is_empty() {
-            return Err("no joints".into());
+            return Err(corrupt("no joints".into()));
         }
         let mut seen = [false; N_JOINTS];
         for jm in &self.joints {
             let j = jm.joint;
             if j >= N_JOINTS || std::mem::replace(&mut seen[j], true) {
-                return Err(format!("joint {j} is out of range or given twice"));
+                return Err(corrupt(format!("joint {j} is out of range or given twice")));
             }
             let inputs = spec.input_names(j);
             if jm.inputs != inputs {
-                return Err(format!(
+                return Err(corrupt(format!(
                     "joint {j}: inputs {:?} are not those of features `{}` ({:?})",
                     jm.inputs, self.features, inputs
-                ));
+                )));
             }
             let target = format!("q_{j}{}", self.target_suffix);
             if jm.target_column != target {
-                return Err(format!(
+                return Err(corrupt(format!(
                     "joint {j}: target `{}` is not `{target}` (target_suffix `{}`)",
                     jm.target_column, self.target_suffix
-                ));
+                )));
             }
             let d = jm.gp.d;
             if jm.x_mean.len() != d || jm.x_std.len() != d || inputs.len() != d {
-                return Err(format!("joint {j} has inconsistent sizes"));
+                return Err(corrupt(format!("joint {j} has inconsistent sizes")));
             }
             if !jm.x_mean.iter().all(|v| v.is_finite())
                 || !jm.x_std.iter().all(|v| v.is_finite() && *v > 0.0)
             {
-                return Err(format!(
+                return Err(corrupt(format!(
                     "joint {j}: x_mean must be finite and x_std finite and positive"
-                ));
+                )));
             }
             if jm.train_rows.len() != jm.gp.n {
-                return Err(format!(
+                return Err(corrupt(format!(
                     "joint {j}: {} train_rows for {} training points",
                     jm.train_rows.len(),
                     jm.gp.n
-                ));
+                )));
             }
         }
         Ok(())
@@ -582,7 +583,7 @@ mod tests {
         use crate::plant::{PlantConfig, SimArm};
         let cfg = PlantConfig::preset("ideal").unwrap();
         let mut arm = SimArm::new(&cfg, 1);
-        let mut drv = Driver::OpenLoop(Excitation::new("slow", 5.0, 1).unwrap());
+        let mut drv = Driver::OpenLoop(Excitation::new(crate::control::excite::Kind::Slow, 5.0, 1));
         let table = run(&mut arm, &mut drv, 500, |_| {});
         let spec = FitSpec {
             features: FeatureSpec::parse("s2").unwrap(),

@@ -17,10 +17,11 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::data::filter::{butter_lowpass_sos, central_difference, filtfilt};
+use crate::data::filter::{butter_lowpass_sos, central_difference, filtfilt, FilterError};
+use crate::data::table::ContractError;
 use crate::data::{Table, N_JOINTS, N_MUSCLES};
 use crate::linalg::{solve_spd, spd_inverse};
-use crate::plant::config::{effect_spec, Diagnosis, Per, ARM, EFFECTS};
+use crate::plant::config::{effect_spec, ConfigError, Diagnosis, Per, ARM, EFFECTS};
 use crate::plant::{Plant, PlantConfig, SimArm};
 
 pub const PHYSICS_FORMAT: &str = "pam-physics";
@@ -47,6 +48,142 @@ pub const RATE_RANGE_HZ: (f64, f64) = (20.0, 1000.0);
 /// between segments instead.
 pub const JITTER: f64 = 0.1;
 
+/// Why a recording cannot be prepared for a physics model, a free set cannot be chosen, or
+/// a calibration ends without a model. The commands add the file name in front.
+#[derive(Debug, thiserror::Error)]
+pub enum PhysicsError {
+    #[error(transparent)]
+    Contract(#[from] ContractError),
+    #[error("missing column `{0}` (f64)")]
+    MissingColumn(String),
+    #[error("missing column `t`")]
+    NoTime,
+    #[error("cannot tell the sample interval from column `t`")]
+    NoInterval,
+    #[error(
+        "sampled at {rate:.4} Hz (median step {dt} s): physics models run at the recording's \
+         rate, which must lie in {} to {} Hz",
+        RATE_RANGE_HZ.0,
+        RATE_RANGE_HZ.1
+    )]
+    Rate { rate: f64, dt: f64 },
+    #[error(
+        "not uniformly sampled: row {row} is {step} s after the row before, the median period \
+         is {dt} s (a model steps once per row; resample the recording to a uniform rate)"
+    )]
+    NotUniform { row: usize, step: f64, dt: f64 },
+    #[error("no segment of at least 2 contiguous rows")]
+    NoSegment,
+    #[error("cut-off {cutoff_hz} Hz must lie between 0 and the Nyquist frequency {nyquist} Hz")]
+    Cutoff { cutoff_hz: f64, nyquist: f64 },
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+    /// `--free` or `--fix` names no parameter.
+    #[error("--{flag}: {error}")]
+    FreeFlag {
+        flag: &'static str,
+        error: FreeNameError,
+    },
+    #[error("--fix {fix} and --free {free} name the same parameter: free it or fix it")]
+    FreeAndFixed { fix: String, free: String },
+    #[error(
+        "free parameter {name} belongs to effect `{effect}`, which the model does not include \
+         (add --with {effect})"
+    )]
+    EffectOff { name: String, effect: String },
+    #[error(
+        "too few rows to calibrate: {rows} predicted rows for {np} free parameters (need at \
+         least {need}: a longer recording, or fewer --free)"
+    )]
+    TooFewRows { rows: usize, np: usize, need: usize },
+    #[error(
+        "the longest contiguous stretch has {longest} rows, not more than --horizon {horizon}: \
+         a shorter --horizon, or a recording without gaps"
+    )]
+    TooShort { longest: usize, horizon: usize },
+    #[error("the starting parameters are not a valid plant")]
+    InvalidStart,
+    #[error("the drawn start is not a valid plant: {0}")]
+    DrawnStart(ConfigError),
+    #[error(
+        "the fit ended with a non-finite parameter or prediction error; no model written \
+         (check the recording with `pam check`)"
+    )]
+    NonFinite,
+    #[error("no start ended in a model with a finite prediction error")]
+    NoFiniteStart,
+    #[error("no start ended in a model")]
+    NoModel,
+    #[error("no start to calibrate from")]
+    NoStart,
+    #[error(transparent)]
+    ModelFile(#[from] ModelFileError),
+}
+
+/// A free parameter's name that names none (`text`, as given, and why).
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("`{text}`: {why}")]
+pub struct FreeNameError {
+    pub text: String,
+    pub why: FreeNameWhy,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FreeNameWhy {
+    #[error("expected NAME[INDEX]")]
+    Index,
+    #[error("expected EFFECT.PARAM (e.g. viscous.damping[2])")]
+    NoEffect,
+    #[error("unknown effect `{0}`")]
+    UnknownEffect(String),
+    #[error("`{effect}` has no parameter `{param}`")]
+    NoParam { effect: String, param: String },
+    #[error("index {index} out of range (0..{len})")]
+    OutOfRange { index: usize, len: usize },
+    #[error("a scalar takes no index")]
+    ScalarIndex,
+}
+
+/// Why a physics model file cannot be read; every field is checked.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelFileError {
+    #[error("not a model file (JSON: {0})")]
+    NotJson(String),
+    #[error("format `{0}` is not `{PHYSICS_FORMAT}`")]
+    Format(String),
+    #[error("not a pam model file (no `format` field)")]
+    NoFormat,
+    #[error(
+        "model version {} is not supported (this pam reads version {PHYSICS_VERSION})",
+        .0.map_or("missing".to_string(), |v| v.to_string())
+    )]
+    Version(Option<u64>),
+    #[error("corrupt model file: {0}")]
+    Corrupt(String),
+    #[error("its plant configuration: {0}")]
+    Plant(ConfigError),
+    #[error("free[{k}]: {error}")]
+    FreeName { k: usize, error: FreeNameError },
+    #[error("free[{k}]: `{name}` names {n} parameters; a model file names each with its index")]
+    FreeMany { k: usize, name: String, n: usize },
+    #[error("free[{k}]: `{name}` belongs to effect `{effect}`, which the plant has switched off")]
+    FreeOff {
+        k: usize,
+        name: String,
+        effect: String,
+    },
+    #[error("free[{k}]: std {std} is not a finite number >= 0")]
+    FreeStd { k: usize, std: f64 },
+    #[error("free[{k}]: `{name}` is named twice")]
+    FreeTwice { k: usize, name: String },
+    #[error("cutoff_hz {0} must be a positive number")]
+    CutoffHz(f64),
+    #[error("horizon must be at least 1")]
+    Horizon,
+    #[error("fit: its horizon or cost does not match a calibration")]
+    Fit,
+}
+
 /// A recording prepared for physics models: raw and filtered angles, velocities of the
 /// filtered angles, pressures and commands, and its contiguous segments.
 #[derive(Debug, Clone)]
@@ -65,13 +202,11 @@ pub struct Prepared {
     pub cutoff_hz: f64,
 }
 
-fn rows_of<const K: usize>(table: &Table, prefix: &str) -> Result<Vec<[f64; K]>, String> {
+fn rows_of<const K: usize>(table: &Table, prefix: &str) -> Result<Vec<[f64; K]>, PhysicsError> {
     let cols: Vec<&[f64]> = (0..K)
         .map(|i| {
             let name = format!("{prefix}{i}");
-            table
-                .f64(&name)
-                .ok_or_else(|| format!("missing column `{name}` (f64)"))
+            table.f64(&name).ok_or(PhysicsError::MissingColumn(name))
         })
         .collect::<Result<_, _>>()?;
     Ok((0..table.nrows())
@@ -82,20 +217,14 @@ fn rows_of<const K: usize>(table: &Table, prefix: &str) -> Result<Vec<[f64; K]>,
 impl Prepared {
     /// Reads the contract columns and filters the angles (4th-order zero-phase Butterworth at
     /// `cutoff_hz`, per segment) for the velocities the model is anchored with.
-    pub fn from_table(table: &Table, cutoff_hz: f64) -> Result<Prepared, String> {
-        table.validate_contract().map_err(|e| e.to_string())?;
+    pub fn from_table(table: &Table, cutoff_hz: f64) -> Result<Prepared, PhysicsError> {
+        table.validate_contract()?;
         let n = table.nrows();
-        let t = table.f64("t").ok_or("missing column `t`")?.to_vec();
-        let dt = table
-            .dt()
-            .ok_or("cannot tell the sample interval from column `t`")?;
+        let t = table.f64("t").ok_or(PhysicsError::NoTime)?.to_vec();
+        let dt = table.dt().ok_or(PhysicsError::NoInterval)?;
         let rate = 1.0 / dt;
         if !(RATE_RANGE_HZ.0..=RATE_RANGE_HZ.1).contains(&rate) {
-            return Err(format!(
-                "sampled at {rate:.4} Hz (median step {dt} s): physics models run at the \
-                 recording's rate, which must lie in {} to {} Hz",
-                RATE_RANGE_HZ.0, RATE_RANGE_HZ.1
-            ));
+            return Err(PhysicsError::Rate { rate, dt });
         }
         let q: Vec<[f64; N_JOINTS]> = rows_of(table, "q_")?;
         let p = rows_of(table, "p_")?;
@@ -105,12 +234,11 @@ impl Prepared {
             let step = t[i] - t[i - 1];
             step <= 1.5 * dt && (step - dt).abs() > JITTER * dt
         }) {
-            return Err(format!(
-                "not uniformly sampled: row {i} is {} s after the row before, the median \
-                 period is {dt} s (a model steps once per row; resample the recording to a \
-                 uniform rate)",
-                t[i] - t[i - 1]
-            ));
+            return Err(PhysicsError::NotUniform {
+                row: i,
+                step: t[i] - t[i - 1],
+                dt,
+            });
         }
         let segments: Vec<(usize, usize)> = table
             .segments()
@@ -119,16 +247,16 @@ impl Prepared {
             .map(|s| (s.start, s.end))
             .collect();
         if segments.is_empty() {
-            return Err("no segment of at least 2 contiguous rows".into());
+            return Err(PhysicsError::NoSegment);
         }
         let fs = 1.0 / dt;
         if !(cutoff_hz > 0.0 && cutoff_hz < 0.5 * fs) {
-            return Err(format!(
-                "cut-off {cutoff_hz} Hz must lie between 0 and the Nyquist frequency {} Hz",
-                0.5 * fs
-            ));
+            return Err(PhysicsError::Cutoff {
+                cutoff_hz,
+                nyquist: 0.5 * fs,
+            });
         }
-        let sos = butter_lowpass_sos(4, cutoff_hz, fs).map_err(|e| e.to_string())?;
+        let sos = butter_lowpass_sos(4, cutoff_hz, fs)?;
         let mut qf = q.clone();
         let mut dqf = vec![[0.0; N_JOINTS]; n];
         for &(s, e) in &segments {
@@ -136,7 +264,7 @@ impl Prepared {
                 let raw: Vec<f64> = (s..e).map(|i| q[i][j]).collect();
                 // Too short for the filter's edge handling: use the raw angles.
                 let f = filtfilt(&sos, &raw).unwrap_or(raw);
-                let d = central_difference(&f, &t[s..e]).map_err(|e| e.to_string())?;
+                let d = central_difference(&f, &t[s..e])?;
                 for (k, i) in (s..e).enumerate() {
                     qf[i][j] = f[k];
                     dqf[i][j] = d[k];
@@ -384,25 +512,29 @@ pub fn set_param(cfg: &mut PlantConfig, fp: &FreeParam, v: f64) {
 
 /// Parses `effect.param`, `effect.param[i]`, `effect.scale` or `arm.param[i]`; a per-joint
 /// or per-muscle parameter without an index expands to all of its elements.
-pub fn parse_free(cfg: &PlantConfig, text: &str) -> Result<Vec<FreeParam>, String> {
+pub fn parse_free(cfg: &PlantConfig, text: &str) -> Result<Vec<FreeParam>, FreeNameError> {
+    let bad = |why| FreeNameError {
+        text: text.to_string(),
+        why,
+    };
     let (head, index) = match text.split_once('[') {
         Some((h, rest)) => {
             let i = rest
                 .strip_suffix(']')
                 .and_then(|s| s.parse::<usize>().ok())
-                .ok_or_else(|| format!("`{text}`: expected NAME[INDEX]"))?;
+                .ok_or_else(|| bad(FreeNameWhy::Index))?;
             (h, Some(i))
         }
         None => (text, None),
     };
     let (effect, param) = head
         .split_once('.')
-        .ok_or_else(|| format!("`{text}`: expected EFFECT.PARAM (e.g. viscous.damping[2])"))?;
+        .ok_or_else(|| bad(FreeNameWhy::NoEffect))?;
     let spec = if effect == "arm" {
         ARM.iter().find(|s| s.name == param)
     } else {
         let es =
-            effect_spec(effect).ok_or_else(|| format!("`{text}`: unknown effect `{effect}`"))?;
+            effect_spec(effect).ok_or_else(|| bad(FreeNameWhy::UnknownEffect(effect.into())))?;
         if param == "scale" {
             return Ok(vec![FreeParam {
                 effect: effect.into(),
@@ -418,13 +550,18 @@ pub fn parse_free(cfg: &PlantConfig, text: &str) -> Result<Vec<FreeParam>, Strin
         }
         es.params.iter().find(|s| s.name == param)
     }
-    .ok_or_else(|| format!("`{text}`: `{effect}` has no parameter `{param}`"))?;
+    .ok_or_else(|| {
+        bad(FreeNameWhy::NoParam {
+            effect: effect.into(),
+            param: param.into(),
+        })
+    })?;
     let len = spec.per.len();
     let idx: Vec<Option<usize>> = match (index, spec.per) {
         (Some(i), _) if i >= len => {
-            return Err(format!("`{text}`: index {i} out of range (0..{len})"));
+            return Err(bad(FreeNameWhy::OutOfRange { index: i, len }));
         }
-        (Some(_), Per::Scalar) => return Err(format!("`{text}`: a scalar takes no index")),
+        (Some(_), Per::Scalar) => return Err(bad(FreeNameWhy::ScalarIndex)),
         (Some(i), _) => vec![Some(i)],
         (None, Per::Scalar) => vec![None],
         (None, _) => (0..len).map(Some).collect(),
@@ -481,25 +618,27 @@ pub fn choose_free(
     default: Vec<FreeParam>,
     free: &[String],
     fix: &[String],
-) -> Result<Vec<FreeParam>, String> {
+) -> Result<Vec<FreeParam>, PhysicsError> {
+    let flag = |flag| move |error| PhysicsError::FreeFlag { flag, error };
     let mut out = default;
     if !free.is_empty() {
         out = Vec::new();
         for f in free {
-            out.extend(parse_free(cfg, f).map_err(|e| format!("--free: {e}"))?);
+            out.extend(parse_free(cfg, f).map_err(flag("free"))?);
         }
     }
     for f in fix {
-        let fixed = parse_free(cfg, f).map_err(|e| format!("--fix: {e}"))?;
+        let fixed = parse_free(cfg, f).map_err(flag("fix"))?;
         if let Some(both) = free.iter().find(|x| {
             parse_free(cfg, x).is_ok_and(|xs| {
                 xs.iter()
                     .any(|a| fixed.iter().any(|b| a.name() == b.name()))
             })
         }) {
-            return Err(format!(
-                "--fix {f} and --free {both} name the same parameter: free it or fix it"
-            ));
+            return Err(PhysicsError::FreeAndFixed {
+                fix: f.clone(),
+                free: both.clone(),
+            });
         }
         out.retain(|x| !fixed.iter().any(|y| y.name() == x.name()));
     }
@@ -507,12 +646,10 @@ pub fn choose_free(
         .iter()
         .find(|f| f.effect != "arm" && !cfg.enabled(&f.effect))
     {
-        return Err(format!(
-            "free parameter {} belongs to effect `{}`, which the model does not include (add --with {})",
-            f.name(),
-            f.effect,
-            f.effect
-        ));
+        return Err(PhysicsError::EffectOff {
+            name: f.name(),
+            effect: f.effect.clone(),
+        });
     }
     Ok(out)
 }
@@ -681,53 +818,54 @@ impl From<PhysicsModel> for PhysicsFile {
 }
 
 impl TryFrom<PhysicsFile> for PhysicsModel {
-    type Error = String;
+    type Error = ModelFileError;
 
     /// Every field read is checked: the plant file as `--plant` would be, each free name
     /// against the effect table and the plant's enabled effects, the numbers for range.
-    fn try_from(f: PhysicsFile) -> Result<Self, String> {
-        let cfg = PlantConfig::from_toml(&f.plant)
-            .map_err(|e| format!("its plant configuration: {e}"))?;
+    fn try_from(f: PhysicsFile) -> Result<Self, ModelFileError> {
+        let cfg = PlantConfig::from_toml(&f.plant).map_err(ModelFileError::Plant)?;
         let mut free: Vec<FreeParam> = Vec::with_capacity(f.free.len());
         for (k, entry) in f.free.iter().enumerate() {
-            let mut ps = parse_free(&cfg, &entry.name).map_err(|e| format!("free[{k}]: {e}"))?;
+            let mut ps = parse_free(&cfg, &entry.name)
+                .map_err(|error| ModelFileError::FreeName { k, error })?;
             if ps.len() != 1 {
-                return Err(format!(
-                    "free[{k}]: `{}` names {} parameters; a model file names each with its index",
-                    entry.name,
-                    ps.len()
-                ));
+                return Err(ModelFileError::FreeMany {
+                    k,
+                    name: entry.name.clone(),
+                    n: ps.len(),
+                });
             }
             let mut p = ps.remove(0);
             if p.effect != "arm" && !cfg.enabled(&p.effect) {
-                return Err(format!(
-                    "free[{k}]: `{}` belongs to effect `{}`, which the plant has switched off",
-                    entry.name, p.effect
-                ));
+                return Err(ModelFileError::FreeOff {
+                    k,
+                    name: entry.name.clone(),
+                    effect: p.effect,
+                });
             }
             if let Some(s) = entry.std {
                 if !(s.is_finite() && s >= 0.0) {
-                    return Err(format!("free[{k}]: std {s} is not a finite number >= 0"));
+                    return Err(ModelFileError::FreeStd { k, std: s });
                 }
             }
             if free.iter().any(|q| q.name() == p.name()) {
-                return Err(format!("free[{k}]: `{}` is named twice", entry.name));
+                return Err(ModelFileError::FreeTwice {
+                    k,
+                    name: entry.name.clone(),
+                });
             }
             p.std = entry.std;
             free.push(p);
         }
         if !(f.cutoff_hz.is_finite() && f.cutoff_hz > 0.0) {
-            return Err(format!(
-                "cutoff_hz {} must be a positive number",
-                f.cutoff_hz
-            ));
+            return Err(ModelFileError::CutoffHz(f.cutoff_hz));
         }
         if f.horizon == 0 {
-            return Err("horizon must be at least 1".into());
+            return Err(ModelFileError::Horizon);
         }
         if let Some(fit) = &f.fit {
             if fit.horizon != f.horizon || !fit.cost.is_finite() || !fit.cost_start.is_finite() {
-                return Err("fit: its horizon or cost does not match a calibration".into());
+                return Err(ModelFileError::Fit);
             }
         }
         Ok(PhysicsModel {
@@ -759,8 +897,8 @@ impl PhysicsModel {
         }
     }
 
-    pub fn config(&self) -> Result<PlantConfig, String> {
-        PlantConfig::from_toml(&self.plant).map_err(|e| format!("its plant configuration: {e}"))
+    pub fn config(&self) -> Result<PlantConfig, ModelFileError> {
+        PlantConfig::from_toml(&self.plant).map_err(ModelFileError::Plant)
     }
 
     /// Effects the model simulates.
@@ -780,22 +918,19 @@ impl PhysicsModel {
         serde_json::to_string_pretty(self).expect("serialisable") + "\n"
     }
 
-    pub fn from_json(text: &str) -> Result<PhysicsModel, String> {
+    pub fn from_json(text: &str) -> Result<PhysicsModel, ModelFileError> {
         let v: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| format!("not a model file (JSON: {e})"))?;
+            serde_json::from_str(text).map_err(|e| ModelFileError::NotJson(e.to_string()))?;
         match v.get("format").and_then(|f| f.as_str()) {
             Some(PHYSICS_FORMAT) => {}
-            Some(other) => return Err(format!("format `{other}` is not `{PHYSICS_FORMAT}`")),
-            None => return Err("not a pam model file (no `format` field)".into()),
+            Some(other) => return Err(ModelFileError::Format(other.into())),
+            None => return Err(ModelFileError::NoFormat),
         }
         let version = v.get("version").and_then(|x| x.as_u64());
         if version != Some(PHYSICS_VERSION as u64) {
-            return Err(format!(
-                "model version {} is not supported (this pam reads version {PHYSICS_VERSION})",
-                version.map_or("missing".into(), |x| x.to_string())
-            ));
+            return Err(ModelFileError::Version(version));
         }
-        serde_json::from_value(v).map_err(|e| format!("corrupt model file: {e}"))
+        serde_json::from_value(v).map_err(|e| ModelFileError::Corrupt(e.to_string()))
     }
 }
 
@@ -890,11 +1025,11 @@ fn levenberg_marquardt(
     eval: &(dyn Fn(&[f64]) -> Option<Vec<f64>> + Sync),
     opts: &CalibrateOptions,
     progress: &mut dyn FnMut(usize, f64),
-) -> Result<Lm, String> {
+) -> Result<Lm, PhysicsError> {
     let np = free.len();
     let typ: Vec<f64> = free.iter().map(|f| f.typical()).collect();
     let mut sims = 1;
-    let r0 = eval(&u0).ok_or("the starting parameters are not a valid plant")?;
+    let r0 = eval(&u0).ok_or(PhysicsError::InvalidStart)?;
     // The weak prior (MAP with the noise variance taken from the start): one residual per
     // parameter, s0 (u_k - m_k) / (sigma typ_k), with m the start and s0 the residuals' RMS
     // there, so a parameter one prior sigma from its start costs as much as one average
@@ -1073,7 +1208,7 @@ pub fn calibrate_staged(
     free: &mut [FreeParam],
     opts: &CalibrateOptions,
     mut progress: impl FnMut(usize, f64),
-) -> Result<(PlantConfig, FitReport), String> {
+) -> Result<(PlantConfig, FitReport), PhysicsError> {
     enough_data(data, free.len(), opts.horizon)?;
     let warm = warm_stages(base, data, free, opts, &mut progress)?;
     finish_stages(warm, data, free, opts, progress)
@@ -1106,7 +1241,7 @@ fn warm_stages(
     free: &mut [FreeParam],
     opts: &CalibrateOptions,
     progress: &mut dyn FnMut(usize, f64),
-) -> Result<Warm, String> {
+) -> Result<Warm, PhysicsError> {
     let mut base = model_config(base);
     let early = early_params(free);
     let h = opts.horizon.max(1);
@@ -1167,7 +1302,7 @@ fn finish_stages(
     free: &mut [FreeParam],
     opts: &CalibrateOptions,
     mut progress: impl FnMut(usize, f64),
-) -> Result<(PlantConfig, FitReport), String> {
+) -> Result<(PlantConfig, FitReport), PhysicsError> {
     let early = early_params(free);
     let done = warm.iterations;
     let mut sub: Vec<FreeParam> = free
@@ -1230,7 +1365,7 @@ pub fn calibrate_starts(
     seed: u64,
     staged: bool,
     progress: impl Fn(usize, usize, f64) + Sync,
-) -> Result<(PlantConfig, FitReport), String> {
+) -> Result<(PlantConfig, FitReport), PhysicsError> {
     // Not enough data fails every start alike.
     enough_data(data, free.len(), opts.horizon)?;
     let starts = starts.max(1);
@@ -1260,7 +1395,7 @@ pub fn calibrate_starts(
     let run = |k: usize, trial: &mut Vec<FreeParam>, start: &PlantConfig| {
         let mut show = |it: usize, c: f64| progress(k, it, c);
         match start.validate() {
-            Err(e) => Err(format!("the drawn start is not a valid plant: {e}")),
+            Err(e) => Err(PhysicsError::DrawnStart(e)),
             Ok(()) if staged && starts > 1 => {
                 warm_stages(start, data, trial, opts, &mut show).map(Stage::Warm)
             }
@@ -1280,7 +1415,7 @@ pub fn calibrate_starts(
         run(k, trial, start)
     });
     // Per start: its parameters and where it got (warm stages or a whole fit).
-    let mut tried: Vec<(Vec<FreeParam>, Result<Stage, String>)> = Vec::with_capacity(starts);
+    let mut tried: Vec<(Vec<FreeParam>, Result<Stage, PhysicsError>)> = Vec::with_capacity(starts);
     for (k, ((trial, _), got)) in drawn.into_iter().zip(gots).enumerate() {
         let (screen, nrmse_horizon, iterations, converged, error) = match &got {
             Ok(Stage::Warm(w)) => {
@@ -1295,7 +1430,7 @@ pub fn calibrate_starts(
                 )
             }
             Ok(Stage::Done(_, r)) => (None, Some(r.nrmse_horizon), r.iterations, r.converged, None),
-            Err(e) => (None, None, 0, false, Some(e.clone())),
+            Err(e) => (None, None, 0, false, Some(e.to_string())),
         };
         ends.push(StartFit {
             start: k,
@@ -1315,9 +1450,9 @@ pub fn calibrate_starts(
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(k, _)| k);
     let Some(best) = best else {
-        let why = ends.iter().find_map(|e| e.error.clone());
-        return Err(why
-            .unwrap_or_else(|| "no start ended in a model with a finite prediction error".into()));
+        // The first start's error (the order of `ends`).
+        let why = tried.into_iter().find_map(|(_, got)| got.err());
+        return Err(why.unwrap_or(PhysicsError::NoFiniteStart));
     };
     // Staged, the given start runs the last stages too (when its warm model is scored), so
     // that more starts never end worse than one: the screen orders close starts only
@@ -1330,7 +1465,8 @@ pub fn calibrate_starts(
     let picked: Vec<(usize, Vec<FreeParam>, Stage)> = finish
         .iter()
         .map(|&k| {
-            let (fitted, got) = std::mem::replace(&mut tried[k], (Vec::new(), Err(String::new())));
+            let (fitted, got) =
+                std::mem::replace(&mut tried[k], (Vec::new(), Err(PhysicsError::NoModel)));
             (k, fitted, got.expect("a start to finish has a score"))
         })
         .collect();
@@ -1355,7 +1491,7 @@ pub fn calibrate_starts(
                 done.push((k, c, r, fitted));
             }
             Err(e) => {
-                ends[k].error = Some(e.clone());
+                ends[k].error = Some(e.to_string());
                 last_err = Some(e);
             }
         }
@@ -1368,7 +1504,7 @@ pub fn calibrate_starts(
         })
         .map(|(i, _)| i)
     else {
-        return Err(last_err.unwrap_or_else(|| "no start ended in a model".into()));
+        return Err(last_err.unwrap_or(PhysicsError::NoModel));
     };
     let (k, cfg, mut rep, fitted) = done.swap_remove(kept);
     if staged && starts > 1 {
@@ -1393,21 +1529,15 @@ fn mean_nrmse(v: &[f64; N_JOINTS]) -> f64 {
 
 /// Enough data for `np` free parameters and the horizon, or no model at all: the number of
 /// predicted rows.
-fn enough_data(data: &Prepared, np: usize, horizon: usize) -> Result<usize, String> {
+fn enough_data(data: &Prepared, np: usize, horizon: usize) -> Result<usize, PhysicsError> {
     let rows = data.segments.iter().map(|(s, e)| e - s - 1).sum::<usize>();
     let need = (MIN_ROWS_PER_PARAM * np).max(2 * MIN_ROWS_PER_PARAM);
     if rows < need {
-        return Err(format!(
-            "too few rows to calibrate: {rows} predicted rows for {np} free parameters (need at \
-             least {need}: a longer recording, or fewer --free)"
-        ));
+        return Err(PhysicsError::TooFewRows { rows, np, need });
     }
     let longest = data.segments.iter().map(|(s, e)| e - s).max().unwrap_or(0);
     if longest <= horizon {
-        return Err(format!(
-            "the longest contiguous stretch has {longest} rows, not more than --horizon \
-             {horizon}: a shorter --horizon, or a recording without gaps"
-        ));
+        return Err(PhysicsError::TooShort { longest, horizon });
     }
     Ok(rows)
 }
@@ -1445,8 +1575,11 @@ pub struct StartsKept {
 pub fn calibrate_from_starts(
     starts: &[PlantConfig],
     free: &mut [FreeParam],
-    mut fit: impl FnMut(&PlantConfig, &mut [FreeParam]) -> Result<(PlantConfig, FitReport), String>,
-) -> Result<(PlantConfig, FitReport, StartsKept), String> {
+    mut fit: impl FnMut(
+        &PlantConfig,
+        &mut [FreeParam],
+    ) -> Result<(PlantConfig, FitReport), PhysicsError>,
+) -> Result<(PlantConfig, FitReport, StartsKept), PhysicsError> {
     let mut best: Option<(PlantConfig, FitReport, Vec<FreeParam>, usize)> = None;
     let mut costs = Vec::with_capacity(starts.len());
     let mut first_err = None;
@@ -1473,7 +1606,7 @@ pub fn calibrate_from_starts(
             free.clone_from_slice(&fr);
             Ok((c, r, StartsKept { costs, kept }))
         }
-        None => Err(first_err.unwrap_or_else(|| "no start to calibrate from".into())),
+        None => Err(first_err.unwrap_or(PhysicsError::NoStart)),
     }
 }
 
@@ -1526,7 +1659,7 @@ pub fn calibrate(
     free: &mut [FreeParam],
     opts: &CalibrateOptions,
     mut progress: impl FnMut(usize, f64),
-) -> Result<(PlantConfig, FitReport), String> {
+) -> Result<(PlantConfig, FitReport), PhysicsError> {
     let base = model_config(base);
     let ranges: [f64; N_JOINTS] = std::array::from_fn(|j| data.range_of_joint(j));
     let h = Some(opts.horizon.max(1));
@@ -1583,11 +1716,7 @@ pub fn calibrate(
         && u.iter().all(|x| x.is_finite())
         && one.iter().chain(&hor).all(|x| x.is_finite());
     if !finite {
-        return Err(
-            "the fit ended with a non-finite parameter or prediction error; no model written \
-             (check the recording with `pam check`)"
-                .into(),
-        );
+        return Err(PhysicsError::NonFinite);
     }
     Ok((
         cfg,
@@ -1701,7 +1830,7 @@ mod tests {
         let mut free = free0.clone();
         let (_, rep, kept) = calibrate_from_starts(&starts, &mut free, |c, f| {
             if get_param(c, &f[0]) == coulomb(&starts[0]) {
-                Err("diverged".into())
+                Err(PhysicsError::NonFinite)
             } else {
                 calibrate(c, &data, f, &opts, |_, _| {})
             }
@@ -1709,8 +1838,14 @@ mod tests {
         .unwrap();
         assert_eq!((kept.kept, kept.costs[0]), (1, None));
         assert_eq!(rep.cost, alone[1]);
-        let err = calibrate_from_starts(&starts, &mut free0.clone(), |_, _| Err("no".into()));
-        assert_eq!(err.unwrap_err(), "no");
+        let err = calibrate_from_starts(&starts, &mut free0.clone(), |c, f| {
+            Err(if get_param(c, &f[0]) == coulomb(&starts[0]) {
+                PhysicsError::NonFinite
+            } else {
+                PhysicsError::InvalidStart
+            })
+        });
+        assert!(matches!(err, Err(PhysicsError::NonFinite)), "{err:?}");
     }
 
     #[test]
@@ -1960,9 +2095,16 @@ mod tests {
             &s(&["arm.inertia"]),
             &s(&["arm.inertia[1]"]),
         );
-        assert!(both.unwrap_err().contains("name the same parameter"));
+        assert!(
+            matches!(&both, Err(PhysicsError::FreeAndFixed { fix, free })
+                if fix == "arm.inertia[1]" && free == "arm.inertia"),
+            "{both:?}"
+        );
         let off = choose_free(&cfg, all, &s(&["hysteresis.shape"]), &[]);
-        assert!(off.is_err(), "{off:?}");
+        assert!(
+            matches!(&off, Err(PhysicsError::EffectOff { effect, .. }) if effect == "hysteresis"),
+            "{off:?}"
+        );
     }
 
     #[test]

@@ -51,9 +51,20 @@ fn fonts() -> Arc<usvg::fontdb::Database> {
     .clone()
 }
 
+/// Why a figure cannot be rendered.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("cannot draw the plot: {0}")]
+    Parse(String),
+    #[error("cannot draw the plot: {w} x {h} px is not a drawable size")]
+    Size { w: f32, h: f32 },
+    #[error("cannot encode the plot as PNG: {0}")]
+    Encode(String),
+}
+
 /// PNG bytes of an SVG document at twice its size (rounded up to whole pixels) on a white
 /// background. Errors say why the document cannot be drawn.
-pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
+pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, PlotError> {
     let opt = usvg::Options {
         font_family: FONT_FAMILY.to_string(),
         fontdb: fonts(),
@@ -64,17 +75,16 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
         },
         ..usvg::Options::default()
     };
-    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| format!("cannot draw the plot: {e}"))?;
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| PlotError::Parse(e.to_string()))?;
     let size = tree.size();
     let (w, h) = ((size.width() * 2.0).ceil(), (size.height() * 2.0).ceil());
-    let mut pixmap = tiny_skia::Pixmap::new(w as u32, h as u32)
-        .ok_or_else(|| format!("cannot draw the plot: {w} x {h} px is not a drawable size"))?;
+    let mut pixmap = tiny_skia::Pixmap::new(w as u32, h as u32).ok_or(PlotError::Size { w, h })?;
     pixmap.fill(tiny_skia::Color::WHITE);
     let zoom = tiny_skia::Transform::from_scale(2.0, 2.0);
     resvg::render(&tree, zoom, &mut pixmap.as_mut());
     pixmap
         .encode_png()
-        .map_err(|e| format!("cannot encode the plot as PNG: {e}"))
+        .map_err(|e| PlotError::Encode(e.to_string()))
 }
 
 #[cfg(test)]
@@ -180,8 +190,8 @@ mod tests {
     #[test]
     fn a_broken_document_is_an_error_not_a_panic() {
         let e = svg_to_png("<svg").unwrap_err();
-        assert!(e.starts_with("cannot draw the plot"), "{e}");
+        assert!(matches!(e, PlotError::Parse(_)), "{e}");
         let e = svg_to_png(r#"<svg xmlns="http://www.w3.org/2000/svg" width="0" height="0"/>"#);
-        assert!(e.is_err());
+        assert!(matches!(e, Err(PlotError::Parse(_))), "{e:?}");
     }
 }

@@ -158,6 +158,13 @@ fn completions_offer_flag_values_and_hide_developer_commands() {
             "bash completions lack the values `{values}`"
         );
     }
+    // `--excite` offers its kinds and the named references (a reference file is accepted
+    // too, but cannot be offered).
+    assert!(
+        bash.contains("\"slow fast mixed steps chirp random ballistic sweep pid:sine0.05 "),
+        "bash completions lack the excitations"
+    );
+    assert!(bash.contains(" pid:hit"), "bash completions lack pid:hit");
     assert!(!root.join("man/pam-generate.1").exists());
 }
 
