@@ -10,6 +10,7 @@
 //! - [`holm`]: Holm's (1979) step-down adjustment of several p-values, which keeps the
 //!   family-wise error rate at alpha whatever the dependence between the tests.
 //! - [`nrmse`]: the error measure of Eq. 3.15, the one every comparison reports.
+//! - [`mean_std`]: the one standardisation (k-means inputs, GP dynamics inputs, GP targets).
 //! - [`normal_sf`]: the upper tail of the standard normal, from a complementary error
 //!   function accurate to about 1e-15 relative (W. J. Cody's rational approximations).
 
@@ -31,6 +32,48 @@ pub fn rms(errors: impl IntoIterator<Item = f64>) -> f64 {
 /// callers choose the errors (a rollout's valid rows, the finite ones, a free run's all).
 pub fn nrmse(errors: impl IntoIterator<Item = f64>, range: f64) -> f64 {
     rms(errors) / if range > 0.0 { range } else { 1.0 }
+}
+
+/// The one standardisation of pam, `z = (v - mean) / std`: the mean of `values` and their
+/// population standard deviation (two-pass: no cancellation for values with a large
+/// offset). Values that are all equal get their value as the mean and 1 as the standard
+/// deviation, so that their `z` is exactly 0 (a rounded sum would leave them a tiny spread
+/// that blows rounding up to values of order 1); none get mean 0 and std 1. k-means
+/// clusters standardised columns, a GP dynamics model standardises its inputs, and a GP its
+/// targets (scikit-learn's `normalize_y`).
+pub fn mean_std(values: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let mut all = values.clone();
+    let Some(first) = all.next() else {
+        return (0.0, 1.0);
+    };
+    if all.all(|v| v == first) {
+        return (first, 1.0);
+    }
+    let (sum, n) = values
+        .clone()
+        .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    let mean = sum / n as f64;
+    let var = values.map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
+    let std = var.sqrt();
+    (mean, if std > 0.0 { std } else { 1.0 })
+}
+
+/// [`mean_std`] of each column of the row-major matrix `x` with `n_cols` columns.
+pub fn column_mean_std(x: &[f64], n_cols: usize) -> (Vec<f64>, Vec<f64>) {
+    (0..n_cols)
+        .map(|c| mean_std(x.iter().skip(c).step_by(n_cols).copied()))
+        .unzip()
+}
+
+/// Standardises the rows of the row-major matrix `x` in place with the given column means
+/// and standard deviations (of [`column_mean_std`], here or stored with a model).
+pub fn standardize_rows(x: &mut [f64], mean: &[f64], std: &[f64]) {
+    let d = mean.len();
+    for row in x.chunks_exact_mut(d) {
+        for k in 0..d {
+            row[k] = (row[k] - mean[k]) / std[k];
+        }
+    }
 }
 
 /// The outcome of a one-sided Diebold-Mariano test of `E[d] > 0`.
@@ -245,6 +288,37 @@ fn tail(ax: f64, r: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::rng::Rng;
+
+    /// The standardisation against closed forms: 1..=4 has mean 2.5 and population variance
+    /// 1.25; an offset of 1e9 changes the mean only (two-pass: no cancellation); a constant
+    /// 0.1 (whose rounded mean is not 0.1) is exactly 0 after it; none is (0, 1).
+    #[test]
+    fn mean_std_is_the_population_moments_and_constants_stay_zero() {
+        assert_eq!(
+            mean_std([1.0, 2.0, 3.0, 4.0].into_iter()),
+            (2.5, 1.25f64.sqrt())
+        );
+        let (m, s) = mean_std([1.0, 2.0, 3.0, 4.0].iter().map(|v| v + 1e9));
+        assert_eq!((m, s), (1e9 + 2.5, 1.25f64.sqrt()));
+        let tenth = [0.1; 10];
+        assert_ne!(
+            tenth.iter().sum::<f64>() / 10.0,
+            0.1,
+            "the naive mean rounds"
+        );
+        assert_eq!(mean_std(tenth.iter().copied()), (0.1, 1.0));
+        assert_eq!(mean_std(std::iter::empty()), (0.0, 1.0));
+        // Columns of a row-major matrix, standardised with their own moments.
+        let mut x = vec![1.0, 0.1, 2.0, 0.1, 3.0, 0.1, 4.0, 0.1];
+        let (mean, std) = column_mean_std(&x, 2);
+        assert_eq!((mean[1], std[1]), (0.1, 1.0));
+        standardize_rows(&mut x, &mean, &std);
+        let z0 = [-1.5, -0.5, 0.5, 1.5].map(|v| v / 1.25f64.sqrt());
+        for (r, z) in z0.iter().enumerate() {
+            assert!((x[2 * r] - z).abs() < 1e-15, "{x:?}");
+            assert_eq!(x[2 * r + 1], 0.0);
+        }
+    }
 
     /// Eq. 3.15 by hand: errors 3 and -4 have an RMS of sqrt(12.5); over a range of 10, and
     /// over 1 for a constant truth; no errors give NaN, a non-finite one propagates.

@@ -78,29 +78,15 @@ fn check_finite(x: &[f64], n_cols: usize) -> Result<(), ClusterError> {
 }
 
 /// Scales each column of the row-major matrix in place to zero mean and unit (population)
-/// variance, so that no feature dominates the distances by its units. A constant column
-/// is only centred.
+/// variance ([`crate::stats::mean_std`]), so that no feature dominates the distances by its
+/// units. A constant column becomes 0.
 pub fn standardize(x: &mut [f64], n_rows: usize, n_cols: usize) {
     assert_eq!(x.len(), n_rows * n_cols, "standardize: matrix shape");
     if n_rows == 0 {
         return;
     }
-    for c in 0..n_cols {
-        let col = || x.iter().skip(c).step_by(n_cols);
-        let mean = col().sum::<f64>() / n_rows as f64;
-        let first = x[c];
-        let constant = col().all(|&v| v == first);
-        // Two-pass variance: no cancellation for columns with a large offset.
-        let var = col().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n_rows as f64;
-        let scale = if constant || var <= 0.0 {
-            1.0
-        } else {
-            1.0 / var.sqrt()
-        };
-        for v in x.iter_mut().skip(c).step_by(n_cols) {
-            *v = if constant { 0.0 } else { (*v - mean) * scale };
-        }
-    }
+    let (mean, std) = crate::stats::column_mean_std(x, n_cols);
+    crate::stats::standardize_rows(x, &mean, &std);
 }
 
 /// Outcome of [`kmeans`].

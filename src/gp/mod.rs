@@ -304,12 +304,10 @@ fn check_hyper(h: &Hyper, d: usize) -> Result<(), GpError> {
     Ok(())
 }
 
-/// Mean and population standard deviation (1 if zero), as sklearn's `normalize_y`.
+/// Standardised targets with their mean and standard deviation ([`crate::stats::mean_std`]), as
+/// scikit-learn's `normalize_y`.
 fn standardise(y: &[f64]) -> (Vec<f64>, f64, f64) {
-    let n = y.len() as f64;
-    let mean = y.iter().sum::<f64>() / n;
-    let var = y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
-    let std = if var.sqrt() > 0.0 { var.sqrt() } else { 1.0 };
+    let (mean, std) = crate::stats::mean_std(y.iter().copied());
     (y.iter().map(|v| (v - mean) / std).collect(), mean, std)
 }
 

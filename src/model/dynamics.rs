@@ -65,37 +65,6 @@ pub struct FitSpec {
     pub gp: FitOptions,
 }
 
-/// Per-column mean and standard deviation (1 where constant) of a row-major matrix.
-fn column_stats(x: &[f64], d: usize) -> (Vec<f64>, Vec<f64>) {
-    let n = (x.len() / d) as f64;
-    let mut mean = vec![0.0; d];
-    for row in x.chunks_exact(d) {
-        for (m, v) in mean.iter_mut().zip(row) {
-            *m += v / n;
-        }
-    }
-    let mut var = vec![0.0; d];
-    for row in x.chunks_exact(d) {
-        for k in 0..d {
-            var[k] += (row[k] - mean[k]).powi(2) / n;
-        }
-    }
-    let std = var
-        .iter()
-        .map(|v| if v.sqrt() > 0.0 { v.sqrt() } else { 1.0 })
-        .collect();
-    (mean, std)
-}
-
-fn normalise(x: &mut [f64], mean: &[f64], std: &[f64]) {
-    let d = mean.len();
-    for row in x.chunks_exact_mut(d) {
-        for k in 0..d {
-            row[k] = (row[k] - mean[k]) / std[k];
-        }
-    }
-}
-
 /// Why a GP dynamics model could not be fitted, read or evaluated.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
@@ -158,8 +127,8 @@ impl DynamicsModel {
                 .flat_map(|&i| des.x[i * d..(i + 1) * d].iter().copied())
                 .collect();
             let y: Vec<f64> = pick.iter().map(|&i| des.y[i]).collect();
-            let (x_mean, x_std) = column_stats(&x, d);
-            normalise(&mut x, &x_mean, &x_std);
+            let (x_mean, x_std) = crate::stats::column_mean_std(&x, d);
+            crate::stats::standardize_rows(&mut x, &x_mean, &x_std);
             let opts = FitOptions {
                 seed: spec.gp.seed.wrapping_add(j as u64),
                 ..spec.gp.clone()
@@ -348,7 +317,7 @@ fn inputs_for(
         design(table, spec, jm.joint, &format!("q_{}", jm.joint))
     })?;
     let mut x = des.x;
-    normalise(&mut x, &jm.x_mean, &jm.x_std);
+    crate::stats::standardize_rows(&mut x, &jm.x_mean, &jm.x_std);
     Ok((x, des.rows))
 }
 
@@ -522,7 +491,7 @@ pub fn free_run(
                 .zip(&data_cols[k])
                 .map(|((c, l), data)| value(&qhat, c, *data, r - l))
                 .collect();
-            normalise(&mut x, &jm.x_mean, &jm.x_std);
+            crate::stats::standardize_rows(&mut x, &jm.x_mean, &jm.x_std);
             next.push(jm.gp.predict_mean(&x, 1)[0]);
         }
         for (k, jm) in model.joints.iter().enumerate() {
