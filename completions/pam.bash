@@ -130,11 +130,11 @@ _pam() {
                     return 0
                     ;;
                 --with)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
                     return 0
                     ;;
                 --without)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
                     return 0
                     ;;
                 --perturb-arm)
@@ -522,7 +522,7 @@ _pam() {
                     return 0
                     ;;
                 --features)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "s1 s2 s3 s4 s5" -- "${cur}"))
                     return 0
                     ;;
                 --kernel)
@@ -830,11 +830,11 @@ _pam() {
                     return 0
                     ;;
                 --with)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
                     return 0
                     ;;
                 --without)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
                     return 0
                     ;;
                 --perturb-arm)
@@ -872,11 +872,11 @@ _pam() {
                     return 0
                     ;;
                 --with)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
                     return 0
                     ;;
                 --without)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
                     return 0
                     ;;
                 --perturb-arm)
@@ -1012,11 +1012,11 @@ _pam() {
                     return 0
                     ;;
                 --with)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
                     return 0
                     ;;
                 --without)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
                     return 0
                     ;;
                 --perturb-arm)
@@ -1028,7 +1028,7 @@ _pam() {
                     return 0
                     ;;
                 --reference)
-                    COMPREPLY=($(compgen -f "${cur}"))
+                    COMPREPLY=($(compgen -W "sine0.05 sine0.1 triangle triangle-fast hit" -- "${cur}"))
                     return 0
                     ;;
                 --duration)

@@ -43,8 +43,40 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this messag
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand record" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
 realistic\t'Every effect of the arm'"
-complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
-complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand record" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand record" -l without -d 'Switch effects off (comma-separated names)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l excite -d 'What drives the arm (see above)' -r -f -a "slow\t''
@@ -112,8 +144,40 @@ complete -c pam -n "__fish_pam_using_subcommand subsample" -s V -l version -d 'P
 complete -c pam -n "__fish_pam_using_subcommand plant" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand plant" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
 realistic\t'Every effect of the arm'"
-complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
-complete -c pam -n "__fish_pam_using_subcommand plant" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand plant" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand plant" -l without -d 'Switch effects off (comma-separated names)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
 complete -c pam -n "__fish_pam_using_subcommand plant" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand plant" -l format -d 'The listing\'s format' -r -f -a "text\t'For people: every effect with its parameters, units and sources'
@@ -136,7 +200,11 @@ complete -c pam -n "__fish_pam_using_subcommand convert" -s q -l quiet -d 'Print
 complete -c pam -n "__fish_pam_using_subcommand convert" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand convert" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s o -l output -d 'Model file to write (JSON); `-` or omitted writes stdout' -r -F
-complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l features -d 'State composition: s1..s5 or a spec like \'q[t..t-2], p[t], p_des[t-1]\'' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l features -d 'State composition: s1..s5 or a spec like \'q[t..t-2], p[t], p_des[t-1]\'' -r -f -a "s1\t''
+s2\t''
+s3\t''
+s4\t''
+s5\t''"
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l kernel -d 'Covariance function: se (squared exponential ARD, Eq. 3.8) or matern52 (Eq. 2.11)' -r -f -a "se\t''
 matern52\t''"
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l select -d 'Training-point selection: kmeans, random, equidistant, or all usable rows' -r -f -a "kmeans\t''
@@ -179,8 +247,40 @@ complete -c pam -n "__fish_pam_using_subcommand eval-nrmse" -s V -l version -d '
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
 realistic\t'Every effect of the arm'"
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
-complete -c pam -n "__fish_pam_using_subcommand calibrate" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand calibrate" -l without -d 'Switch effects off (comma-separated names)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand calibrate" -l model -d 'Start from this physics model file (its effects and calibrated values); --with adds effects to it' -r -F
@@ -236,11 +336,47 @@ complete -c pam -n "__fish_pam_using_subcommand tune-bo" -s o -l output -d 'The 
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
 realistic\t'Every effect of the arm'"
-complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r
-complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l without -d 'Switch effects off (comma-separated names)' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l without -d 'Switch effects off (comma-separated names)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
-complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l reference -d 'Reference to track: a name (hit, sine0.05, sine0.1, triangle, triangle-fast) or a file with t and q_ref_0..q_ref_3' -r
+complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l reference -d 'Reference to track: a name (the possible values) or a file with t and q_ref_0..q_ref_3' -r -f -a "sine0.05\t''
+sine0.1\t''
+triangle\t''
+triangle-fast\t''
+hit\t''"
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l duration -d 'Seconds tracked per trial (default: the reference\'s own duration, else 10)' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l joints -d 'Joints to tune, in order' -r
 complete -c pam -n "__fish_pam_using_subcommand tune-bo" -l trials -d 'Trials per joint' -r

@@ -173,10 +173,10 @@ pub struct PlantArgs {
     pub preset: Option<Preset>,
     /// Switch effects on (comma-separated names, after the file or preset); `EFFECT=S`
     /// also sets its strength `scale` to S (`hysteresis=2`: twice the default).
-    #[arg(long, value_name = "EFFECT[=S],..", value_delimiter = ',')]
+    #[arg(long, value_name = "EFFECT[=S],..", value_delimiter = ',', value_parser = Offered(effect_names))]
     pub with: Vec<String>,
     /// Switch effects off (comma-separated names).
-    #[arg(long, value_name = "EFFECT,..", value_delimiter = ',')]
+    #[arg(long, value_name = "EFFECT,..", value_delimiter = ',', value_parser = Offered(effect_names))]
     pub without: Vec<String>,
     /// Another robot of the same design: multiply each arm parameter a lab cannot read off a
     /// datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit,
@@ -188,6 +188,53 @@ pub struct PlantArgs {
     /// Seed of the --perturb-arm draw (one robot per seed).
     #[arg(long, value_name = "N", default_value_t = 0, requires = "perturb_arm")]
     pub arm_seed: u64,
+}
+
+/// A value parser for a flag whose value is one of a known list or something else (a file,
+/// `EFFECT=S`, a feature spec): it takes any text, which the library then checks with its own
+/// message, and offers the list in `--help` and the completions.
+#[derive(Clone, Copy)]
+pub struct Offered(pub fn() -> Vec<&'static str>);
+
+impl clap::builder::TypedValueParser for Offered {
+    type Value = String;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<String, clap::Error> {
+        clap::builder::StringValueParser::new().parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(
+        &self,
+    ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        Some(Box::new(
+            (self.0)()
+                .into_iter()
+                .map(clap::builder::PossibleValue::new),
+        ))
+    }
+}
+
+/// The effects of the plant, by name (for `--with` and `--without`).
+pub fn effect_names() -> Vec<&'static str> {
+    pam::plant::EFFECTS.iter().map(|e| e.name).collect()
+}
+
+/// The named references (for a flag that takes a name or a file).
+pub fn reference_names() -> Vec<&'static str> {
+    pam::control::Reference::NAMES.to_vec()
+}
+
+/// The named state compositions of Table 3.1 (for `--features`, which also takes a spec).
+pub fn feature_presets() -> Vec<&'static str> {
+    pam::data::features::PRESETS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect()
 }
 
 /// A fraction in [0, 1) (a value parser).

@@ -42,7 +42,7 @@ pub struct Args {
     #[arg(short, long)]
     pub output: Option<std::path::PathBuf>,
     /// State composition: s1..s5 or a spec like 'q[t..t-2], p[t], p_des[t-1]'.
-    #[arg(long, default_value = "s4")]
+    #[arg(long, default_value = "s4", value_parser = crate::cmd::args::Offered(crate::cmd::args::feature_presets))]
     pub features: String,
     /// Covariance function: se (squared exponential ARD, Eq. 3.8) or matern52 (Eq. 2.11).
     #[arg(long, value_enum, default_value_t = KernelName::Se)]

@@ -40,9 +40,9 @@ pub struct Args {
     pub output: PathBuf,
     #[command(flatten)]
     pub plant: PlantArgs,
-    /// Reference to track: a name (hit, sine0.05, sine0.1, triangle, triangle-fast) or a
-    /// file with t and q_ref_0..q_ref_3.
-    #[arg(long, default_value = "hit")]
+    /// Reference to track: a name (the possible values) or a file with t and
+    /// q_ref_0..q_ref_3.
+    #[arg(long, default_value = "hit", value_parser = crate::cmd::args::Offered(crate::cmd::args::reference_names))]
     pub reference: String,
     /// Seconds tracked per trial (default: the reference's own duration, else 10).
     #[arg(long, allow_negative_numbers = true, value_parser = crate::cmd::args::positive)]

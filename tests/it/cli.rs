@@ -165,6 +165,15 @@ fn completions_offer_flag_values_and_hide_developer_commands() {
         "bash completions lack the excitations"
     );
     assert!(bash.contains(" pid:hit"), "bash completions lack pid:hit");
+    // Flags that take a name or something else offer the names: effects, references, the
+    // state compositions of Table 3.1.
+    for values in [
+        "delay pressure_lag air mckibben",
+        "sine0.05 sine0.1 triangle triangle-fast hit",
+        "s1 s2 s3 s4 s5",
+    ] {
+        assert!(bash.contains(values), "bash completions lack `{values}`");
+    }
     assert!(!root.join("man/pam-generate.1").exists());
 }
 
