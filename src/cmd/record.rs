@@ -86,29 +86,17 @@ impl clap::builder::TypedValueParser for ExciteParser {
             return Ok(Excite::Track(r.to_string()));
         }
         Kind::from_name(&s).map(Excite::Open).ok_or_else(|| {
-            let known: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
-            let mut e = clap::Error::new(clap::error::ErrorKind::InvalidValue).with_cmd(cmd);
-            use clap::error::{ContextKind, ContextValue};
-            if let Some(arg) = arg {
-                e.insert(
-                    ContextKind::InvalidArg,
-                    ContextValue::String(arg.to_string()),
-                );
-            }
+            use clap::error::{ContextKind, ContextValue, ErrorKind};
+            let mut e = clap::Error::new(ErrorKind::InvalidValue).with_cmd(cmd);
+            let arg = arg.map_or_else(|| "--excite".to_string(), |a| a.to_string());
+            e.insert(ContextKind::InvalidArg, ContextValue::String(arg));
             e.insert(
                 ContextKind::InvalidValue,
                 ContextValue::String(s.to_string()),
             );
-            e.insert(
-                ContextKind::ValidValue,
-                ContextValue::Strings(
-                    known
-                        .iter()
-                        .map(|k| k.to_string())
-                        .chain(["pid:REF".to_string()])
-                        .collect(),
-                ),
-            );
+            let valid = Kind::ALL.iter().map(|k| k.name()).chain(["pid:REF"]);
+            let valid = valid.map(str::to_string).collect();
+            e.insert(ContextKind::ValidValue, ContextValue::Strings(valid));
             e
         })
     }

@@ -28,6 +28,23 @@ pub mod model;
 pub mod refit;
 pub mod regimes;
 
+pub use candidates::{candidates, gp_features, gp_terms};
+pub use ladder::LadderStep;
+pub use model::Model;
+pub use regimes::{Regime, RegimeBin, Window};
+
+use crate::data::features::FeatureError;
+use crate::data::{Table, N_JOINTS};
+use crate::model::dynamics::ModelError;
+use crate::model::physics::{
+    nrmse, rollout, rollout_mechanics, ModelFileError, PhysicsError, Prepared,
+};
+use crate::plant::PlantConfig;
+use crate::rng::Rng;
+use candidates::*;
+use model::{gp_one_step, nrmse_of, GP_CUTOFF_HZ};
+use regimes::{regimes, resolution, reversals, worst_windows};
+
 /// Why a diagnosis, a refit or a ladder cannot run. The commands add the file name in front.
 #[derive(Debug, thiserror::Error)]
 pub enum DiagnoseError {
@@ -57,23 +74,6 @@ pub enum DiagnoseError {
     #[error(transparent)]
     Stranded(#[from] refit::Stranded),
 }
-
-pub use candidates::{candidates, gp_features, gp_terms};
-pub use ladder::LadderStep;
-pub use model::Model;
-pub use regimes::{Regime, RegimeBin, Window};
-
-use crate::data::features::FeatureError;
-use crate::data::{Table, N_JOINTS};
-use crate::model::dynamics::ModelError;
-use crate::model::physics::{
-    nrmse, rollout, rollout_mechanics, ModelFileError, PhysicsError, Prepared,
-};
-use crate::plant::PlantConfig;
-use crate::rng::Rng;
-use candidates::*;
-use model::{gp_one_step, nrmse_of, GP_CUTOFF_HZ};
-use regimes::{regimes, resolution, reversals, worst_windows};
 
 /// What adds a missing effect: refit the model on the training recording with the effect
 /// switched on (a physics model) or with the features that carry it (a GP).

@@ -3,8 +3,7 @@
 
 use super::DiagnoseError;
 use crate::data::{Table, N_JOINTS};
-use crate::model::dynamics::ModelError;
-use crate::model::dynamics::{one_step_rows, DynamicsModel};
+use crate::model::dynamics::{one_step_rows, DynamicsModel, ModelError};
 use crate::model::physics::{PhysicsModel, Prepared};
 
 /// A model to diagnose.
