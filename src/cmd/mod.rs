@@ -170,4 +170,67 @@ mod tests {
         assert!(all.len() > 40, "{}: the library's files", src.display());
         assert!(bad.is_empty(), "untyped errors in the library: {bad:#?}");
     }
+
+    /// No circle between the library's top-level modules: `crate::X` in one module's code
+    /// (comments and tests aside) is an edge, and the graph must be acyclic.
+    #[test]
+    fn the_library_modules_import_no_circle() {
+        use std::collections::{BTreeMap, BTreeSet};
+        let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+        let mut edges: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+        for e in std::fs::read_dir(&src).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_stem().unwrap().to_string_lossy().to_string();
+            if ["lib", "main", "cmd"].contains(&name.as_str()) {
+                continue;
+            }
+            let mut all = Vec::new();
+            if p.is_dir() {
+                files(&p, &mut all);
+            } else {
+                all.push(p.clone());
+            }
+            let out = edges.entry(name.clone()).or_default();
+            for f in all {
+                let text = std::fs::read_to_string(f).unwrap();
+                let code = text.split("#[cfg(test)]").next().unwrap_or("");
+                for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
+                    for (i, _) in line.match_indices("crate::") {
+                        let m: String = line[i + 7..]
+                            .chars()
+                            .take_while(|c| c.is_alphanumeric() || *c == '_')
+                            .collect();
+                        if m != name {
+                            out.insert(m);
+                        }
+                    }
+                }
+            }
+        }
+        assert!(edges.len() > 10, "the library's modules: {edges:?}");
+        // Depth-first search for a back edge.
+        fn visit(
+            m: &str,
+            edges: &BTreeMap<String, BTreeSet<String>>,
+            path: &mut Vec<String>,
+            done: &mut BTreeSet<String>,
+        ) {
+            if done.contains(m) {
+                return;
+            }
+            if let Some(i) = path.iter().position(|p| p == m) {
+                panic!("import circle: {} -> {m}", path[i..].join(" -> "));
+            }
+            path.push(m.to_string());
+            for n in edges.get(m).into_iter().flatten() {
+                visit(n, edges, path, done);
+            }
+            path.pop();
+            done.insert(m.to_string());
+        }
+        let mut done = BTreeSet::new();
+        for m in edges.keys() {
+            visit(m, &edges, &mut Vec::new(), &mut done);
+        }
+    }
 }
