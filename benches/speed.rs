@@ -12,6 +12,9 @@
 //!   2 min of 100 Hz data from a perturbed arm (target <= 60 s on 2 cores), and `pam
 //!   diagnose` with every candidate refitted on 60 s of training and 30 s of test data
 //!   (target <= 2 min). `cargo bench -- diagnosis` runs it alone.
+//! - `pam fit-gp` on pipeline data against scikit-learn on the very matrices of its model
+//!   files, for s1, s4, s5 at N = 200, 500, 1000 (issue 14: pam's LML at least sklearn's on
+//!   every joint, >= 10x faster). Long; only `cargo bench --bench speed -- gp-pipeline`.
 
 use std::time::Instant;
 
@@ -668,6 +671,184 @@ fn bench_diagnosis() {
     );
 }
 
+/// Issue 14: `pam fit-gp` on pipeline data against scikit-learn on the very matrices of its
+/// model files. 120 s of the realistic arm (`--excite mixed --seed 3`), filtered with
+/// `--suffix _f`, then for each state composition and N `pam fit-gp --kernel se --restarts 2
+/// --seed 1 --target-suffix _f --select kmeans` (its wall time: selection and four fits) and
+/// sklearn's four fits of the same inputs and targets (`benches/gp_pipeline_sklearn.py`).
+/// Runs only when named (`cargo bench --bench speed -- gp-pipeline`): at N = 1000 sklearn
+/// takes minutes per joint. `PAM_GP_PIPELINE_N` (default 200,500,1000) and
+/// `PAM_GP_PIPELINE_FEATURES` (default s1,s4,s5) pick the cells.
+fn bench_gp_pipeline() {
+    let pam = env!("CARGO_BIN_EXE_pam");
+    let list = |var: &str, default: &str| -> Vec<String> {
+        std::env::var(var)
+            .unwrap_or_else(|_| default.into())
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect()
+    };
+    let sizes = list("PAM_GP_PIPELINE_N", "200,500,1000");
+    let features = list("PAM_GP_PIPELINE_FEATURES", "s1,s4,s5");
+    let dir = std::env::temp_dir().join(format!("pam-gp-pipeline-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(pam)
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "pam {args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    run(&[
+        "record",
+        "--preset",
+        "realistic",
+        "--excite",
+        "mixed",
+        "--duration",
+        "120",
+        "--seed",
+        "3",
+        "-q",
+        "-o",
+        "r.parquet",
+    ]);
+    run(&[
+        "filter",
+        "r.parquet",
+        "--suffix",
+        "_f",
+        "-q",
+        "-o",
+        "f.parquet",
+    ]);
+    let mut cells = Vec::new();
+    for f in &features {
+        for n in &sizes {
+            let model = format!("{f}-{n}.json");
+            let t0 = Instant::now();
+            run(&[
+                "fit-gp",
+                "f.parquet",
+                "--features",
+                f,
+                "--select",
+                "kmeans",
+                "-n",
+                n,
+                "--kernel",
+                "se",
+                "--restarts",
+                "2",
+                "--seed",
+                "1",
+                "--target-suffix",
+                "_f",
+                "-q",
+                "-o",
+                &model,
+            ]);
+            cells.push((f.clone(), n.clone(), model, t0.elapsed().as_secs_f64()));
+        }
+    }
+    let have_sklearn = std::process::Command::new("python3")
+        .args(["-c", "import sklearn"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    println!(
+        "gp_pipeline: state | N | d | joint | pam LML | sklearn LML | pam - sklearn | pam fit s | sklearn fit s | ratio | pam starts | sklearn starts"
+    );
+    let (mut pam_total, mut sk_total) = (0.0, 0.0);
+    let mut behind = Vec::new();
+    for (f, n, model, cmd_s) in &cells {
+        let path = dir.join(model);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let m: serde_json::Value = serde_json::from_str(&text).unwrap();
+        // sklearn on the file's matrices, one line per joint.
+        let sk: Vec<(f64, f64, String)> = if have_sklearn {
+            let script = concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/benches/gp_pipeline_sklearn.py"
+            );
+            let o = std::process::Command::new("python3")
+                .args([script, "2", path.to_str().unwrap()])
+                .output()
+                .unwrap();
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .filter(|l| l.starts_with("sklearn_pipeline"))
+                .map(|l| {
+                    let w: Vec<&str> = l.split_whitespace().collect();
+                    let at = |k: &str| w[w.iter().position(|x| *x == k).unwrap() + 1];
+                    let num = |k: &str| at(k).parse::<f64>().unwrap();
+                    (num("lml"), num("fit_seconds"), at("starts").to_string())
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        for (j, jm) in m["joints"].as_array().unwrap().iter().enumerate() {
+            // pam's fit of the same matrices in this process, with the options fit-gp used
+            // (seed 1 + joint): the same LML bit for bit, timed alone.
+            let file: Gp = serde_json::from_value(jm["gp"].clone()).unwrap();
+            let opts = FitOptions {
+                kernel: pam::gp::Kernel::SquaredExp,
+                restarts: 2,
+                seed: 1 + j as u64,
+                ..FitOptions::default()
+            };
+            let t0 = Instant::now();
+            let g = Gp::fit(&file.x, file.n, file.d, &file.y, &opts).unwrap();
+            let pam_s = t0.elapsed().as_secs_f64();
+            assert_eq!(
+                g.lml.to_bits(),
+                file.lml.to_bits(),
+                "{model} joint {j}: the refit is not the file's fit"
+            );
+            let starts: Vec<String> = g.starts.iter().map(|s| format!("{:.2}", s.lml)).collect();
+            match sk.get(j) {
+                Some((sl, sk_s, sk_starts)) => {
+                    pam_total += pam_s;
+                    sk_total += sk_s;
+                    if g.lml < sl - 1e-2 {
+                        behind.push(format!("{f} N={n} joint {j}: {:.3}", g.lml - sl));
+                    }
+                    println!(
+                        "gp_pipeline: {f} | {n} | {} | {j} | {:.3} | {sl:.3} | {:+.3} | {pam_s:.3} | {sk_s:.2} | {:.1}x | {} | {sk_starts}",
+                        g.d,
+                        g.lml,
+                        g.lml - sl,
+                        sk_s / pam_s,
+                        starts.join(",")
+                    )
+                }
+                None => println!(
+                    "gp_pipeline: {f} | {n} | {} | {j} | {:.3} | - | - | {pam_s:.3} | - | - | {} | - \
+                     (pip install scikit-learn to compare)",
+                    g.d,
+                    g.lml,
+                    starts.join(",")
+                ),
+            }
+        }
+        println!("gp_pipeline: {f} N={n}: `pam fit-gp` took {cmd_s:.2} s (reading, k-means selection, 4 fits, writing)");
+    }
+    if sk_total > 0.0 {
+        println!(
+            "gp_pipeline: all cells: pam {pam_total:.1} s, sklearn {sk_total:.1} s of fitting ({:.1}x); pam behind sklearn by more than 0.01: {}",
+            sk_total / pam_total,
+            if behind.is_empty() { "nowhere".to_string() } else { behind.join("; ") }
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test` runs benches only with --benches.
     if std::env::args().any(|a| a == "--list") {
@@ -692,5 +873,9 @@ fn main() {
     }
     if want("diagnosis") {
         bench_diagnosis();
+    }
+    // Long (sklearn at N = 1000): only when named.
+    if only.iter().any(|o| o == "gp-pipeline") {
+        bench_gp_pipeline();
     }
 }

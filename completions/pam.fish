@@ -212,7 +212,7 @@ random\t''
 equidistant\t''
 all\t''"
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -s n -l points -d 'Number of training points per joint' -r
-complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l restarts -d 'Optimiser restarts beyond the first start (drawn in the log bounds)' -r
+complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l restarts -d 'Optimiser restarts beyond the first start (drawn where the likelihood is informative: lengthscales near each input\'s spread, variances near the standardised targets\')' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l seed -d 'Seed of the selection and the restarts' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l target-suffix -d 'Learn the change of q_j<SUFFIX> (e.g. _f after pam filter --suffix _f) instead of q_j' -r
 complete -c pam -n "__fish_pam_using_subcommand fit-gp" -l joints -d 'Joints to model' -r

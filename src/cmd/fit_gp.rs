@@ -53,7 +53,8 @@ pub struct Args {
     /// Number of training points per joint.
     #[arg(short = 'n', long = "points", default_value_t = 100, value_parser = crate::cmd::args::count)]
     pub n: usize,
-    /// Optimiser restarts beyond the first start (drawn in the log bounds).
+    /// Optimiser restarts beyond the first start (drawn where the likelihood is informative:
+    /// lengthscales near each input's spread, variances near the standardised targets').
     #[arg(long, default_value_t = 2)]
     pub restarts: usize,
     /// Seed of the selection and the restarts.

@@ -12,7 +12,9 @@
 //!    condition `f(x_t) <= f(x) + c1 g^T (x_t - x)` (Bertsekas' projected Armijo rule),
 //!    safeguarded quadratic interpolation; a failed evaluation (non-finite value, e.g. a
 //!    covariance that is not positive definite) counts as too long a step and is backtracked
-//!    by a factor 4;
+//!    by a factor 4; a first trial that is accepted while the slope along it is still steep
+//!    (the curvature condition with `c2 = 0.9` fails) is doubled while the value keeps
+//!    falling, so that a step that is too short is not taken for convergence by `ftol`;
 //! 4. the pair `(s, y)` is kept only if `s^T y > eps y^T y`, which keeps the implicit
 //!    inverse Hessian positive definite.
 //!
@@ -59,6 +61,19 @@ pub enum Status {
     LineSearchFailed,
     /// The start point could not be evaluated.
     StartFailed,
+}
+
+impl Status {
+    /// The name a model file records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Converged => "converged",
+            Status::SmallDecrease => "small-decrease",
+            Status::MaxIterations => "max-iterations",
+            Status::LineSearchFailed => "line-search-failed",
+            Status::StartFailed => "start-failed",
+        }
+    }
 }
 
 /// The result: best point, its value and gradient, counts and the reason for stopping.
@@ -291,7 +306,7 @@ where
     const MAX_TRIALS: usize = 40;
     let n = x.len();
     let mut t = t0;
-    for _ in 0..MAX_TRIALS {
+    for trial in 0..MAX_TRIALS {
         if evaluations >= opts.max_evals {
             break;
         }
@@ -308,6 +323,24 @@ where
         let (ft, gt) = f(xt);
         let ok = ft.is_finite() && gt.len() == n && gt.iter().all(|v| v.is_finite());
         if ok && ft <= fx + C1 * pred {
+            let (ft, gt) = if trial == 0 {
+                expand(
+                    f,
+                    x,
+                    fx,
+                    g,
+                    d,
+                    t,
+                    (ft, gt),
+                    lo,
+                    hi,
+                    xt,
+                    opts,
+                    &mut evaluations,
+                )
+            } else {
+                (ft, gt)
+            };
             return Search {
                 accepted: Some((ft, gt)),
                 evaluations,
@@ -334,9 +367,80 @@ where
     }
 }
 
+/// The first trial step was accepted but the function still falls steeply along it (the
+/// curvature condition `g_t^T s >= C2 g^T s` fails, as along a ridge of the likelihood):
+/// doubles the step along the projected path while the value keeps falling and the Armijo
+/// condition holds, up to `MAX_EXPAND` times, and leaves the best point in `xt`. Without it
+/// a quasi-Newton step that is too short makes a small decrease, which the `ftol` rule
+/// takes for convergence (scipy's L-BFGS-B searches for a strong Wolfe point instead).
+#[allow(clippy::too_many_arguments)]
+fn expand<F>(
+    f: &mut F,
+    x: &[f64],
+    fx: f64,
+    g: &[f64],
+    d: &[f64],
+    mut t: f64,
+    (mut ft, mut gt): (f64, Vec<f64>),
+    lo: &[f64],
+    hi: &[f64],
+    xt: &mut [f64],
+    opts: &Options,
+    evaluations: &mut usize,
+) -> (f64, Vec<f64>)
+where
+    F: FnMut(&[f64]) -> (f64, Vec<f64>),
+{
+    const C1: f64 = 1e-4;
+    const C2: f64 = 0.9;
+    const MAX_EXPAND: usize = 10;
+    let n = x.len();
+    // The slope of the step from x to p as seen by `grad`.
+    let slope = |grad: &[f64], p: &[f64]| -> f64 { (0..n).map(|i| grad[i] * (p[i] - x[i])).sum() };
+    let mut trial = vec![0.0; n];
+    for _ in 0..MAX_EXPAND {
+        if slope(&gt, xt) >= C2 * slope(g, xt) || *evaluations >= opts.max_evals {
+            break;
+        }
+        let t2 = 2.0 * t;
+        for i in 0..n {
+            trial[i] = (x[i] + t2 * d[i]).clamp(lo[i], hi[i]);
+        }
+        let pred = slope(g, &trial);
+        if trial == xt || pred >= 0.0 {
+            break;
+        }
+        *evaluations += 1;
+        let (f2, g2) = f(&trial);
+        let ok = f2.is_finite() && g2.len() == n && g2.iter().all(|v| v.is_finite());
+        if !(ok && f2 < ft && f2 <= fx + C1 * pred) {
+            break;
+        }
+        xt.copy_from_slice(&trial);
+        (ft, gt, t) = (f2, g2, t2);
+    }
+    (ft, gt)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A shallow bowl on a large offset, `1e6 + 1e-5 (x - 100)^2` from 0: the first steepest
+    /// step (t = 1 along -g) moves x by 0.002 and lowers the value by 4e-6, a relative 4e-12,
+    /// below `ftol`; accepted as it stands, the minimiser stopped there (x = 0.002, "small
+    /// decrease"). The step is extended while the slope stays steep, and the minimum is
+    /// reached.
+    #[test]
+    fn a_step_that_is_too_short_is_extended_not_taken_for_convergence() {
+        let f = |x: &[f64]| {
+            let e = x[0] - 100.0;
+            (1e6 + 1e-5 * e * e, vec![2e-5 * e])
+        };
+        let r = minimize(f, &[0.0], &[-1e3], &[1e3], &Options::default());
+        // pgtol 1e-5 holds within 0.5 of it.
+        assert!((r.x[0] - 100.0).abs() < 0.5, "{r:?}");
+    }
 
     fn rosenbrock(x: &[f64]) -> (f64, Vec<f64>) {
         let (a, b) = (x[0], x[1]);

@@ -8,7 +8,9 @@
 //! - Hyperparameters (log lengthscales, log signal variance, log noise variance) maximise
 //!   the log marginal likelihood ([`log_marginal_likelihood`], analytic gradient) by a
 //!   bounded L-BFGS in log space ([`lbfgsb`]) from the initial values and then from
-//!   `restarts` points drawn log-uniformly within the bounds, keeping the best.
+//!   `restarts` points drawn log-uniformly where the likelihood is informative (lengthscales
+//!   near the inputs' spread, variances near the standardised targets': `restart_box`),
+//!   keeping the best.
 //!
 //! The reference semantics are scikit-learn's `GaussianProcessRegressor(kernel =
 //! ConstantKernel(1, (1e-5, 1e5)) * RBF(ones(D), (1e-5, 1e5)) + WhiteKernel(1, (1e-5, 1e5)),
@@ -151,7 +153,8 @@ impl Bounds {
 pub struct FitOptions {
     pub kernel: Kernel,
     /// Extra optimiser starts after the one from `initial` (sklearn's
-    /// `n_restarts_optimizer`), drawn log-uniformly within the bounds from `seed`.
+    /// `n_restarts_optimizer`), drawn log-uniformly from `seed` where the likelihood is
+    /// informative (sklearn draws them over the whole bounds).
     pub restarts: usize,
     pub seed: u64,
     /// L-BFGS iterations per start (scipy's default 15000).
@@ -183,6 +186,11 @@ pub struct StartResult {
     pub lml: f64,
     pub iterations: usize,
     pub evaluations: usize,
+    /// Why the optimiser stopped: `converged` (projected gradient below `pgtol`),
+    /// `small-decrease` (relative decrease below `ftol`), `max-iterations`,
+    /// `line-search-failed` or `start-failed` (empty in files written before it was kept).
+    #[serde(default)]
+    pub stopped: String,
 }
 
 /// A GP conditioned on its training data. Serialises as kernel, hyperparameters and data;
@@ -333,6 +341,32 @@ pub fn log_marginal_likelihood(
 /// Jitter levels tried when the factorisation fails, relative to the mean diagonal.
 const JITTER_LADDER: [f64; 7] = [1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4];
 
+/// Where the random restarts are drawn (log space): where the likelihood is informative,
+/// within the bounds. A lengthscale from a tenth of to ten times its input's spread (the
+/// population standard deviation; 1 for a constant input), the signal variance from 0.1 to
+/// 10 and the noise variance from 1e-4 to 0.5 of the standardised targets' unit variance.
+/// Drawn over the whole box instead (sklearn's rule), most restarts begin at lengthscales
+/// near 1e-5 or 1e5, where the likelihood is flat, and stop there within a few iterations.
+/// A coordinate whose region lies outside its bounds is drawn within the bounds.
+fn restart_box(x: &[f64], n: usize, d: usize, lo: &[f64], hi: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let (_, spread) = crate::stats::column_mean_std(&x[..n * d], d);
+    let region = spread
+        .iter()
+        .map(|s| ((0.1 * s).ln(), (10.0 * s).ln()))
+        .chain([(0.1f64.ln(), 10f64.ln()), (1e-4f64.ln(), 0.5f64.ln())]);
+    region
+        .zip(lo.iter().zip(hi))
+        .map(|((a, b), (&l, &h))| {
+            let (a, b) = (a.max(l), b.min(h));
+            if a <= b {
+                (a, b)
+            } else {
+                (l, h)
+            }
+        })
+        .unzip()
+}
+
 /// Test points per block in prediction: bounds the n x block cross-covariance buffer.
 const PREDICT_BLOCK: usize = 256;
 
@@ -353,11 +387,12 @@ impl Gp {
         // The starts: the initial values, then `restarts` log-uniform draws from one
         // stream, so that R restarts are the first R of R + 1.
         let mut rng = Rng::new(opts.seed);
+        let (rlo, rhi) = restart_box(x, n, d, &lo, &hi);
         let mut starts = vec![initial.to_vec()];
         for _ in 0..opts.restarts {
             starts.push(
                 (0..d + 2)
-                    .map(|i| lo[i] + (hi[i] - lo[i]) * rng.uniform())
+                    .map(|i| rlo[i] + (rhi[i] - rlo[i]) * rng.uniform())
                     .collect(),
             );
         }
@@ -428,6 +463,7 @@ impl Gp {
                 lml: if failed { f64::NEG_INFINITY } else { -out.f },
                 iterations: out.iterations,
                 evaluations: out.evaluations,
+                stopped: out.status.name().to_string(),
             });
         }
         // Best start; ties go to the earlier one.

@@ -251,6 +251,55 @@ fn recovers_a_known_function_with_calibrated_variance() {
     }
 }
 
+/// The restarts begin where the likelihood is informative and none strands. Drawn over
+/// sklearn's whole box, a start with lengthscales near 1e-5 or 1e5 sees a flat likelihood
+/// and stops at once at the noise-only model, whose LML for standardised targets is
+/// `-n/2 (1 + ln 2 pi)` (noise variance 1). Here every restart lies in `restart_box`
+/// (lengthscales within a tenth and ten times the inputs' spread of 1.15) and ends above
+/// it by more than a tenth of it (here at -25.1 or -59.2 against -85.1; with sklearn's box
+/// the first restart ends at -85.136 after 7 iterations), where the gradient off the bounds is small (below 1e-2: a start may stop
+/// by scipy's relative-decrease rule, `ftol`, before `pgtol`).
+#[test]
+fn restarts_start_where_the_likelihood_is_informative_and_none_strands() {
+    let (n, d) = (60, 3);
+    let (x, y) = random_data(n, d, 5);
+    let (yn, _, _) = standardise(&y);
+    let opts = FitOptions {
+        restarts: 8,
+        seed: 3,
+        ..FitOptions::default()
+    };
+    let gp = Gp::fit(&x, n, d, &y, &opts).unwrap();
+    let (lo, hi) = Bounds::default().vectors(d);
+    let (rlo, rhi) = restart_box(&x, n, d, &lo, &hi);
+    let spread = crate::stats::column_mean_std(&x, d).1;
+    for k in 0..d {
+        assert!((rlo[k] - (0.1 * spread[k]).ln()).abs() < 1e-12);
+        assert!((rhi[k] - (10.0 * spread[k]).ln()).abs() < 1e-12);
+    }
+    let noise_only = -(n as f64) / 2.0 * (1.0 + (2.0 * std::f64::consts::PI).ln());
+    for (i, s) in gp.starts.iter().enumerate().skip(1) {
+        let t = s.start.to_vec();
+        assert!(
+            t.iter()
+                .zip(rlo.iter().zip(&rhi))
+                .all(|(v, (a, b))| a <= v && v <= b),
+            "start {i} outside the restart box: {t:?}"
+        );
+        assert!(
+            s.lml > noise_only + 0.1 * noise_only.abs(),
+            "start {i} stranded at LML {} (noise only: {noise_only})",
+            s.lml
+        );
+        let (_, g) = log_marginal_likelihood(&x, n, d, &yn, gp.kernel, &s.hyper).unwrap();
+        for (k, v) in s.hyper.to_vec().iter().enumerate() {
+            if *v > lo[k] + 1e-6 && *v < hi[k] - 1e-6 {
+                assert!(g[k].abs() < 1e-2, "start {i}: gradient {k} = {}", g[k]);
+            }
+        }
+    }
+}
+
 #[test]
 fn more_restarts_never_reach_a_lower_likelihood_and_the_optimum_is_stationary() {
     let (n, d) = (40, 3);
