@@ -433,7 +433,8 @@ fn skopt_bo_run(
 ///
 /// Printed: the mean best value after 10, 20, ... evaluations (for the tuning objective the
 /// geometric mean of the loss), in how many seeds pam's best is at least as good, and the
-/// optimiser's own seconds per iteration.
+/// optimiser's own seconds per iteration. `PAM_BO_BENCH_CASES` (branin, hartmann6,
+/// joint-tuning) and `PAM_BO_BENCH_DESIGNS` (own, shared) pick a part, comma-separated.
 fn bench_bo() {
     use pam::tune::{track, Weights, DEFAULT_BOUNDS};
     let nseeds: u64 = std::env::var("PAM_BO_BENCH_SEEDS")
@@ -481,14 +482,24 @@ fn bench_bo() {
     ];
     let initial = 10;
     let reference_wanted = std::env::var_os("PAM_BENCH_NO_REFERENCE").is_none();
+    // `PAM_BO_BENCH_CASES=joint-tuning` and `PAM_BO_BENCH_DESIGNS=own` pick a part.
+    let picked = |var: &str, name: &str| {
+        std::env::var(var).map_or(true, |v| v.split(',').any(|c| name.starts_with(c.trim())))
+    };
     let mut table = Vec::new();
     for (name, f, lo, hi, budget, geometric) in &cases {
+        if !picked("PAM_BO_BENCH_CASES", name) {
+            continue;
+        }
         for shared in [false, true] {
             let design = if shared {
                 "shared design"
             } else {
                 "own design"
             };
+            if !picked("PAM_BO_BENCH_DESIGNS", design) {
+                continue;
+            }
             let (mut ours, mut theirs) = (Vec::new(), Vec::new());
             for seed in 0..nseeds {
                 let told = if shared {
