@@ -11,8 +11,8 @@ targets (`gp.y`, as given), and fits
                + WhiteKernel(1.0, (1e-5, 1e5)),
         normalize_y=True, n_restarts_optimizer=R, random_state=0)
 
-(the kernel, bounds and first start of `pam fit-gp --kernel se`; sklearn draws its R
-restarts log-uniformly over the whole bounds). One line per joint:
+(`gp_sklearn.regressor`: the kernel, bounds and first start of `pam fit-gp --kernel se`;
+sklearn draws its R restarts log-uniformly over the whole bounds). One line per joint:
 
     sklearn_pipeline model <path> joint <j> n <n> d <d> fit_seconds <s> lml <value> pam_lml <value> starts <l0,l1,..>
 
@@ -22,38 +22,21 @@ Usage: python3 benches/gp_pipeline_sklearn.py R MODEL.json [MODEL.json ...]
 """
 
 import json
+import os
 import sys
 import time
 import warnings
 
 import numpy as np
-import scipy.optimize
 from sklearn.exceptions import ConvergenceWarning
-from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, WhiteKernel
-from sklearn.gaussian_process.kernels import ConstantKernel as C
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from gp_sklearn import regressor  # noqa: E402  (the same regressor as the GP speed bench)
 
 
 def fit(x, y, restarts):
-    d = x.shape[1]
-    kernel = C(1.0, (1e-5, 1e5)) * RBF(np.ones(d), (1e-5, 1e5)) + WhiteKernel(1.0, (1e-5, 1e5))
     starts = []
-
-    def optimizer(obj_func, initial_theta, bounds):
-        # sklearn's own default optimiser, recording where each start ends.
-        res = scipy.optimize.minimize(
-            obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds
-        )
-        starts.append(-res.fun)
-        return res.x, res.fun
-
-    g = GaussianProcessRegressor(
-        kernel=kernel,
-        normalize_y=True,
-        n_restarts_optimizer=restarts,
-        random_state=0,
-        optimizer=optimizer,
-    )
+    g = regressor(x.shape[1], restarts, starts)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)

@@ -48,6 +48,29 @@ def read(path: str, n_cols: int) -> np.ndarray:
     return x.reshape(-1, n_cols)
 
 
+def regressor(d: int, restarts: int, per_start: list) -> GaussianProcessRegressor:
+    """pam's kernel, bounds and starts in sklearn: constant x RBF-ARD + white noise, bounds
+    1e-5..1e5, normalize_y, `restarts` restarts (random_state 0), with sklearn's own
+    optimiser recording the LML each start reaches in `per_start`."""
+    kernel = C(1.0, (1e-5, 1e5)) * RBF(np.ones(d), (1e-5, 1e5)) + WhiteKernel(1.0, (1e-5, 1e5))
+
+    def optimizer(obj_func, initial_theta, bounds):
+        # Exactly sklearn's "fmin_l_bfgs_b" branch of _constrained_optimization.
+        res = scipy.optimize.minimize(
+            obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds
+        )
+        per_start.append(-res.fun)
+        return res.x, res.fun
+
+    return GaussianProcessRegressor(
+        kernel=kernel,
+        normalize_y=True,
+        n_restarts_optimizer=restarts,
+        random_state=0,
+        optimizer=optimizer,
+    )
+
+
 def main() -> None:
     if len(sys.argv) < 5:
         sys.exit(__doc__)
@@ -57,26 +80,8 @@ def main() -> None:
     for n in map(int, sys.argv[4:]):
         x = read(f"{folder}/gp_x_{n}.f64", d)
         y = read(f"{folder}/gp_y_{n}.f64", 1).ravel()
-        kernel = C(1.0, (1e-5, 1e5)) * RBF(np.ones(d), (1e-5, 1e5)) + WhiteKernel(
-            1.0, (1e-5, 1e5)
-        )
         per_start = []
-
-        def optimizer(obj_func, initial_theta, bounds):
-            # Exactly sklearn's "fmin_l_bfgs_b" branch of _constrained_optimization.
-            res = scipy.optimize.minimize(
-                obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds
-            )
-            per_start.append(-res.fun)
-            return res.x, res.fun
-
-        gp = GaussianProcessRegressor(
-            kernel=kernel,
-            normalize_y=True,
-            n_restarts_optimizer=restarts,
-            random_state=0,
-            optimizer=optimizer,
-        )
+        gp = regressor(d, restarts, per_start)
         # Count likelihood evaluations (the optimiser's calls) without changing them.
         calls = [0]
         lml = gp.log_marginal_likelihood
