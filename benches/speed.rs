@@ -780,7 +780,6 @@ fn bench_gp_pipeline() {
     for (f, n, model, cmd_s) in &cells {
         let path = dir.join(model);
         let text = std::fs::read_to_string(&path).unwrap();
-        let m: serde_json::Value = serde_json::from_str(&text).unwrap();
         // sklearn on the file's matrices, one line per joint.
         let sk: Vec<(f64, f64, String)> = if have_sklearn {
             let script = concat!(
@@ -804,16 +803,13 @@ fn bench_gp_pipeline() {
         } else {
             Vec::new()
         };
-        for (j, jm) in m["joints"].as_array().unwrap().iter().enumerate() {
-            // pam's fit of the same matrices in this process, with the options fit-gp used
-            // (seed 1 + joint): the same LML bit for bit, timed alone.
-            let file: Gp = serde_json::from_value(jm["gp"].clone()).unwrap();
-            let opts = FitOptions {
-                kernel: pam::gp::Kernel::SquaredExp,
-                restarts: 2,
-                seed: 1 + j as u64,
-                ..FitOptions::default()
-            };
+        let dm = pam::model::dynamics::DynamicsModel::from_json(&text).unwrap();
+        let spec = dm.fit_spec(dm.spec());
+        for (j, jm) in dm.joints.iter().enumerate() {
+            // pam's fit of the same matrices in this process, with the options the model
+            // file records: the same LML bit for bit, timed alone.
+            let file = &jm.gp;
+            let opts = spec.gp_options(jm.joint);
             let t0 = Instant::now();
             let g = Gp::fit(&file.x, file.n, file.d, &file.y, &opts).unwrap();
             let pam_s = t0.elapsed().as_secs_f64();

@@ -65,6 +65,16 @@ pub struct FitSpec {
     pub gp: FitOptions,
 }
 
+impl FitSpec {
+    /// The GP fit options of joint `j`: `gp` with its own seed, `gp.seed + j`.
+    pub fn gp_options(&self, j: usize) -> FitOptions {
+        FitOptions {
+            seed: self.gp.seed.wrapping_add(j as u64),
+            ..self.gp.clone()
+        }
+    }
+}
+
 /// Why a GP dynamics model could not be fitted, read or evaluated.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
@@ -129,10 +139,7 @@ impl DynamicsModel {
             let y: Vec<f64> = pick.iter().map(|&i| des.y[i]).collect();
             let (x_mean, x_std) = crate::stats::column_mean_std(&x, d);
             crate::stats::standardize_rows(&mut x, &x_mean, &x_std);
-            let opts = FitOptions {
-                seed: spec.gp.seed.wrapping_add(j as u64),
-                ..spec.gp.clone()
-            };
+            let opts = spec.gp_options(j);
             let gp =
                 Gp::fit(&x, k, d, &y, &opts).map_err(|error| ModelError::Gp { joint: j, error })?;
             joints.push(JointModel {
