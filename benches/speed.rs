@@ -424,7 +424,8 @@ fn skopt_bo_run(
 /// pam's BO against scikit-optimize (EI) on Branin, Hartmann-6 and the joint-tuning
 /// objective of `pam tune-bo` (joint 1 on the realistic arm, the other joints hand-tuned,
 /// the hitting motion, log of the Eq. 2.18 loss): same budget, 10 initial points, seeds
-/// 0..S (`PAM_BO_BENCH_SEEDS`, default 10), in two set-ups:
+/// F..F+S (`PAM_BO_BENCH_FIRST_SEED`, default 0, and `PAM_BO_BENCH_SEEDS`, default 10), in
+/// two set-ups:
 ///
 /// - own design: each optimiser starts from its own 10 random points (pam a Latin
 ///   hypercube, skopt uniform), which is what a user of either gets;
@@ -434,13 +435,20 @@ fn skopt_bo_run(
 /// Printed: the mean best value after 10, 20, ... evaluations (for the tuning objective the
 /// geometric mean of the loss), in how many seeds pam's best is at least as good, and the
 /// optimiser's own seconds per iteration. `PAM_BO_BENCH_CASES` (branin, hartmann6,
-/// joint-tuning) and `PAM_BO_BENCH_DESIGNS` (own, shared) pick a part, comma-separated.
+/// joint-tuning) and `PAM_BO_BENCH_DESIGNS` (own, shared) pick a part, comma-separated;
+/// `PAM_BO_BENCH_BUDGET` replaces every picked case's budget. Beside the means, the paired
+/// difference pam - skopt per seed (of the log loss for the tuning objective) with its
+/// standard error says whether a gap is larger than the seeds' scatter.
 fn bench_bo() {
     use pam::tune::{track, Weights, DEFAULT_BOUNDS};
     let nseeds: u64 = std::env::var("PAM_BO_BENCH_SEEDS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
+    let first_seed: u64 = std::env::var("PAM_BO_BENCH_FIRST_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
     let cfg = PlantConfig::preset("realistic").expect("preset");
     let reference = pam::control::Reference::named("hit").expect("hit");
     let hand = pam::control::pid::hand_tuned();
@@ -487,10 +495,14 @@ fn bench_bo() {
         std::env::var(var).map_or(true, |v| v.split(',').any(|c| name.starts_with(c.trim())))
     };
     let mut table = Vec::new();
+    let budget_override: Option<usize> = std::env::var("PAM_BO_BENCH_BUDGET")
+        .ok()
+        .and_then(|s| s.parse().ok());
     for (name, f, lo, hi, budget, geometric) in &cases {
         if !picked("PAM_BO_BENCH_CASES", name) {
             continue;
         }
+        let budget = &budget_override.unwrap_or(*budget).max(initial);
         for shared in [false, true] {
             let design = if shared {
                 "shared design"
@@ -501,7 +513,7 @@ fn bench_bo() {
                 continue;
             }
             let (mut ours, mut theirs) = (Vec::new(), Vec::new());
-            for seed in 0..nseeds {
+            for seed in first_seed..first_seed + nseeds {
                 let told = if shared {
                     shared_design(*f, lo, hi, initial, seed)
                 } else {
@@ -563,9 +575,34 @@ fn bench_bo() {
                 per_iter(&theirs),
                 wins.join(", ")
             );
+            // Paired difference pam - skopt over the seeds: mean and standard error.
+            let paired = |n: usize| {
+                let d: Vec<f64> = ours
+                    .iter()
+                    .zip(&theirs)
+                    .map(|(a, b)| a.trace[n - 1] - b.trace[n - 1])
+                    .collect();
+                let k = d.len() as f64;
+                let m = d.iter().sum::<f64>() / k;
+                let v = d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0).max(1.0);
+                (m, (v / k).sqrt())
+            };
+            // Per seed, for combining runs over disjoint seed ranges.
+            for (k, (a, b)) in ours.iter().zip(&theirs).enumerate() {
+                let at: Vec<String> = checkpoints
+                    .iter()
+                    .map(|&n| format!("{:.6}/{:.6}", a.trace[n - 1], b.trace[n - 1]))
+                    .collect();
+                println!(
+                    "bo_seed: {name} | {design} | {} | {}",
+                    first_seed + k as u64,
+                    at.join(" ")
+                );
+            }
             for &n in &checkpoints {
+                let (dm, dse) = paired(n);
                 table.push(format!(
-                    "bo_table: {name} | {design} | {n} | {:.4} | {:.4} | {} of {nseeds} | {ratio:.1}x",
+                    "bo_table: {name} | {design} | {n} | {:.4} | {:.4} | {dm:+.3} ± {dse:.3} | {} of {nseeds} | {ratio:.1}x",
                     mean_at(&ours, n),
                     mean_at(&theirs, n),
                     ours.iter()
@@ -579,7 +616,7 @@ fn bench_bo() {
     if !table.is_empty() {
         println!(
             "bo_table: objective | design | evaluations | pam mean best | skopt mean best | \
-             seeds pam <= skopt | optimiser time ratio"
+             paired pam - skopt (± s.e.) | seeds pam <= skopt | optimiser time ratio"
         );
         for r in table {
             println!("{r}");
