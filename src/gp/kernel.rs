@@ -72,9 +72,10 @@ impl Kernel {
         }
     }
 
-    /// The covariance and `g` with `dk/dlog l_d = g (z_ad - z_bd)^2` (module docs).
+    /// The covariance and `g` with `dk/dlog l_d = g (z_ad - z_bd)^2` (module docs). The
+    /// same `g` gives the slope in an input: `dk/dx_ad = -g (x_ad - x_bd) / l_d^2`.
     #[inline(always)]
-    fn eval_with_slope(self, r2: f64, sf2: f64) -> (f64, f64) {
+    pub(crate) fn eval_with_slope(self, r2: f64, sf2: f64) -> (f64, f64) {
         match self {
             Kernel::SquaredExp => {
                 let k = sf2 * exp_nonpositive(-0.5 * r2);

@@ -193,6 +193,19 @@ pub struct StartResult {
     pub stopped: String,
 }
 
+/// The prediction at one point with its input gradients ([`Gp::predict_with_gradient`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointPrediction {
+    /// Posterior mean (Eq. 2.9), in target units.
+    pub mean: f64,
+    /// Latent variance (Eq. 2.10, clipped at 0), in target units squared.
+    pub var: f64,
+    /// `d mean / d x`, one per input.
+    pub dmean: Vec<f64>,
+    /// `d var / d x`, one per input (0 where the variance is clipped).
+    pub dvar: Vec<f64>,
+}
+
 /// A GP conditioned on its training data. Serialises as kernel, hyperparameters and data;
 /// loading refactorises the covariance (same result, no optimisation).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -559,6 +572,81 @@ impl Gp {
         let mut var = vec![0.0; m];
         self.predict_into(xs, m, &mut mean, Some(&mut var));
         (mean, var)
+    }
+
+    /// Posterior mean and latent variance at one point `x` (d inputs), as [`Gp::predict`]
+    /// gives them, with their gradients in `x`: what a controller that optimises over
+    /// some of the inputs needs (thesis Eq. 3.19).
+    ///
+    /// With `k = k(x, X)` and `dk_i/dx_d = -g_i (x_d - X_id) / l_d^2` (the kernel's slope,
+    /// [`Kernel`]), Eq. 2.9 gives `dmu/dx_d = y_std sum_i alpha_i dk_i/dx_d`, and Eq. 2.10
+    /// `dvar/dx_d = -2 y_std^2 (K^-1 k) . dk/dx_d`, with `K^-1 k = L^-T L^-1 k`. Where the
+    /// variance is clipped at 0 its gradient is 0. O(n^2 + n d).
+    pub fn predict_with_gradient(&self, x: &[f64]) -> PointPrediction {
+        assert_eq!(x.len(), self.d, "predict_with_gradient: {} inputs", self.d);
+        let (n, d) = (self.n, self.d);
+        let ls = self.lengthscales();
+        let inv_l2: Vec<f64> = ls.iter().map(|l| 1.0 / (l * l)).collect();
+        let sf2 = self.hyper.log_signal_var.exp();
+        let _f = fpenv::Flushed::new();
+        let mut k = vec![0.0; n];
+        let mut slope = vec![0.0; n];
+        for i in 0..n {
+            let row = &self.x[i * d..(i + 1) * d];
+            let r2: f64 = (0..d).map(|j| (x[j] - row[j]).powi(2) * inv_l2[j]).sum();
+            let (ki, gi) = self.kernel.eval_with_slope(r2, sf2);
+            k[i] = ki;
+            slope[i] = gi;
+        }
+        // dk_i/dx_j = -slope_i (x_j - X_ij) / l_j^2, contracted with a weight vector.
+        let contract = |w: &[f64]| -> Vec<f64> {
+            let mut g = vec![0.0; d];
+            for i in 0..n {
+                let c = w[i] * slope[i];
+                if c != 0.0 {
+                    let row = &self.x[i * d..(i + 1) * d];
+                    for j in 0..d {
+                        g[j] -= c * (x[j] - row[j]) * inv_l2[j];
+                    }
+                }
+            }
+            g
+        };
+        let f: f64 = k.iter().zip(&self.alpha).map(|(a, b)| a * b).sum();
+        let mean = self.y_mean + self.y_std * f;
+        let dmean: Vec<f64> = contract(&self.alpha)
+            .into_iter()
+            .map(|g| self.y_std * g)
+            .collect();
+        // v = L^-1 k (Eq. 2.10's k^T K^-1 k = |v|^2), then w = L^-T v = K^-1 k.
+        let l = faer::MatRef::from_column_major_slice(&self.chol, n, n);
+        let mut w = k;
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            l,
+            faer::MatMut::from_column_major_slice_mut(&mut w, n, 1),
+            faer::Par::Seq,
+        );
+        let q: f64 = w.iter().map(|a| a * a).sum();
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+            l.transpose(),
+            faer::MatMut::from_column_major_slice_mut(&mut w, n, 1),
+            faer::Par::Seq,
+        );
+        lml::clear_upper_simd_state();
+        let y2 = self.y_std * self.y_std;
+        let latent = sf2 - q;
+        let (var, dvar) = if latent > 0.0 {
+            let g = contract(&w).into_iter().map(|g| -2.0 * y2 * g).collect();
+            (latent * y2, g)
+        } else {
+            (0.0, vec![0.0; d])
+        };
+        PointPrediction {
+            mean,
+            var,
+            dmean,
+            dvar,
+        }
     }
 
     /// Posterior mean only (no triangular solves).

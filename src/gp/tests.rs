@@ -549,3 +549,52 @@ fn fit_is_deterministic_on_the_parallel_path() {
     let (xs, _) = random_data(700, d, 9);
     assert_eq!(a.predict(&xs, 700), b.predict(&xs, 700));
 }
+
+#[test]
+fn point_prediction_gradients_match_finite_differences_and_predict() {
+    let (n, d) = (40, 3);
+    let (x, y) = random_data(n, d, 7);
+    let mut rng = Rng::new(5);
+    for kernel in [Kernel::SquaredExp, Kernel::Matern52] {
+        let h = Hyper {
+            log_lengthscale: vec![0.8f64.ln(), 1.3f64.ln(), 2.0f64.ln()],
+            log_signal_var: 1.5f64.ln(),
+            log_noise_var: 0.01f64.ln(),
+        };
+        let gp = Gp::with_hyper(&x, n, d, &y, kernel, &h).unwrap();
+        for _ in 0..5 {
+            // Near the data (where the variance is small and curved) and away from it.
+            let p: Vec<f64> = (0..d).map(|_| 3.0 * rng.uniform() - 1.5).collect();
+            let pp = gp.predict_with_gradient(&p);
+            let (m, v) = gp.predict(&p, 1);
+            assert!((pp.mean - m[0]).abs() <= 1e-12 * (1.0 + m[0].abs()));
+            assert!((pp.var - v[0]).abs() <= 1e-12 * (1.0 + v[0]));
+            assert!(pp.var > 0.0);
+            let step = 1e-6;
+            for j in 0..d {
+                let (mut a, mut b) = (p.clone(), p.clone());
+                a[j] += step;
+                b[j] -= step;
+                let (ma, va) = gp.predict(&a, 1);
+                let (mb, vb) = gp.predict(&b, 1);
+                let fd_m = (ma[0] - mb[0]) / (2.0 * step);
+                let fd_v = (va[0] - vb[0]) / (2.0 * step);
+                assert!(
+                    (pp.dmean[j] - fd_m).abs() <= 1e-6 * (1.0 + fd_m.abs()),
+                    "{kernel:?} dmean[{j}] {} against {fd_m}",
+                    pp.dmean[j]
+                );
+                assert!(
+                    (pp.dvar[j] - fd_v).abs() <= 1e-6 * (1.0 + fd_v.abs()),
+                    "{kernel:?} dvar[{j}] {} against {fd_v}",
+                    pp.dvar[j]
+                );
+            }
+        }
+        // Far from the data: the prior, mean y_mean and variance sf2 y_std^2, both flat.
+        let far = gp.predict_with_gradient(&[100.0, -100.0, 100.0]);
+        assert!((far.mean - gp.y_mean).abs() < 1e-12);
+        assert!((far.var - gp.signal_var()).abs() < 1e-9 * gp.signal_var());
+        assert!(far.dmean.iter().chain(&far.dvar).all(|g| *g == 0.0));
+    }
+}
