@@ -624,6 +624,64 @@ fn bench_bo() {
     }
 }
 
+/// How good the best of a 10-point initial design is on the joint-tuning objective of
+/// `bench_bo`, over seeds 0..S (`PAM_BO_BENCH_SEEDS`, default 60): pam's Latin hypercube
+/// (the first 10 points `bo::Optimizer` asks for) against 10 uniform points (the kind of
+/// design skopt draws), geometric mean of the loss. Tells whether a gap at 10 evaluations
+/// between two optimisers is their designs' kind or the seeds' luck.
+fn bench_bo_design() {
+    use pam::tune::{track, Weights, DEFAULT_BOUNDS};
+    let nseeds: u64 = std::env::var("PAM_BO_BENCH_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60);
+    let cfg = PlantConfig::preset("realistic").expect("preset");
+    let reference = pam::control::Reference::named("hit").expect("hit");
+    let hand = pam::control::pid::hand_tuned();
+    let f = |x: &[f64]| {
+        let mut g = hand;
+        g[1] = pam::control::JointGains::from_array(std::array::from_fn(|k| x[k]));
+        track(&cfg, &g, &reference, 6.0, 1, 7)
+            .weighted(&Weights::default())
+            .max(1e-300)
+            .ln()
+    };
+    let (lo, hi): (Vec<f64>, Vec<f64>) = DEFAULT_BOUNDS.iter().copied().unzip();
+    let (mut lhs, mut uniform) = (Vec::new(), Vec::new());
+    for seed in 0..nseeds {
+        let space = pam::bo::Space::new(lo.clone(), hi.clone()).expect("box");
+        let opts = pam::bo::BoOptions {
+            initial: 10,
+            seed,
+            ..Default::default()
+        };
+        let mut opt = pam::bo::Optimizer::new(space, opts).expect("options");
+        let mut best = f64::INFINITY;
+        for _ in 0..10 {
+            let x = opt.ask();
+            let y = f(&x);
+            best = best.min(y);
+            opt.tell(x, y).expect("tell");
+        }
+        lhs.push(best);
+        let design = shared_design(&f, &lo, &hi, 10, 5000 + seed);
+        uniform.push(design.iter().map(|(_, y)| *y).fold(f64::INFINITY, f64::min));
+    }
+    let stats = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+        (m, sd / n.sqrt())
+    };
+    let ((ml, sl), (mu, su)) = (stats(&lhs), stats(&uniform));
+    println!(
+        "bo_design: joint tuning, best of 10, {nseeds} seeds: pam's Latin hypercube {:.4} \
+         (log {ml:.3} ± {sl:.3}), uniform {:.4} (log {mu:.3} ± {su:.3})",
+        ml.exp(),
+        mu.exp()
+    );
+}
+
 /// A recording of `secs` at 100 Hz from the ideal arm drawn anew (`--perturb-arm 0.3
 /// --arm-seed 3`) with its sensors and braid hysteresis.
 fn perturbed_recording(secs: f64, seed: u64) -> pam::data::Table {
@@ -917,6 +975,10 @@ fn main() {
     }
     if want("diagnosis") {
         bench_diagnosis();
+    }
+    // Only when named: is a 10-point design luck (no reference library needed)?
+    if only.iter().any(|o| o == "bo-design") {
+        bench_bo_design();
     }
     // Long (sklearn at N = 1000): only when named.
     if only.iter().any(|o| o == "gp-pipeline") {
