@@ -38,6 +38,7 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "calibrate" -d 'Calibrate a 
 complete -c pam -n "__fish_pam_needs_command" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
 complete -c pam -n "__fish_pam_needs_command" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
 complete -c pam -n "__fish_pam_needs_command" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
+complete -c pam -n "__fish_pam_needs_command" -f -a "track-vrc" -d 'Track a reference with variance-regularised control (VRC) and a GP forward model'
 complete -c pam -n "__fish_pam_needs_command" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
@@ -403,6 +404,63 @@ csv\t''"
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand pareto" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l model -d 'GP dynamics model of all four joints (`pam fit-gp`; its inputs must be the arm\'s q, dq, p, dp and p_des at any lags)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l reference -d 'Reference: a name or a file with t and q_ref_0..q_ref_3 (rad)' -r -f -a "sine0.05\t''
+sine0.1\t''
+triangle\t''
+triangle-fast\t''
+hit\t''"
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
+realistic\t'Every effect of the arm'"
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l without -d 'Switch effects off (comma-separated names)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l q-weights -d 'Diagonal of Q (Eq. 3.16), one weight per joint' -r
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l max-iter -d 'Solver iterations per joint and control step' -r
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l duration -d 'Seconds of control (default: the reference\'s own length, or 30)' -r
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l seed -d 'Seed of the plant\'s noise: same seed, same bytes' -r
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s o -l output -d 'Output file; `-` or omitted writes stdout (csv unless --format says otherwise)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''"
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l no-variance -d 'Drop the variance term tr(Q Sigma): minimise Eq. 3.17 alone (the ablation)'
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand check" -l format -d 'Report as text (default) or json (one array of reports)' -r -f -a "text\t''
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand check" -l list -d 'Violations listed per column (the rest are counted)' -r
@@ -415,16 +473,17 @@ complete -c pam -n "__fish_pam_using_subcommand check" -l max-gap -d 'Largest st
 complete -c pam -n "__fish_pam_using_subcommand check" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand check" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand check" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "record" -d 'Record a time series from the simulated arm'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto check help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "track-vrc" -d 'Track a reference with variance-regularised control (VRC) and a GP forward model'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

@@ -33,3 +33,5 @@ mod sim2;
 mod subsample;
 #[path = "it/tune.rs"]
 mod tune;
+#[path = "it/vrc.rs"]
+mod vrc;

@@ -18,6 +18,7 @@ pub mod pareto;
 pub mod plant;
 pub mod record;
 pub mod subsample;
+pub mod track_vrc;
 pub mod tune_bo;
 
 use clap::{Parser, Subcommand};
@@ -51,6 +52,7 @@ pub enum Command {
     Diagnose(diagnose::Args),
     TuneBo(tune_bo::Args),
     Pareto(pareto::Args),
+    TrackVrc(track_vrc::Args),
     Check(check::Args),
 }
 
@@ -68,6 +70,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Diagnose(a) => diagnose::run(a, quiet),
         Command::TuneBo(a) => tune_bo::run(a, quiet),
         Command::Pareto(a) => pareto::run(a),
+        Command::TrackVrc(a) => track_vrc::run(a, quiet),
         Command::Check(a) => check::run(a),
     }
 }

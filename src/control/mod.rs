@@ -1,10 +1,12 @@
 //! Controllers and excitations, and the loop that drives a plant and records the contract's
 //! table: PID with feedforward and co-contraction (`pid`), reference trajectories
-//! (`reference`), open-loop pressure excitations (`excite`).
+//! (`reference`), open-loop pressure excitations (`excite`), variance-regularised control
+//! with a GP forward model (`vrc`, Eq. 3.19).
 
 pub mod excite;
 pub mod pid;
 pub mod reference;
+pub mod vrc;
 
 use crate::data::{ColumnData, Table, N_JOINTS, N_MUSCLES};
 use crate::plant::Plant;
@@ -16,7 +18,15 @@ pub use reference::{Reference, ReferenceError};
 /// What decides the desired pressures at each control step.
 pub enum Driver {
     OpenLoop(Excitation),
-    Track { pid: Box<Pid>, reference: Reference },
+    Track {
+        pid: Box<Pid>,
+        reference: Reference,
+    },
+    /// VRC towards the reference's angles one control period ahead.
+    Vrc {
+        vrc: Box<vrc::Vrc>,
+        reference: Reference,
+    },
 }
 
 /// `secs` seconds at 100 Hz of pam's arm `cfg` under the `random` excitation, its noise and
@@ -47,6 +57,9 @@ pub fn run(
     let cols = |n: usize| -> Vec<Vec<f64>> { (0..n).map(|_| Vec::with_capacity(steps)).collect() };
     let (mut q, mut p, mut pd) = (cols(N_JOINTS), cols(N_MUSCLES), cols(N_MUSCLES));
     let mut qr: Vec<Vec<f64>> = vec![Vec::new(); N_JOINTS];
+    // VRC's predictions: mean and variance of q[t+1] per joint, solver iterations.
+    let (mut pm, mut pv, mut it) = (cols(N_JOINTS), cols(N_JOINTS), cols(N_JOINTS));
+    let dt = plant.control_period();
     for k in 0..steps {
         let obs = plant.observe().clone();
         let cmd = match driver {
@@ -58,8 +71,24 @@ pub fn run(
                 }
                 pid.step(&obs.q, &r)
             }
+            Driver::Vrc { vrc, reference } => {
+                let r = reference.at(obs.t);
+                for j in 0..N_JOINTS {
+                    qr[j].push(r.q[j]);
+                }
+                let out = vrc.step(&obs, &reference.at(obs.t + dt).q);
+                for j in 0..N_JOINTS {
+                    pm[j].push(out.mean[j]);
+                    pv[j].push(out.var[j]);
+                    it[j].push(out.iterations[j] as f64);
+                }
+                out.p_des
+            }
         };
         let applied = plant.step(&cmd);
+        if let Driver::Vrc { vrc, .. } = driver {
+            vrc.applied(&applied);
+        }
         t.push(obs.t);
         for j in 0..N_JOINTS {
             q[j].push(obs.q[j]);
@@ -84,10 +113,67 @@ pub fn run(
     for (m, v) in pd.into_iter().enumerate() {
         table.set_f64(&format!("p_des_{m}"), v);
     }
-    if matches!(driver, Driver::Track { .. }) {
+    if matches!(driver, Driver::Track { .. } | Driver::Vrc { .. }) {
         for (j, v) in qr.into_iter().enumerate() {
             table.set(&format!("q_ref_{j}"), ColumnData::F64(v));
         }
     }
+    if matches!(driver, Driver::Vrc { .. }) {
+        for (j, ((m, v), i)) in pm.into_iter().zip(pv).zip(it).enumerate() {
+            table.set_f64(&format!("q_pred_{j}"), m);
+            table.set_f64(&format!("q_pred_var_{j}"), v);
+            table.set(
+                &format!("vrc_iterations_{j}"),
+                ColumnData::I64(i.into_iter().map(|x| x as i64).collect()),
+            );
+        }
+    }
     table
+}
+
+/// How well a recorded run tracked its reference, per joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingSummary {
+    /// Root mean squared `q - q_ref` (deg).
+    pub rmse_deg: f64,
+    /// Share of the steps with `|q - q_ref| <= 1 deg` (Fig. 3.4's band).
+    pub within_1deg: f64,
+    /// Mean of the predicted standard deviation `sqrt(q_pred_var)` (deg; NaN without it).
+    pub mean_pred_sd_deg: f64,
+}
+
+/// [`TrackingSummary`] of each joint of a run with `q_j` and `q_ref_j` (NaN where a column
+/// is missing or the table is empty).
+pub fn tracking_summary(table: &Table) -> Vec<TrackingSummary> {
+    (0..N_JOINTS)
+        .map(|j| {
+            let nan = TrackingSummary {
+                rmse_deg: f64::NAN,
+                within_1deg: f64::NAN,
+                mean_pred_sd_deg: f64::NAN,
+            };
+            let (Some(q), Some(r)) = (
+                table.f64(&format!("q_{j}")),
+                table.f64(&format!("q_ref_{j}")),
+            ) else {
+                return nan;
+            };
+            if q.is_empty() {
+                return nan;
+            }
+            let n = q.len() as f64;
+            let err: Vec<f64> = q.iter().zip(r).map(|(a, b)| (a - b).to_degrees()).collect();
+            let sd = table.f64(&format!("q_pred_var_{j}")).map_or(f64::NAN, |v| {
+                v.iter()
+                    .map(|x| x.max(0.0).sqrt().to_degrees())
+                    .sum::<f64>()
+                    / n
+            });
+            TrackingSummary {
+                rmse_deg: (err.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+                within_1deg: err.iter().filter(|e| e.abs() <= 1.0).count() as f64 / n,
+                mean_pred_sd_deg: sd,
+            }
+        })
+        .collect()
 }
