@@ -624,6 +624,69 @@ fn bench_bo() {
     }
 }
 
+/// One VRC control step (the solve of Eq. 3.19 for all four joints, issue 15's real-time
+/// requirement: at most 1 ms on one core with a 300-point model; the robot's budget is
+/// 10 ms): an s4 model of 300 k-means points from 60 s of PID tracking of the 0.1 Hz sine
+/// on the ideal arm (where VRC tracks: on the realistic arm it leaves the data and its
+/// solves end at the bounds at once), then 3000 closed-loop steps on the sine, each
+/// `Vrc::step` timed alone (the plant's step excluded). Prints the median, 99th
+/// percentile and largest step time and the mean solver iterations per joint.
+fn bench_vrc() {
+    use pam::control::vrc::{Vrc, VrcOptions};
+    use pam::control::{pid, Pid, Reference};
+    use pam::model::dynamics::{DynamicsModel, FitSpec};
+    let cfg = PlantConfig::preset("ideal").expect("preset");
+    let reference = Reference::named("sine0.1").expect("sine0.1");
+    let mut arm = SimArm::new(&cfg, 1);
+    let pid = Pid::new(
+        pid::hand_tuned(),
+        arm.pressure_range(),
+        arm.control_period(),
+    );
+    let mut drv = Driver::Track {
+        pid: Box::new(pid),
+        reference: reference.clone(),
+    };
+    let table = run(&mut arm, &mut drv, 6000, |_| {});
+    let spec = FitSpec {
+        features: pam::data::features::FeatureSpec::parse("s4").expect("s4"),
+        target_suffix: String::new(),
+        joints: vec![0, 1, 2, 3],
+        selection: pam::data::subsample::Selection::Kmeans,
+        points: 300,
+        seed: 1,
+        gp: FitOptions::default(),
+    };
+    let model = DynamicsModel::fit(&table, &spec).expect("fit");
+    let mut arm = SimArm::new(&cfg, 2);
+    let dt = arm.control_period();
+    let mut vrc =
+        Vrc::new(model, arm.pressure_range(), dt, VrcOptions::default()).expect("controller");
+    let steps = 3000;
+    let mut times = Vec::with_capacity(steps);
+    let mut iterations = 0usize;
+    for _ in 0..steps {
+        let obs = arm.observe().clone();
+        let target = reference.at(obs.t + dt).q;
+        let t0 = Instant::now();
+        let out = vrc.step(&obs, &target);
+        times.push(t0.elapsed().as_secs_f64());
+        iterations += out.iterations.iter().sum::<usize>();
+        let applied = arm.step(&out.p_des);
+        vrc.applied(&applied);
+    }
+    times.sort_by(f64::total_cmp);
+    let at = |q: f64| times[((q * (steps - 1) as f64).round() as usize).min(steps - 1)];
+    println!(
+        "vrc: one control step, 300-point s4 model of the ideal arm, 4 joints, {steps} steps: median {:.3} ms, \
+         99th percentile {:.3} ms, largest {:.3} ms; {:.1} solver iterations per joint",
+        1e3 * at(0.5),
+        1e3 * at(0.99),
+        1e3 * times[steps - 1],
+        iterations as f64 / (4 * steps) as f64
+    );
+}
+
 /// How good the best of a 10-point initial design is on the joint-tuning objective of
 /// `bench_bo`, over seeds 0..S (`PAM_BO_BENCH_SEEDS`, default 60): pam's Latin hypercube
 /// (the first 10 points `bo::Optimizer` asks for) against 10 uniform points (the kind of
@@ -975,6 +1038,9 @@ fn main() {
     }
     if want("diagnosis") {
         bench_diagnosis();
+    }
+    if want("vrc") {
+        bench_vrc();
     }
     // Only when named: is a 10-point design luck (no reference library needed)?
     if only.iter().any(|o| o == "bo-design") {

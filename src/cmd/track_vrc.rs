@@ -123,7 +123,10 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     };
 
     let bar = crate::progress::bar(steps as u64, quiet, "track-vrc");
-    let mut table = pam::control::run(&mut plant, &mut driver, steps, |k| {
+    let mut table = pam::control::run_with(&mut plant, &mut driver, steps, |k, rms| {
+        if let Some(e) = rms {
+            bar.set_message(format!("track-vrc, tracking error {e:.2} deg rms"));
+        }
         bar.set_position(k as u64)
     });
     bar.finish_and_clear();

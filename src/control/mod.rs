@@ -52,6 +52,18 @@ pub fn run(
     steps: usize,
     mut progress: impl FnMut(usize),
 ) -> Table {
+    run_with(plant, driver, steps, |k, _| progress(k))
+}
+
+/// [`run`], with `progress` also given the running tracking error when there is a
+/// reference: the root mean square of `q - q_ref` over the joints and the steps so far (deg).
+/// It is called every 100 steps and at the end.
+pub fn run_with(
+    plant: &mut dyn Plant,
+    driver: &mut Driver,
+    steps: usize,
+    mut progress: impl FnMut(usize, Option<f64>),
+) -> Table {
     let (p_min, p_max) = plant.pressure_range();
     let mut t = Vec::with_capacity(steps);
     let cols = |n: usize| -> Vec<Vec<f64>> { (0..n).map(|_| Vec::with_capacity(steps)).collect() };
@@ -60,6 +72,8 @@ pub fn run(
     // VRC's predictions: mean and variance of q[t+1] per joint, solver iterations.
     let (mut pm, mut pv, mut it) = (cols(N_JOINTS), cols(N_JOINTS), cols(N_JOINTS));
     let dt = plant.control_period();
+    let mut sq_err = 0.0;
+    let running = |sq: f64, k: usize| (k > 0).then(|| (sq / (k * N_JOINTS) as f64).sqrt());
     for k in 0..steps {
         let obs = plant.observe().clone();
         let cmd = match driver {
@@ -97,11 +111,16 @@ pub fn run(
             p[m].push(obs.p[m]);
             pd[m].push(applied[m]);
         }
-        if k % 1000 == 999 {
-            progress(k + 1);
+        if !qr[0].is_empty() {
+            sq_err += (0..N_JOINTS)
+                .map(|j| (obs.q[j] - qr[j][k]).to_degrees().powi(2))
+                .sum::<f64>();
+        }
+        if k % 100 == 99 {
+            progress(k + 1, running(sq_err, qr[0].len()));
         }
     }
-    progress(steps);
+    progress(steps, running(sq_err, qr[0].len()));
     let mut table = Table::new();
     table.set_f64("t", t);
     for (j, v) in q.into_iter().enumerate() {
@@ -176,4 +195,58 @@ pub fn tracking_summary(table: &Table) -> Vec<TrackingSummary> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The running error handed to the progress callback ends at the table's own RMS of
+    /// `q - q_ref`, and open loop has none.
+    #[test]
+    fn the_running_tracking_error_is_the_tables() {
+        let cfg = crate::plant::PlantConfig::preset("ideal").unwrap();
+        let mut arm = crate::plant::SimArm::new(&cfg, 3);
+        let pid = Pid::new(
+            pid::hand_tuned(),
+            arm.pressure_range(),
+            arm.control_period(),
+        );
+        let mut drv = Driver::Track {
+            pid: Box::new(pid),
+            reference: Reference::named("triangle").unwrap(),
+        };
+        let mut last = None;
+        let mut calls = 0;
+        let table = run_with(&mut arm, &mut drv, 250, |_, e| {
+            last = e;
+            calls += 1;
+        });
+        assert_eq!(calls, 3);
+        let mut sq = 0.0;
+        for j in 0..N_JOINTS {
+            let (q, r) = (
+                table.f64(&format!("q_{j}")).unwrap(),
+                table.f64(&format!("q_ref_{j}")).unwrap(),
+            );
+            sq += q
+                .iter()
+                .zip(r)
+                .map(|(a, b)| (a - b).to_degrees().powi(2))
+                .sum::<f64>();
+        }
+        let rms = (sq / (250 * N_JOINTS) as f64).sqrt();
+        assert!(
+            (last.unwrap() - rms).abs() < 1e-9 * rms,
+            "{last:?} against {rms}"
+        );
+        let s = tracking_summary(&table);
+        let from_summary =
+            (s.iter().map(|x| x.rmse_deg.powi(2)).sum::<f64>() / N_JOINTS as f64).sqrt();
+        assert!((from_summary - rms).abs() < 1e-9 * rms);
+
+        let mut arm = crate::plant::SimArm::new(&cfg, 3);
+        let mut open = Driver::OpenLoop(Excitation::new(excite::Kind::Slow, 2.0, 1));
+        run_with(&mut arm, &mut open, 150, |_, e| assert!(e.is_none()));
+    }
 }
