@@ -877,7 +877,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__record)
-            opts="-o -q -h -V --plant --preset --with --without --perturb-arm --arm-seed --excite --duration --gains --seed --output --format --quiet --help --version"
+            opts="-o -q -h -V --plant --preset --with --without --perturb-arm --arm-seed --excite --duration --gains --dither --seed --output --format --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -916,6 +916,10 @@ _pam() {
                     return 0
                     ;;
                 --gains)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --dither)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

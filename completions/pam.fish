@@ -95,6 +95,7 @@ pid:triangle-fast\t''
 pid:hit\t''"
 complete -c pam -n "__fish_pam_using_subcommand record" -l duration -d 'Length of the recording in seconds (default 60, or the reference\'s own length)' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l gains -d 'PID gains for pid:REF (TOML: joint_0 = [kP, kD, kI, kpos, kvel, kacc, p0], ...; joints not named keep the hand-tuned gains)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand record" -l dither -d 'With pid:REF: exploration added to the PID\'s commands, the standard deviation in bar of a random offset per joint, held 50-300 ms, added to one muscle of the pair and taken from the other. Data for a model that will choose commands (`pam track-vrc`) need it: without it a PID\'s command is nearly a function of what it measured' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -l seed -d 'Seed of every random choice (excitation, sensor noise): same seed, same bytes' -r
 complete -c pam -n "__fish_pam_using_subcommand record" -s o -l output -d 'Output file; `-` or omitted writes stdout (csv unless --format says otherwise)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand record" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''

@@ -151,6 +151,15 @@ pub fn positive(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A finite number >= 0 (a value parser).
+pub fn non_negative(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number >= 0, got {v}")),
+        Err(_) => Err(format!("`{s}` is not a number")),
+    }
+}
+
 /// Output of a subcommand that makes a table.
 #[derive(Debug, Args)]
 pub struct OutArgs {

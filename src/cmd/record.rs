@@ -3,7 +3,7 @@
 //! ```text
 //! pam record [--preset ideal|realistic | --plant FILE] [--with E,..] [--without E,..]
 //!            --excite slow|fast|mixed|steps|chirp|random|ballistic|sweep|pid:REF
-//!            [--duration S] [--seed N] [-o FILE] [--format parquet|mcap|csv]
+//!            [--dither BAR] [--duration S] [--seed N] [-o FILE] [--format parquet|mcap|csv]
 //! ```
 
 use anyhow::{anyhow, bail};
@@ -43,6 +43,12 @@ pub struct Args {
     /// joints not named keep the hand-tuned gains).
     #[arg(long, value_name = "FILE")]
     pub gains: Option<std::path::PathBuf>,
+    /// With pid:REF: exploration added to the PID's commands, the standard deviation in bar
+    /// of a random offset per joint, held 50-300 ms, added to one muscle of the pair and
+    /// taken from the other. Data for a model that will choose commands (`pam track-vrc`)
+    /// need it: without it a PID's command is nearly a function of what it measured.
+    #[arg(long, value_name = "BAR", default_value_t = 0.0, value_parser = crate::cmd::args::non_negative)]
+    pub dither: f64,
     /// Seed of every random choice (excitation, sensor noise): same seed, same bytes.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -163,13 +169,20 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 Some(path) => pid::read_gains(path)?,
                 None => pid::hand_tuned(),
             };
-            let pid = Pid::new(gains, plant.pressure_range(), dt);
+            let pid =
+                Pid::new(gains, plant.pressure_range(), dt).with_dither(args.dither, args.seed);
             (
                 Driver::Track {
                     pid: Box::new(pid),
                     reference,
                 },
                 natural,
+            )
+        }
+        &Excite::Open(_) if args.dither > 0.0 => {
+            bail!(
+                "--dither needs a closed-loop excitation (pid:REF), got {}",
+                args.excite
             )
         }
         &Excite::Open(kind) => {

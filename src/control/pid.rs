@@ -168,6 +168,40 @@ pub struct Pid {
     prev_q: Option<[f64; N_JOINTS]>,
     /// The scalar control signals u of the last step (before saturation), for L_act (Eq. 2.17).
     pub last_u: [f64; N_JOINTS],
+    dither: Option<Dither>,
+}
+
+/// Exploration added to the commands (`Pid::with_dither`): per joint a random offset
+/// `N(0, sigma)` bar, held for a random 50-300 ms, added to the agonist's command and
+/// subtracted from the antagonist's (the sum, the co-contraction, unchanged), then clipped
+/// to the pressure ranges. In data for a model of the arm this separates the effect of a
+/// command from the feedback that chose it: without it a PID's command is nearly a function
+/// of the state it saw, and a model cannot tell what the command itself does.
+#[derive(Debug, Clone)]
+struct Dither {
+    sigma: f64,
+    seed: u64,
+    /// Offsets drawn so far (each draw has its own stream: the generator is not `Clone`).
+    draws: u64,
+    offset: [f64; N_JOINTS],
+    /// Steps left before each joint draws a new offset.
+    left: [usize; N_JOINTS],
+}
+
+impl Dither {
+    fn next(&mut self, dt: f64) -> [f64; N_JOINTS] {
+        for j in 0..N_JOINTS {
+            if self.left[j] == 0 {
+                let mut rng = crate::rng::Rng::stream(self.seed, 0xd17e_0000 + self.draws);
+                self.draws += 1;
+                self.offset[j] = self.sigma * rng.normal();
+                let hold = 0.05 + 0.25 * rng.uniform();
+                self.left[j] = ((hold / dt).round() as usize).max(1);
+            }
+            self.left[j] -= 1;
+        }
+        self.offset
+    }
 }
 
 impl Pid {
@@ -184,7 +218,21 @@ impl Pid {
             integral: [0.0; N_JOINTS],
             prev_q: None,
             last_u: [0.0; N_JOINTS],
+            dither: None,
         }
+    }
+
+    /// The same controller with exploration of `sigma` bar added to its commands (see
+    /// `Dither`), drawn from `seed`; `sigma` 0 adds none.
+    pub fn with_dither(mut self, sigma: f64, seed: u64) -> Self {
+        self.dither = (sigma > 0.0).then(|| Dither {
+            sigma,
+            seed,
+            draws: 0,
+            offset: [0.0; N_JOINTS],
+            left: [0; N_JOINTS],
+        });
+        self
     }
 
     /// One control step from measured angles and the reference; returns desired pressures.
@@ -214,6 +262,14 @@ impl Pid {
             out[a] = pa;
             out[b] = pb;
         }
+        if let Some(d) = &mut self.dither {
+            let off = d.next(self.dt);
+            for j in 0..N_JOINTS {
+                let (a, b) = (2 * j, 2 * j + 1);
+                out[a] = (out[a] + off[j]).clamp(self.p_min[a], self.p_max[a]);
+                out[b] = (out[b] - off[j]).clamp(self.p_min[b], self.p_max[b]);
+            }
+        }
         out
     }
 }
@@ -221,6 +277,35 @@ impl Pid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The dither moves each pair's commands in opposite directions by held offsets of the
+    /// asked size, and none without it.
+    #[test]
+    fn dither_is_held_antagonistic_and_of_its_size() {
+        let range = ([0.0; N_MUSCLES], [3.0; N_MUSCLES]);
+        let mut plain = Pid::new(hand_tuned(), range, 0.01);
+        let mut dithered = Pid::new(hand_tuned(), range, 0.01).with_dither(0.2, 4);
+        let r = RefPoint::default();
+        let q = [0.0; N_JOINTS];
+        let mut offsets = Vec::new();
+        for _ in 0..20_000 {
+            let (a, b) = (plain.step(&q, &r), dithered.step(&q, &r));
+            let da = b[0] - a[0];
+            assert!(
+                (da + (b[1] - a[1])).abs() < 1e-12,
+                "not antagonistic: {a:?} {b:?}"
+            );
+            offsets.push(da);
+        }
+        let changes = offsets.windows(2).filter(|w| w[0] != w[1]).count();
+        // Held 50-300 ms (mean 175 ms = 17.5 steps): about 1140 changes in 20 000 steps.
+        assert!((900..1400).contains(&changes), "{changes} changes");
+        let sd = (offsets.iter().map(|x| x * x).sum::<f64>() / offsets.len() as f64).sqrt();
+        assert!((sd - 0.2).abs() < 0.03, "sd {sd}");
+        let mut none = Pid::new(hand_tuned(), range, 0.01).with_dither(0.0, 4);
+        let mut plain = Pid::new(hand_tuned(), range, 0.01);
+        assert_eq!(none.step(&q, &r), plain.step(&q, &r));
+    }
 
     /// The gains file written is the one read: every f64 bit back, for every joint.
     #[test]

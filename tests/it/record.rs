@@ -218,3 +218,63 @@ fn a_perturbed_arm_is_another_robot_recorded_with_its_truth() {
     let r = d.run(&["record", "--perturb-arm", "1", "-o", "x.parquet"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
 }
+
+/// `--dither` moves each pair's commands apart by held random offsets, from the seed, and
+/// only with a closed-loop excitation.
+#[test]
+fn dither_explores_around_the_pid_and_needs_it() {
+    let d = Dir::new();
+    for (name, dither) in [
+        ("plain.parquet", "0"),
+        ("a.parquet", "0.1"),
+        ("b.parquet", "0.1"),
+    ] {
+        d.ok(&[
+            "record",
+            "--excite",
+            "pid:sine0.1",
+            "--dither",
+            dither,
+            "--duration",
+            "5",
+            "--seed",
+            "3",
+            "-q",
+            "-o",
+            name,
+        ]);
+    }
+    assert_eq!(d.read("a.parquet").columns, d.read("b.parquet").columns);
+    let (plain, dithered) = (d.read("plain.parquet"), d.read("a.parquet"));
+    // The first command is the PID's plus the offset (the arm has not yet moved apart).
+    let (p0, p1) = (col(&plain, "p_des_0")[0], col(&plain, "p_des_1")[0]);
+    let (d0, d1) = (col(&dithered, "p_des_0")[0], col(&dithered, "p_des_1")[0]);
+    assert!((d0 - p0).abs() > 1e-6, "no offset: {p0} {d0}");
+    assert!(((d0 - p0) + (d1 - p1)).abs() < 1e-9, "not antagonistic");
+    let r = d.run(&[
+        "record",
+        "--excite",
+        "slow",
+        "--dither",
+        "0.1",
+        "-o",
+        "open.parquet",
+    ]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("--dither needs a closed-loop excitation"),
+        "{}",
+        r.stderr
+    );
+    assert!(!d.path("open.parquet").exists());
+    let r = d.run(&[
+        "record",
+        "--excite",
+        "pid:hit",
+        "--dither",
+        "-1",
+        "-o",
+        "neg.parquet",
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
