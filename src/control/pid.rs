@@ -225,7 +225,7 @@ impl Pid {
     /// The same controller with exploration of `sigma` bar added to its commands (see
     /// `Dither`), drawn from `seed`; `sigma` 0 adds none.
     pub fn with_dither(mut self, sigma: f64, seed: u64) -> Self {
-        self.dither = (sigma > 0.0).then(|| Dither {
+        self.dither = (sigma > 0.0).then_some(Dither {
             sigma,
             seed,
             draws: 0,
