@@ -28,17 +28,22 @@ use pam::plant::{Plant, SimArm};
 /// pressure ranges by a bounded quasi-Newton method with the GP's analytic gradients,
 /// started from the last step's pressures.
 ///
+/// One step ahead is the whole horizon, so a command must show in the next angle: on an arm
+/// whose valve delay exceeds the 10 ms control period (the realistic preset's 12 ms) it
+/// cannot, and VRC loses the arm. The model's data should come from PID tracking near the
+/// reference (`pam record --excite pid:REF`, `--dither` to show what a command does).
+///
 /// Output: the contract's time series with q_ref_*, and per step the predicted angle at
 /// t+1 (q_pred_*), its variance (q_pred_var_*, rad^2) and the solver's iterations
 /// (vrc_iterations_*). The tracking error per joint goes to stderr.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Pipeline (Fig. 3.4: PID data near a reference with sharp edges, then VRC):\n  \
-    pam record --excite pid:triangle --duration 120 --seed 1 -o pid.parquet\n  \
+    after_help = "Pipeline (PID data near the reference, a GP of it, then VRC and its ablation):\n  \
+    pam record --without delay --excite pid:sine0.1 --duration 120 --seed 1 -o pid.parquet\n  \
     pam filter pid.parquet --suffix _f -o pid-f.parquet\n  \
     pam fit-gp pid-f.parquet --features s4 --select kmeans -n 300 --target-suffix _f --seed 1 -o gp.json\n  \
-    pam track-vrc --model gp.json --reference triangle --duration 30 --seed 2 -o vrc.parquet\n  \
-    pam track-vrc --model gp.json --reference triangle --no-variance --duration 30 --seed 2 -o ablation.parquet"
+    pam track-vrc --without delay --model gp.json --reference sine0.1 --duration 30 --seed 2 -o vrc.parquet\n  \
+    pam track-vrc --without delay --model gp.json --reference sine0.1 --no-variance --duration 30 --seed 2 -o ablation.parquet"
 )]
 pub struct Args {
     /// GP dynamics model of all four joints (`pam fit-gp`; its inputs must be the arm's
