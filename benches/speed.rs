@@ -421,6 +421,24 @@ fn skopt_bo_run(
     Some(BoRun { trace, secs })
 }
 
+/// The joint-tuning objective of `pam tune-bo` that the BO benches minimise: joint 1's 7
+/// gains (the other joints hand-tuned) tracking the hitting motion for 6 s on the realistic
+/// arm (plant seed 7), the log of the Eq. 2.18 loss.
+fn joint_tuning_objective() -> impl Fn(&[f64]) -> f64 {
+    use pam::tune::{track, Weights};
+    let cfg = PlantConfig::preset("realistic").expect("preset");
+    let reference = pam::control::Reference::named("hit").expect("hit");
+    let hand = pam::control::pid::hand_tuned();
+    move |x: &[f64]| {
+        let mut g = hand;
+        g[1] = pam::control::JointGains::from_array(std::array::from_fn(|k| x[k]));
+        track(&cfg, &g, &reference, 6.0, 1, 7)
+            .weighted(&Weights::default())
+            .max(1e-300)
+            .ln()
+    }
+}
+
 /// pam's BO against scikit-optimize (EI) on Branin, Hartmann-6 and the joint-tuning
 /// objective of `pam tune-bo` (joint 1 on the realistic arm, the other joints hand-tuned,
 /// the hitting motion, log of the Eq. 2.18 loss): same budget, 10 initial points, seeds
@@ -440,7 +458,6 @@ fn skopt_bo_run(
 /// difference pam - skopt per seed (of the log loss for the tuning objective) with its
 /// standard error says whether a gap is larger than the seeds' scatter.
 fn bench_bo() {
-    use pam::tune::{track, Weights, DEFAULT_BOUNDS};
     let nseeds: u64 = std::env::var("PAM_BO_BENCH_SEEDS")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -449,18 +466,8 @@ fn bench_bo() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(0);
-    let cfg = PlantConfig::preset("realistic").expect("preset");
-    let reference = pam::control::Reference::named("hit").expect("hit");
-    let hand = pam::control::pid::hand_tuned();
-    let tuning = |x: &[f64]| {
-        let mut g = hand;
-        g[1] = pam::control::JointGains::from_array(std::array::from_fn(|k| x[k]));
-        track(&cfg, &g, &reference, 6.0, 1, 7)
-            .weighted(&Weights::default())
-            .max(1e-300)
-            .ln()
-    };
-    let (tlo, thi): (Vec<f64>, Vec<f64>) = DEFAULT_BOUNDS.iter().copied().unzip();
+    let tuning = joint_tuning_objective();
+    let (tlo, thi): (Vec<f64>, Vec<f64>) = pam::tune::DEFAULT_BOUNDS.iter().copied().unzip();
     type Case<'a> = (
         &'a str,
         &'a dyn Fn(&[f64]) -> f64,
@@ -693,23 +700,12 @@ fn bench_vrc() {
 /// design skopt draws), geometric mean of the loss. Tells whether a gap at 10 evaluations
 /// between two optimisers is their designs' kind or the seeds' luck.
 fn bench_bo_design() {
-    use pam::tune::{track, Weights, DEFAULT_BOUNDS};
     let nseeds: u64 = std::env::var("PAM_BO_BENCH_SEEDS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(60);
-    let cfg = PlantConfig::preset("realistic").expect("preset");
-    let reference = pam::control::Reference::named("hit").expect("hit");
-    let hand = pam::control::pid::hand_tuned();
-    let f = |x: &[f64]| {
-        let mut g = hand;
-        g[1] = pam::control::JointGains::from_array(std::array::from_fn(|k| x[k]));
-        track(&cfg, &g, &reference, 6.0, 1, 7)
-            .weighted(&Weights::default())
-            .max(1e-300)
-            .ln()
-    };
-    let (lo, hi): (Vec<f64>, Vec<f64>) = DEFAULT_BOUNDS.iter().copied().unzip();
+    let f = joint_tuning_objective();
+    let (lo, hi): (Vec<f64>, Vec<f64>) = pam::tune::DEFAULT_BOUNDS.iter().copied().unzip();
     let (mut lhs, mut uniform) = (Vec::new(), Vec::new());
     for seed in 0..nseeds {
         let space = pam::bo::Space::new(lo.clone(), hi.clone()).expect("box");

@@ -97,6 +97,20 @@ pub fn command_line() -> String {
 }
 
 /// Four per-joint values and their mean, as the reports print them.
+/// What a table made on the simulated arm records of its making: the control period, the
+/// plant configuration and the seed (`pam record`, `pam track-vrc`).
+pub fn stamp_plant_run(
+    table: &mut pam::data::Table,
+    cfg: &pam::plant::PlantConfig,
+    dt: f64,
+    seed: u64,
+) {
+    use pam::data::table::meta_keys;
+    table.meta.insert(meta_keys::DT.into(), format!("{dt}"));
+    table.meta.insert(meta_keys::PLANT.into(), cfg.to_toml());
+    table.meta.insert(meta_keys::SEED.into(), seed.to_string());
+}
+
 pub fn fmt4(v: &[f64; 4]) -> String {
     let mean = v.iter().sum::<f64>() / 4.0;
     format!(

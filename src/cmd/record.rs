@@ -12,7 +12,6 @@ use crate::cmd::args::{OutArgs, PlantArgs};
 use crate::cmd::io::command_line;
 use pam::control::excite::Kind;
 use pam::control::{pid, Driver, Excitation, Pid, Reference, ReferenceError};
-use pam::data::table::meta_keys;
 use pam::plant::{Plant, SimArm};
 
 /// Record a time series from the simulated arm.
@@ -203,11 +202,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
 
-    table.meta.insert(meta_keys::DT.into(), format!("{dt}"));
-    table.meta.insert(meta_keys::PLANT.into(), cfg.to_toml());
-    table
-        .meta
-        .insert(meta_keys::SEED.into(), args.seed.to_string());
+    crate::cmd::io::stamp_plant_run(&mut table, &cfg, dt, args.seed);
     table
         .meta
         .insert("excitation".into(), args.excite.to_string());

@@ -13,7 +13,6 @@ use crate::cmd::args::{reference_names, Offered, OutArgs, PlantArgs};
 use crate::cmd::io::command_line;
 use pam::control::vrc::{Vrc, VrcOptions};
 use pam::control::{Driver, Reference};
-use pam::data::table::meta_keys;
 use pam::data::N_JOINTS;
 use pam::model::dynamics::DynamicsModel;
 use pam::plant::{Plant, SimArm};
@@ -90,19 +89,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let mpath = args.model.display().to_string();
     let text =
         std::fs::read_to_string(&args.model).with_context(|| format!("{mpath}: cannot read"))?;
-    let model = DynamicsModel::from_json(&text).map_err(|e| {
-        let physics = serde_json::from_str::<serde_json::Value>(&text)
-            .ok()
-            .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_owned))
-            .is_some_and(|f| f == pam::model::physics::PHYSICS_FORMAT);
-        if physics {
-            anyhow!(
-                "{mpath}: a physics model (pam calibrate); VRC needs a GP model from pam fit-gp"
-            )
-        } else {
-            anyhow!("{mpath}: {e}")
-        }
-    })?;
+    let model = DynamicsModel::from_json(&text).map_err(|e| anyhow!("{mpath}: {e}"))?;
     let reference = Reference::resolve(&args.reference)
         .map_err(|e| anyhow!("--reference {}: {e}", args.reference))?;
     let cfg = args.plant.load()?;
@@ -113,7 +100,15 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         bail!("--duration must be at most 100000 s, got {duration}");
     }
     let steps = (duration / dt).round().max(1.0) as usize;
-    check_reachable(&args.reference, &reference, &cfg, steps, dt)?;
+    let limits = &cfg.arm["joint_limit"];
+    let limit_deg: [f64; N_JOINTS] = std::array::from_fn(|j| limits[j.min(limits.len() - 1)]);
+    if let Some((j, t, q)) = reference.first_beyond(&limit_deg, steps, dt) {
+        bail!(
+            "--reference {}: joint {j} is asked for {q:.1} deg at t = {t:.2} s, beyond the arm's range of +-{} deg",
+            args.reference,
+            limit_deg[j]
+        );
+    }
     let q_weights: [f64; N_JOINTS] = std::array::from_fn(|j| args.q_weights[j]);
     let opts = VrcOptions {
         q_weights,
@@ -136,11 +131,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
 
-    table.meta.insert(meta_keys::DT.into(), format!("{dt}"));
-    table.meta.insert(meta_keys::PLANT.into(), cfg.to_toml());
-    table
-        .meta
-        .insert(meta_keys::SEED.into(), args.seed.to_string());
+    crate::cmd::io::stamp_plant_run(&mut table, &cfg, dt, args.seed);
     table.meta.insert(
         "controller".into(),
         if args.no_variance {
@@ -176,31 +167,6 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 100.0 * s.within_1deg,
                 s.mean_pred_sd_deg
             );
-        }
-    }
-    Ok(())
-}
-
-/// A reference the arm cannot follow (beyond a joint's range) is refused before any work.
-fn check_reachable(
-    name: &str,
-    reference: &Reference,
-    cfg: &pam::plant::PlantConfig,
-    steps: usize,
-    dt: f64,
-) -> anyhow::Result<()> {
-    let limits = &cfg.arm["joint_limit"];
-    for k in 0..=steps {
-        let t = k as f64 * dt;
-        let q = reference.at(t).q;
-        for j in 0..N_JOINTS {
-            let lim = limits[j.min(limits.len() - 1)];
-            if q[j].to_degrees().abs() > lim {
-                bail!(
-                    "--reference {name}: joint {j} is asked for {:.1} deg at t = {t:.2} s, beyond the arm's range of +-{lim} deg",
-                    q[j].to_degrees()
-                );
-            }
         }
     }
     Ok(())

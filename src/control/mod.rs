@@ -43,6 +43,28 @@ pub(crate) fn record_random(cfg: &crate::plant::PlantConfig, secs: f64, seed: u6
     )
 }
 
+/// `steps` control steps of pam's arm `cfg` tracking the named reference with the
+/// hand-tuned PID, its noise from `seed`: the tracking data the library's tests fit to.
+#[cfg(test)]
+pub(crate) fn record_tracking(
+    cfg: &crate::plant::PlantConfig,
+    reference: &str,
+    steps: usize,
+    seed: u64,
+) -> Table {
+    let mut arm = crate::plant::SimArm::new(cfg, seed);
+    let pid = Pid::new(
+        pid::hand_tuned(),
+        arm.pressure_range(),
+        arm.control_period(),
+    );
+    let mut drv = Driver::Track {
+        pid: Box::new(pid),
+        reference: Reference::named(reference).expect("a named reference"),
+    };
+    run(&mut arm, &mut drv, steps, |_| {})
+}
+
 /// Runs `plant` for `steps` control steps and returns one row per step: the measurement at t,
 /// the pressures applied from t on, and the reference when tracking. `progress` is called
 /// with the number of steps done (for a progress bar).

@@ -137,6 +137,23 @@ impl Reference {
     }
 
     /// Natural length of the reference (s), if it has one.
+    /// The first control time `k dt` (k = 0..=steps) at which a joint's reference angle is
+    /// beyond `+-limit_deg[j]`: (joint, time in s, angle in deg), or `None` if it stays within.
+    pub fn first_beyond(
+        &self,
+        limit_deg: &[f64; N_JOINTS],
+        steps: usize,
+        dt: f64,
+    ) -> Option<(usize, f64, f64)> {
+        (0..=steps).find_map(|k| {
+            let t = k as f64 * dt;
+            let q = self.at(t).q;
+            (0..N_JOINTS)
+                .find(|&j| q[j].to_degrees().abs() > limit_deg[j])
+                .map(|j| (j, t, q[j].to_degrees()))
+        })
+    }
+
     pub fn duration(&self) -> Option<f64> {
         match self {
             Reference::Hit => Some(6.0),
@@ -244,6 +261,21 @@ impl Reference {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The sine's joint 0 peaks at 30 deg a quarter period (2.5 s) in: a 29 deg limit is
+    /// first passed just before, a 31 deg one never.
+    #[test]
+    fn first_beyond_finds_the_first_step_past_a_limit() {
+        let r = Reference::named("sine0.1").unwrap();
+        let (j, t, q) = r
+            .first_beyond(&[29.0, 90.0, 90.0, 90.0], 1000, 0.01)
+            .unwrap();
+        // 30 sin(2 pi 0.1 t) > 29 first at t = asin(29/30) / (0.2 pi) = 2.083 s.
+        assert_eq!(j, 0);
+        assert!((t - 2.09).abs() < 1e-9, "{t}");
+        assert!(q > 29.0 && q < 29.1, "{q}");
+        assert_eq!(r.first_beyond(&[31.0, 90.0, 90.0, 90.0], 1000, 0.01), None);
+    }
 
     #[test]
     fn derivatives_match_finite_differences() {

@@ -428,7 +428,7 @@ impl Vrc {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::{pid, run, Driver, Pid, Reference};
+    use crate::control::{record_tracking, Reference};
     use crate::data::features::FeatureSpec;
     use crate::data::subsample::Selection;
     use crate::gp::FitOptions;
@@ -438,17 +438,7 @@ mod tests {
     /// A small s4 model of the ideal arm from 20 s of PID tracking of a sine.
     fn model(features: &str, joints: Vec<usize>) -> (DynamicsModel, PlantConfig) {
         let cfg = PlantConfig::preset("ideal").unwrap();
-        let mut arm = SimArm::new(&cfg, 2);
-        let pid = Pid::new(
-            pid::hand_tuned(),
-            arm.pressure_range(),
-            arm.control_period(),
-        );
-        let mut drv = Driver::Track {
-            pid: Box::new(pid),
-            reference: Reference::named("sine0.1").unwrap(),
-        };
-        let table = run(&mut arm, &mut drv, 2000, |_| {});
+        let table = record_tracking(&cfg, "sine0.1", 2000, 2);
         let spec = FitSpec {
             features: FeatureSpec::parse(features).unwrap(),
             target_suffix: String::new(),
@@ -554,17 +544,8 @@ mod tests {
     fn the_inputs_from_the_history_are_the_design_matrix() {
         for features in ["s4", "s5", "q[t..t-3], dq[t-1], p[t..t-1], p_des[t-1..t-2]"] {
             let (m, cfg) = model(features, vec![0, 1, 2, 3]);
-            let mut arm = SimArm::new(&cfg, 6);
-            let pid = Pid::new(
-                pid::hand_tuned(),
-                arm.pressure_range(),
-                arm.control_period(),
-            );
-            let mut drv = Driver::Track {
-                pid: Box::new(pid),
-                reference: Reference::named("triangle").unwrap(),
-            };
-            let table = run(&mut arm, &mut drv, 300, |_| {});
+            let arm = SimArm::new(&cfg, 6);
+            let table = record_tracking(&cfg, "triangle", 300, 6);
             let rows = crate::model::dynamics::one_step_rows(&m, &table).unwrap();
             let mut vrc = Vrc::new(m, arm.pressure_range(), 0.01, VrcOptions::default()).unwrap();
             let col = |n: String| table.f64(&n).unwrap().to_vec();

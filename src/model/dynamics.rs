@@ -90,6 +90,8 @@ pub enum ModelError {
     NotJson(String),
     #[error("not a pam model file (no \"format\": \"pam-model\")")]
     NotAModel,
+    #[error("a physics model (pam calibrate) where a GP model (pam fit-gp) is needed")]
+    PhysicsModel,
     #[error("model file version {0} is not supported (this pam reads version {MODEL_VERSION})")]
     Version(u64),
     #[error("model file has no version")]
@@ -172,8 +174,10 @@ impl DynamicsModel {
     pub fn from_json(text: &str) -> Result<DynamicsModel, ModelError> {
         let v: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ModelError::NotJson(e.to_string()))?;
-        if v.get("format").and_then(|f| f.as_str()) != Some(MODEL_FORMAT) {
-            return Err(ModelError::NotAModel);
+        match v.get("format").and_then(|f| f.as_str()) {
+            Some(MODEL_FORMAT) => {}
+            Some(crate::model::physics::PHYSICS_FORMAT) => return Err(ModelError::PhysicsModel),
+            _ => return Err(ModelError::NotAModel),
         }
         match v.get("version").and_then(|f| f.as_u64()) {
             Some(x) if x == MODEL_VERSION as u64 => {}
