@@ -339,10 +339,14 @@ fn pam_bo_run(
     told: &[(Vec<f64>, f64)],
 ) -> BoRun {
     use pam::bo::{BoOptions, Optimizer, Space};
+    let env = |k: &str| std::env::var(k).ok().and_then(|s| s.parse().ok());
+    let defaults = BoOptions::default();
     let opts = BoOptions {
         initial,
         seed,
-        ..BoOptions::default()
+        candidates: env("PAM_BO_BENCH_CANDIDATES").unwrap_or(defaults.candidates),
+        polish: env("PAM_BO_BENCH_POLISH").unwrap_or(defaults.polish),
+        ..defaults
     };
     let mut opt =
         Optimizer::new(Space::new(lo.to_vec(), hi.to_vec()).expect("box"), opts).expect("options");
@@ -454,9 +458,13 @@ fn joint_tuning_objective() -> impl Fn(&[f64]) -> f64 {
 /// geometric mean of the loss), in how many seeds pam's best is at least as good, and the
 /// optimiser's own seconds per iteration. `PAM_BO_BENCH_CASES` (branin, hartmann6,
 /// joint-tuning) and `PAM_BO_BENCH_DESIGNS` (own, shared) pick a part, comma-separated;
-/// `PAM_BO_BENCH_BUDGET` replaces every picked case's budget. Beside the means, the paired
-/// difference pam - skopt per seed (of the log loss for the tuning objective) with its
-/// standard error says whether a gap is larger than the seeds' scatter.
+/// `PAM_BO_BENCH_BUDGET` replaces every picked case's budget, `PAM_BO_BENCH_CANDIDATES` and
+/// `PAM_BO_BENCH_POLISH` pam's `BoOptions::candidates` and `polish`. Beside the means, the
+/// paired difference pam - skopt per seed (of the log loss for the tuning objective) with
+/// its standard error says whether a gap is larger than the seeds' scatter. With
+/// `PAM_BENCH_NO_REFERENCE` set, skopt is not run and pam's per-seed traces are printed
+/// (`bo_seed_pam:`), to pair with skopt's `bo_seed:` lines of an earlier run (skopt is
+/// seeded: the same seed gives the same trace).
 fn bench_bo() {
     let nseeds: u64 = std::env::var("PAM_BO_BENCH_SEEDS")
         .ok()
@@ -562,6 +570,18 @@ fn bench_bo() {
                 per_iter(&ours)
             );
             if theirs.is_empty() {
+                // Per seed, to pair with skopt's traces of another run (skopt is seeded).
+                for (k, a) in ours.iter().enumerate() {
+                    let at: Vec<String> = checkpoints
+                        .iter()
+                        .map(|&n| format!("{:.6}", a.trace[n - 1]))
+                        .collect();
+                    println!(
+                        "bo_seed_pam: {name} | {design} | {} | {}",
+                        first_seed + k as u64,
+                        at.join(" ")
+                    );
+                }
                 continue;
             }
             let wins: Vec<String> = checkpoints
@@ -670,28 +690,57 @@ fn bench_vrc() {
     let mut vrc =
         Vrc::new(model, arm.pressure_range(), dt, VrcOptions::default()).expect("controller");
     let steps = 3000;
-    let mut times = Vec::with_capacity(steps);
+    let mut timed = Vec::with_capacity(steps);
+    let mut cpu = Vec::with_capacity(steps);
     let mut iterations = 0usize;
     for _ in 0..steps {
         let obs = arm.observe().clone();
         let target = reference.at(obs.t + dt).q;
+        let c0 = thread_cpu_seconds();
         let t0 = Instant::now();
         let out = vrc.step(&obs, &target);
-        times.push(t0.elapsed().as_secs_f64());
-        iterations += out.iterations.iter().sum::<usize>();
+        let wall = t0.elapsed().as_secs_f64();
+        cpu.push(thread_cpu_seconds() - c0);
+        let its: usize = out.iterations.iter().sum();
+        timed.push((wall, its));
+        iterations += its;
         let applied = arm.step(&out.p_des);
         vrc.applied(&applied);
     }
-    times.sort_by(f64::total_cmp);
-    let at = |q: f64| times[((q * (steps - 1) as f64).round() as usize).min(steps - 1)];
+    timed.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let times: Vec<f64> = timed.iter().map(|t| t.0).collect();
+    // Whether the slowest steps are the ones whose solves iterate longest (the work) or
+    // ordinary ones (the machine's other load).
+    let tail = &timed[steps - steps / 100..];
+    let tail_iterations = tail.iter().map(|t| t.1).sum::<usize>() as f64 / (4 * tail.len()) as f64;
+    cpu.sort_by(f64::total_cmp);
+    let at = |v: &[f64], q: f64| v[((q * (steps - 1) as f64).round() as usize).min(steps - 1)];
     println!(
-        "vrc: one control step, 300-point s4 model of the ideal arm, 4 joints, {steps} steps: median {:.3} ms, \
-         99th percentile {:.3} ms, largest {:.3} ms; {:.1} solver iterations per joint",
-        1e3 * at(0.5),
-        1e3 * at(0.99),
+        "vrc: one control step, 300-point s4 model of the ideal arm, 4 joints, {steps} steps: wall time median {:.3} ms, \
+         99th percentile {:.3} ms, largest {:.3} ms; thread CPU time median {:.3} ms, 99th percentile {:.3} ms, \
+         largest {:.3} ms; {:.1} solver iterations per joint, {:.1} in the slowest 1 % of steps",
+        1e3 * at(&times, 0.5),
+        1e3 * at(&times, 0.99),
         1e3 * times[steps - 1],
-        iterations as f64 / (4 * steps) as f64
+        1e3 * at(&cpu, 0.5),
+        1e3 * at(&cpu, 0.99),
+        1e3 * cpu[steps - 1],
+        iterations as f64 / (4 * steps) as f64,
+        tail_iterations
     );
+}
+
+/// CPU time of the calling thread (s): the work of a step without the time the scheduler
+/// gave to other processes while it ran.
+fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid timespec for the call to fill.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
 }
 
 /// How good the best of a 10-point initial design is on the joint-tuning objective of

@@ -3,7 +3,7 @@
 # the joint-tuning objective (`pam tune-bo --joints 1`, the hit reference, 7 parameters),
 # seeds 1..10: BO with 200 trials (10 Latin-hypercube points, then BO), and the design alone
 # (`--initial N --trials N`) at N = 30, 60, 200. Writes the best loss of each at 30, 60 and
-# 200 trials, per seed and as geometric means, to results/bo-vs-design.md. About 8 minutes on
+# 200 trials, per seed and as geometric means, to results/bo-vs-design.md. About 5 minutes on
 # 2 cores. Needs python3.
 #
 #   scripts/bo-vs-design.sh [OUT.md]

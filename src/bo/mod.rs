@@ -12,8 +12,8 @@
 //!   `E[max(0, f' - f(x))]` over the GP posterior, with `f'` the smallest observed value.
 //!
 //! The algorithm (close to scikit-optimize's `gp_minimize` with `acq_func = "EI"`, except
-//! that `xi` is in units of the standardised objective and candidates are polished by a
-//! compass search rather than L-BFGS-B):
+//! that `xi` is in units of the standardised objective and the acquisition is polished to
+//! convergence rather than for skopt's 20 iterations):
 //! 1. Inputs are scaled to the unit cube `[0, 1]^D`; every point handed out is mapped back
 //!    to the box and clamped into it.
 //! 2. The first [`BoOptions::initial`] points are a seeded random Latin-hypercube design.
@@ -26,7 +26,8 @@
 //!    number of observations): 80 % uniform in the cube, 20 % Gaussian perturbations of the
 //!    best observations. Their expected improvement (Eq. 2.14, with the latent variance of
 //!    Eq. 2.10: [`Gp::predict`] adds no noise term) comes from one batched prediction; the
-//!    [`BoOptions::polish`] best are refined by a bounded compass search.
+//!    [`BoOptions::polish`] best are refined by a bounded quasi-Newton method (projected
+//!    L-BFGS, [`crate::gp::lbfgsb`]) on the analytic gradient of EI.
 //! 5. The point of highest expected improvement that is not an already observed point is
 //!    proposed; if the expected improvement is 0 everywhere (or no model could be fitted),
 //!    a uniform point from the same stream is proposed instead.
@@ -43,7 +44,7 @@ mod tests;
 
 use serde::{Deserialize, Serialize};
 
-use crate::gp::{Bounds, FitOptions, Gp, Hyper, Kernel};
+use crate::gp::{lbfgsb, Bounds, FitOptions, Gp, Hyper, Kernel};
 use crate::rng::Rng;
 
 /// A box `lo <= x <= hi` (per dimension, all finite, `lo < hi`), the search space.
@@ -269,11 +270,9 @@ const LOCAL_CENTRES: usize = 5;
 /// Standard deviations of the local perturbations, in unit-cube units, used in turn.
 const LOCAL_SCALES: [f64; 3] = [0.1, 0.03, 0.01];
 
-/// Compass search: first step, largest step, smallest step, and rounds (unit-cube units).
-const POLISH_STEP: f64 = 0.05;
-const POLISH_MAX_STEP: f64 = 0.25;
-const POLISH_MIN_STEP: f64 = 1e-6;
-const POLISH_ROUNDS: usize = 60;
+/// Iterations of the quasi-Newton polish of each of the best candidates (skopt caps its
+/// L-BFGS-B at 20; EI is cheap here, so the polish is run close to convergence).
+const POLISH_MAX_ITER: usize = 100;
 
 /// Labels of the random streams, combined with the number of observations.
 const STREAM_DESIGN: u64 = 1;
@@ -524,9 +523,7 @@ impl Optimizer {
         // `predict` returns the latent variance (no noise term), which is what EI needs:
         // the improvement is of the function, not of a noisy observation of it.
         let (mean, var) = gp.predict(u, m);
-        // f' of Eq. 2.14: the smallest observed value (the GP's targets, failures replaced).
-        let f_best = gp.y.iter().copied().fold(f64::INFINITY, f64::min);
-        let f_best = (f_best - gp.y_mean) / gp.y_std;
+        let f_best = Self::f_best_standardised(gp);
         mean.iter()
             .zip(&var)
             .map(|(mu, v)| {
@@ -534,6 +531,79 @@ impl Optimizer {
                 expected_improvement(mu, v.sqrt() / gp.y_std, f_best, self.opts.xi)
             })
             .collect()
+    }
+
+    /// f' of Eq. 2.14 in standardised units: the smallest observed value (the GP's targets,
+    /// failures replaced by the worst).
+    fn f_best_standardised(gp: &Gp) -> f64 {
+        let f_best = gp.y.iter().copied().fold(f64::INFINITY, f64::min);
+        (f_best - gp.y_mean) / gp.y_std
+    }
+
+    /// Expected improvement (standardised units) at one unit-cube point and its gradient.
+    /// With `mu`, `s` the standardised posterior mean and latent standard deviation and
+    /// `z = (f' - mu - xi) / s`, Eq. 2.14 is `EI = (f' - mu - xi) Phi(z) + s phi(z)`, whose
+    /// partial derivatives are `dEI/dmu = -Phi(z)` and `dEI/ds = phi(z)`; the chain rule
+    /// through [`Gp::predict_with_gradient`] (Eqs. 2.9, 2.10) with `ds/dx = dvar/dx / (2 s)`
+    /// gives the input gradient. Where `s = 0` (an observed point of a noise-free model)
+    /// EI is `max(0, f' - mu - xi)` and its gradient `-dmu/dx` or 0.
+    fn ei_with_gradient(&self, gp: &Gp, f_best: f64, u: &[f64]) -> (f64, Vec<f64>) {
+        let p = gp.predict_with_gradient(u);
+        let mu = (p.mean - gp.y_mean) / gp.y_std;
+        let dmu: Vec<f64> = p.dmean.iter().map(|g| g / gp.y_std).collect();
+        let imp = f_best - mu - self.opts.xi;
+        let s = p.var.sqrt() / gp.y_std;
+        if s.is_nan() || s <= 0.0 {
+            return if imp > 0.0 {
+                (imp, dmu.iter().map(|g| -g).collect())
+            } else {
+                (0.0, vec![0.0; u.len()])
+            };
+        }
+        let z = imp / s;
+        let (cdf, pdf) = (norm_cdf(z), norm_pdf(z));
+        let ei = expected_improvement(mu, s, f_best, self.opts.xi);
+        // ds/dx in standardised units: var is in target units squared.
+        let grad = (0..u.len())
+            .map(|k| {
+                let ds = p.dvar[k] / (2.0 * s * gp.y_std * gp.y_std);
+                -cdf * dmu[k] + pdf * ds
+            })
+            .collect();
+        (ei, grad)
+    }
+
+    /// Refine a candidate `(u, ei)` by maximising the expected improvement over the unit
+    /// cube with the bounded quasi-Newton method of [`crate::gp::lbfgsb`] (as skopt does
+    /// with L-BFGS-B from its best candidates), on `-EI / EI(u)` so that the stopping
+    /// tolerances are relative to the start's improvement. Never returns a worse point than
+    /// the start; a start of zero improvement (flat EI) is returned as it is.
+    fn polish(&self, gp: &Gp, f_best: f64, u: Vec<f64>, ei: f64) -> (Vec<f64>, f64) {
+        if ei <= 0.0 || !ei.is_finite() {
+            return (u, ei);
+        }
+        let d = u.len();
+        let opts = lbfgsb::Options {
+            max_iter: POLISH_MAX_ITER,
+            max_evals: 4 * POLISH_MAX_ITER,
+            ..lbfgsb::Options::default()
+        };
+        let out = lbfgsb::minimize(
+            |x| {
+                let (e, g) = self.ei_with_gradient(gp, f_best, x);
+                (-e / ei, g.into_iter().map(|v| -v / ei).collect())
+            },
+            &u,
+            &vec![0.0; d],
+            &vec![1.0; d],
+            &opts,
+        );
+        let polished = -out.f * ei;
+        if out.status != lbfgsb::Status::StartFailed && polished > ei {
+            (out.x, polished)
+        } else {
+            (u, ei)
+        }
     }
 
     /// Steps 4 and 5 of the module doc: the unit-cube point to propose.
@@ -568,13 +638,14 @@ impl Optimizer {
         let mut order: Vec<usize> = (0..m).collect();
         order.sort_by(|&a, &b| ei[b].total_cmp(&ei[a]));
         // The polished best candidates and the rest as they are, best first.
+        let f_best = Self::f_best_standardised(gp);
         let mut ranked: Vec<(Vec<f64>, f64)> = order
             .iter()
             .enumerate()
             .map(|(r, &i)| {
                 let u = cand[i * d..(i + 1) * d].to_vec();
                 if r < self.opts.polish {
-                    compass_search(|p, k| self.ei_batch(gp, p, k), u, ei[i])
+                    self.polish(gp, f_best, u, ei[i])
                 } else {
                     (u, ei[i])
                 }
@@ -607,49 +678,6 @@ fn latin_hypercube(m: usize, d: usize, rng: &mut Rng) -> Vec<f64> {
         }
     }
     out
-}
-
-/// Maximise `f` over the unit cube from `(u, value)` by compass search with projection: each
-/// round evaluates the 2 D points one step along each axis (clamped into the cube) in one
-/// batch `f(points, count)`, moves to the best if it is strictly better and doubles the
-/// step (up to [`POLISH_MAX_STEP`]), else halves it; stops below [`POLISH_MIN_STEP`] or after
-/// [`POLISH_ROUNDS`] rounds. Deterministic; never leaves the cube; never returns a worse
-/// point than the start.
-fn compass_search(
-    mut f: impl FnMut(&[f64], usize) -> Vec<f64>,
-    mut u: Vec<f64>,
-    mut value: f64,
-) -> (Vec<f64>, f64) {
-    let d = u.len();
-    let mut step = POLISH_STEP;
-    let mut trial = vec![0.0; 2 * d * d];
-    for _ in 0..POLISH_ROUNDS {
-        if step < POLISH_MIN_STEP {
-            break;
-        }
-        for j in 0..2 * d {
-            let row = &mut trial[j * d..(j + 1) * d];
-            row.copy_from_slice(&u);
-            let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
-            row[j / 2] = (u[j / 2] + sign * step).clamp(0.0, 1.0);
-        }
-        let values = f(&trial, 2 * d);
-        let mut best: Option<usize> = None;
-        for j in 0..2 * d {
-            if values[j] > best.map_or(value, |b| values[b]) {
-                best = Some(j);
-            }
-        }
-        match best {
-            Some(j) => {
-                u.copy_from_slice(&trial[j * d..(j + 1) * d]);
-                value = values[j];
-                step = (2.0 * step).min(POLISH_MAX_STEP);
-            }
-            None => step *= 0.5,
-        }
-    }
-    (u, value)
 }
 
 /// The outcome of [`minimize`].

@@ -354,17 +354,97 @@ fn ask_repeats_until_told_and_the_design_is_a_latin_hypercube() {
     }
 }
 
-#[test]
-fn compass_search_climbs_to_an_interior_or_a_boundary_maximum() {
-    let f = |p: &[f64], k: usize| -> Vec<f64> {
-        (0..k)
-            .map(|j| -(p[2 * j] - 0.3).powi(2) - (p[2 * j + 1] - 1.7).powi(2))
-            .collect()
+/// An optimiser on Branin (unit-cube coordinates) told `n` points of its design, with a
+/// fitted model.
+fn branin_optimizer(n: usize) -> Optimizer {
+    let opts = BoOptions {
+        initial: n,
+        seed: 3,
+        ..BoOptions::default()
     };
-    let start = vec![0.9, 0.1];
-    let v0 = f(&start, 1)[0];
-    let (u, v) = compass_search(f, start, v0);
-    // The maximum over the cube is at (0.3, 1), on the boundary.
-    assert!((u[0] - 0.3).abs() < 1e-5 && u[1] == 1.0, "{u:?}");
-    assert!(v > v0 && v == f(&u, 1)[0]);
+    let mut opt = Optimizer::new(branin_space(), opts).unwrap();
+    for _ in 0..n {
+        let x = opt.ask();
+        let y = branin(&x);
+        opt.tell(x, y).unwrap();
+    }
+    assert!(opt.model().is_some());
+    opt
+}
+
+#[test]
+fn ei_gradient_matches_finite_differences() {
+    let opt = branin_optimizer(8);
+    let gp = opt.model().unwrap();
+    let f_best = Optimizer::f_best_standardised(gp);
+    let mut rng = Rng::new(11);
+    let mut checked = 0;
+    for _ in 0..40 {
+        let u = [rng.uniform(), rng.uniform()];
+        let (ei, grad) = opt.ei_with_gradient(gp, f_best, &u);
+        // The batched and the one-point prediction sum in different orders.
+        let batched = opt.ei_batch(gp, &u, 1)[0];
+        assert!(
+            (ei - batched).abs() <= 1e-9 * ei + 1e-15,
+            "EI {ei} against {batched}"
+        );
+        if ei < 1e-8 {
+            continue;
+        }
+        checked += 1;
+        for k in 0..2 {
+            let h = 1e-5;
+            let (mut a, mut b) = (u, u);
+            a[k] += h;
+            b[k] -= h;
+            let fd = (opt.ei_batch(gp, &a, 1)[0] - opt.ei_batch(gp, &b, 1)[0]) / (2.0 * h);
+            let scale = grad[k].abs().max(fd.abs()).max(1e-3 * ei);
+            assert!(
+                (grad[k] - fd).abs() <= 1e-4 * scale,
+                "u {u:?} input {k}: analytic {} against finite difference {fd}",
+                grad[k]
+            );
+        }
+    }
+    assert!(checked >= 10, "only {checked} points with improvement");
+}
+
+#[test]
+fn polish_climbs_to_the_grid_maximum_of_the_expected_improvement() {
+    let opt = branin_optimizer(8);
+    let gp = opt.model().unwrap();
+    let f_best = Optimizer::f_best_standardised(gp);
+    // EI on a 201 x 201 grid of the unit square; its maximum and where it is.
+    let k = 201;
+    let grid: Vec<f64> = (0..k * k)
+        .flat_map(|i| {
+            [
+                (i / k) as f64 / (k - 1) as f64,
+                (i % k) as f64 / (k - 1) as f64,
+            ]
+        })
+        .collect();
+    let ei = opt.ei_batch(gp, &grid, k * k);
+    let best = (0..k * k).max_by(|&a, &b| ei[a].total_cmp(&ei[b])).unwrap();
+    // Start five grid steps away (towards the square's centre) and polish.
+    let step = 5.0 / (k - 1) as f64;
+    let start: Vec<f64> = grid[2 * best..2 * best + 2]
+        .iter()
+        .map(|&v| if v > 0.5 { v - step } else { v + step })
+        .collect();
+    let e0 = opt.ei_batch(gp, &start, 1)[0];
+    let (u, e) = opt.polish(gp, f_best, start.clone(), e0);
+    assert!(e >= e0 && u.iter().all(|v| (0.0..=1.0).contains(v)));
+    assert!((e - opt.ei_batch(gp, &u, 1)[0]).abs() <= 1e-9 * e);
+    assert!(
+        e >= ei[best] * (1.0 - 1e-9),
+        "polished EI {e} at {u:?} below the grid's {} at {:?} (start {start:?}, {e0})",
+        ei[best],
+        &grid[2 * best..2 * best + 2]
+    );
+    // A start without improvement is returned unchanged.
+    assert_eq!(
+        opt.polish(gp, f_best, vec![0.5, 0.5], 0.0),
+        (vec![0.5, 0.5], 0.0)
+    );
 }
