@@ -1013,7 +1013,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__track__subcmd__vrc)
-            opts="-o -q -h -V --model --reference --plant --preset --with --without --perturb-arm --arm-seed --q-weights --no-variance --max-iter --duration --seed --output --format --quiet --help --version"
+            opts="-o -q -h -V --model --reference --plant --preset --with --without --perturb-arm --arm-seed --q-weights --no-variance --horizon --max-iter --duration --seed --output --format --plot --compare --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1055,6 +1055,10 @@ _pam() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
+                --horizon)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 --max-iter)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
@@ -1077,6 +1081,14 @@ _pam() {
                     ;;
                 --format)
                     COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
+                    return 0
+                    ;;
+                --plot)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --compare)
+                    COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
                 *)

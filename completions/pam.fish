@@ -451,6 +451,7 @@ pressure_noise\t''"
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l q-weights -d 'Diagonal of Q (Eq. 3.16), one weight per joint' -r
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l horizon -d 'Steps ahead the cost looks. 1 is the thesis\'s one-step control. With H > 1 the pressures are held for H steps and the model is rolled out, the muscle pressures following the command by a first-order lag estimated online; the cost sums Eq. 3.19 over t+1..t+H (beyond the thesis, its "multi-step" future work)' -r
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l max-iter -d 'Solver iterations per joint and control step' -r
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l duration -d 'Seconds of control (default: the reference\'s own length, or 30)' -r
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l seed -d 'Seed of the plant\'s noise: same seed, same bytes' -r
@@ -458,6 +459,8 @@ complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s o -l output -d 'Ou
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l format -d 'Output format (default: from the output\'s extension, csv on stdout)' -r -f -a "parquet\t''
 mcap\t''
 csv\t''"
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l plot -d 'Plot (.svg or .png): per joint the reference, this run and every --compare run, and their errors against the +-1 deg band (Fig. 3.4), with a table of RMSE and time within the band' -r -F
+complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l compare -d 'Another tracking run to draw beside this one (any table with t, q_0..q_3 and q_ref_0..q_ref_3: `pam record --excite pid:REF`, another `pam track-vrc`), as LABEL=FILE; repeatable. Needs --plot' -r
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l no-variance -d 'Drop the variance term tr(Q Sigma): minimise Eq. 3.17 alone (the ablation)'
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s h -l help -d 'Print help (see more with \'--help\')'

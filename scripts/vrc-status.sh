@@ -3,9 +3,10 @@
 # term and the PID that made the model's data, on the 0.1 Hz sine, per arm. For each arm: 120 s
 # of PID tracking (seed 1), filtered, an s4 model of 300 k-means points with filtered targets,
 # then 30 s of control (seed 2). Prints per joint the RMSE (deg) and the share of time within
-# +-1 deg. About 2 minutes.
+# +-1 deg. About 2 minutes; with HORIZON=H a row of VRC looking H steps ahead (`--horizon`,
+# beyond the thesis) per arm, about 100 s more per arm for H = 6.
 #
-# Usage: scripts/vrc-status.sh [PAM]     (PAM: the binary, default target/release/pam)
+# Usage: [HORIZON=H] scripts/vrc-status.sh [PAM]     (PAM: the binary, default target/release/pam)
 set -euo pipefail
 PAM="${1:-${CARGO_TARGET_DIR:-target}/release/pam}"
 work="$(mktemp -d)"
@@ -40,6 +41,11 @@ case_() {
   "$PAM" track-vrc "$@" --model gp.json --reference sine0.1 --duration 30 --seed 2 --no-variance -q -o abl.parquet
   "$PAM" record "$@" --excite pid:sine0.1 --dither "$dither" --duration 30 --seed 2 -q -o pid30.parquet
   echo "| $name | PID, dither $dither | VRC (Eq. 3.19) | $(summary vrc.parquet) |"
+  if [ -n "${HORIZON:-}" ]; then
+    "$PAM" track-vrc "$@" --model gp.json --reference sine0.1 --duration 30 --seed 2 \
+      --horizon "$HORIZON" -q -o vrch.parquet
+    echo "| $name | PID, dither $dither | VRC, horizon $HORIZON | $(summary vrch.parquet) |"
+  fi
   echo "| $name | PID, dither $dither | without variance (Eq. 3.17) | $(summary abl.parquet) |"
   echo "| $name | PID, dither $dither | the data's PID | $(summary pid30.parquet) |"
 }

@@ -112,7 +112,10 @@ pub fn run_with(
                 for j in 0..N_JOINTS {
                     qr[j].push(r.q[j]);
                 }
-                let out = vrc.step(&obs, &reference.at(obs.t + dt).q);
+                let refs: Vec<[f64; N_JOINTS]> = (1..=vrc.horizon())
+                    .map(|k| reference.at(obs.t + k as f64 * dt).q)
+                    .collect();
+                let out = vrc.step_ahead(&obs, &refs);
                 for j in 0..N_JOINTS {
                     pm[j].push(out.mean[j]);
                     pv[j].push(out.var[j]);

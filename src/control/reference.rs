@@ -154,6 +154,19 @@ impl Reference {
         })
     }
 
+    /// For a user's table: the longest step between its samples and its last time (s).
+    /// Between samples the reference is linear, so a table coarser than the control period
+    /// asks for a kink at every sample; `None` for the built-in references.
+    pub fn sampling(&self) -> Option<(f64, f64)> {
+        match self {
+            Reference::Table { t, .. } => {
+                let longest = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+                Some((longest, t[t.len() - 1]))
+            }
+            _ => None,
+        }
+    }
+
     pub fn duration(&self) -> Option<f64> {
         match self {
             Reference::Hit => Some(6.0),

@@ -28,6 +28,18 @@
 //! data at the largest pressures, where one-step control cannot brake. Within the data's
 //! range the clip does nothing.
 //!
+//! Also beyond the thesis (its "multi-step" future work), a horizon of H steps
+//! ([`VrcOptions::horizon`], 1 by default): the action is held for H steps, the GP is rolled
+//! out (each predicted angle becomes an input of the next prediction), and the joint's muscle
+//! pressures follow the held command by a first-order lag `p[t+1] = p[t] + c (a - p[t])`
+//! capped at the largest measured step, `c` fitted to the measured history by least
+//! squares ([`Vrc::pressure_gain`]). The cost sums Eq. 3.19's terms of t+1..t+H, each step's
+//! variance being the sum of the one-step variances up to it (the uncertainty of the
+//! rolled-out inputs is not propagated), and the wanted change of t+k is clipped to k times
+//! the training range. Its gradient is carried forward through the rollout. One-step
+//! control cannot see that a command acts mostly after the next step (the pressure lag of
+//! 40-52 ms is four to five control periods), which the horizon can.
+//!
 //! Before the history is as long as the largest lag, the missing past is the first
 //! observation (the arm at rest), with the measured pressures as the past commands.
 
@@ -68,6 +80,8 @@ pub enum VrcError {
     Range(usize),
     #[error("control period must be positive and finite, got {0}")]
     Period(f64),
+    #[error("horizon must be 1 to 50 steps, got {0}")]
+    Horizon(usize),
 }
 
 /// Settings of the controller.
@@ -79,6 +93,13 @@ pub struct VrcOptions {
     pub variance: bool,
     /// Iterations of the bounded solver per joint and step.
     pub max_iter: usize,
+    /// Steps ahead the cost looks (1: the thesis's one-step control). With `H > 1` the
+    /// action is held for H steps and the model is rolled out: each predicted angle feeds
+    /// the next prediction, and the joint's muscle pressures follow the held command by a
+    /// first-order lag estimated from the measured history ([`Vrc::pressure_gain`]). The
+    /// cost sums Eq. 3.19's terms of t+1..t+H, the variance of t+k being the sum of the
+    /// one-step variances up to it (the inputs' uncertainty is not propagated).
+    pub horizon: usize,
 }
 
 impl Default for VrcOptions {
@@ -87,9 +108,16 @@ impl Default for VrcOptions {
             q_weights: [1.0; N_JOINTS],
             variance: true,
             max_iter: 50,
+            horizon: 1,
         }
     }
 }
+
+/// The prior of the per-step pressure gain `c` in `p[t+1] = p[t] + c (p_des[t] - p[t])`: a
+/// 40 ms first-order lag at 100 Hz (`1 - exp(-10/40)`), and its weight in bar^2 of
+/// command steps (a few steps of data outweigh it).
+const PRESSURE_GAIN_PRIOR: f64 = 0.221;
+const PRESSURE_GAIN_PRIOR_WEIGHT: f64 = 0.01;
 
 /// Where one model input comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -153,6 +181,25 @@ pub struct Vrc {
     hist_cmd: VecDeque<[f64; N_MUSCLES]>,
     /// The last step's command, which becomes t-1's at the next observation.
     last: Option<[f64; N_MUSCLES]>,
+    /// Per muscle, the sums of the least-squares pressure gain (prior included):
+    /// `sum (p_des[t-1] - p[t-1]) (p[t] - p[t-1])` and `sum (p_des[t-1] - p[t-1])^2`.
+    gain_sums: [(f64, f64); N_MUSCLES],
+    /// Per muscle, the largest pressure change in one step seen so far (bar): the valve's
+    /// flow limit, which caps the rollout's pressure steps.
+    max_step: [f64; N_MUSCLES],
+}
+
+/// A value in the rolled-out history and its derivatives in the joint's actions `u`.
+#[derive(Clone, Debug)]
+struct Dual {
+    v: f64,
+    d: Vec<f64>,
+}
+
+impl Dual {
+    fn constant(v: f64, n: usize) -> Dual {
+        Dual { v, d: vec![0.0; n] }
+    }
 }
 
 impl Vrc {
@@ -180,6 +227,9 @@ impl Vrc {
         }
         if !(dt.is_finite() && dt > 0.0) {
             return Err(VrcError::Period(dt));
+        }
+        if !(1..=50).contains(&opts.horizon) {
+            return Err(VrcError::Horizon(opts.horizon));
         }
         let spec = model.spec();
         let mut inputs = Vec::with_capacity(N_JOINTS);
@@ -246,80 +296,241 @@ impl Vrc {
             hist_p: VecDeque::new(),
             hist_cmd: VecDeque::new(),
             last: None,
+            max_step: [f64::INFINITY; N_MUSCLES],
+            gain_sums: [(
+                PRESSURE_GAIN_PRIOR * PRESSURE_GAIN_PRIOR_WEIGHT,
+                PRESSURE_GAIN_PRIOR_WEIGHT,
+            ); N_MUSCLES],
         })
     }
 
-    /// The model's input `(source, lag)` from the history (lag 0 of `p_des` excluded).
-    fn value(&self, s: Source, lag: usize) -> f64 {
-        let q = |l: usize| self.hist_q[l.min(self.hist_q.len() - 1)];
-        let p = |l: usize| self.hist_p[l.min(self.hist_p.len() - 1)];
+    /// Steps ahead the cost looks ([`VrcOptions::horizon`]).
+    pub fn horizon(&self) -> usize {
+        self.opts.horizon
+    }
+
+    /// Muscle m's pressure gain per step, `c` in `p[t+1] = p[t] + c (p_des[t] - p[t])`:
+    /// least squares over the measured history with the prior [`PRESSURE_GAIN_PRIOR`],
+    /// clipped to [0, 1] (a first-order lag neither reverses nor overshoots).
+    pub fn pressure_gain(&self, m: usize) -> f64 {
+        let (sxy, sxx) = self.gain_sums[m];
+        (sxy / sxx).clamp(0.0, 1.0)
+    }
+
+    /// Muscle m's largest pressure change in one step measured so far (bar; infinite before
+    /// the second observation): the rollout's pressure steps are capped at it, as the
+    /// valve's flow caps the plant's.
+    pub fn pressure_max_step(&self, m: usize) -> f64 {
+        self.max_step[m]
+    }
+
+    /// Input `(s, lag)` of joint j's model at rollout step k (the prediction of t+k+1 from
+    /// t+k) as a value with derivatives in the actions: times up to t come from the
+    /// measured history, later ones from the rollout (`qf[i]`, `pf[i]` are joint j's angle
+    /// and its muscles' pressures at t+i+1); commands from t on are the held actions `a`.
+    /// Other joints' angles and other muscles' pressures and commands are held at their
+    /// latest values.
+    #[allow(clippy::too_many_arguments)]
+    fn rollout_input(
+        &self,
+        j: usize,
+        (s, lag): (Source, usize),
+        k: usize,
+        qf: &[Dual],
+        pf: &[Vec<Dual>],
+        a: &[Dual],
+    ) -> Dual {
+        let n = a.len();
+        let acts = &self.actions[j];
+        // Time t + k - lag relative to t.
+        let at = |lag: usize| k as isize - lag as isize;
+        let q = |jj: usize, lag: usize| -> Dual {
+            let tau = at(lag);
+            if tau <= 0 {
+                let l = (-tau) as usize;
+                Dual::constant(self.hist_q[l.min(self.hist_q.len() - 1)][jj], n)
+            } else if jj == j {
+                qf[tau as usize - 1].clone()
+            } else {
+                Dual::constant(self.hist_q[0][jj], n)
+            }
+        };
+        let own = |m: usize| acts.iter().position(|&(_, mm)| mm == m);
+        let p = |m: usize, lag: usize| -> Dual {
+            let tau = at(lag);
+            if tau <= 0 {
+                let l = (-tau) as usize;
+                Dual::constant(self.hist_p[l.min(self.hist_p.len() - 1)][m], n)
+            } else if let Some(i) = own(m) {
+                pf[i][tau as usize - 1].clone()
+            } else {
+                Dual::constant(self.hist_p[0][m], n)
+            }
+        };
+        let diff = |x: Dual, y: Dual| Dual {
+            v: (x.v - y.v) / self.dt,
+            d: x.d
+                .iter()
+                .zip(&y.d)
+                .map(|(a, b)| (a - b) / self.dt)
+                .collect(),
+        };
         match s {
-            Source::Q(j) => q(lag)[j],
-            Source::Dq(j) => (q(lag)[j] - q(lag + 1)[j]) / self.dt,
-            Source::P(m) => p(lag)[m],
-            Source::Dp(m) => (p(lag)[m] - p(lag + 1)[m]) / self.dt,
-            Source::PDes(m) => self.hist_cmd[(lag - 1).min(self.hist_cmd.len() - 1)][m],
+            Source::Q(jj) => q(jj, lag),
+            Source::Dq(jj) => diff(q(jj, lag), q(jj, lag + 1)),
+            Source::P(m) => p(m, lag),
+            Source::Dp(m) => diff(p(m, lag), p(m, lag + 1)),
+            Source::PDes(m) => {
+                let tau = at(lag);
+                match own(m) {
+                    Some(i) if tau >= 0 => a[i].clone(),
+                    _ if tau < 0 => {
+                        let l = (-tau - 1) as usize;
+                        Dual::constant(self.hist_cmd[l.min(self.hist_cmd.len() - 1)][m], n)
+                    }
+                    _ => Dual::constant(self.hist_cmd[0][m], n),
+                }
+            }
         }
     }
 
-    /// The change joint j is asked for: `change` clipped to its training targets' range.
-    fn wanted(&self, j: usize, change: f64) -> f64 {
-        let (lo, hi) = self.reach[j];
-        change.clamp(lo, hi)
-    }
-
-    /// Joint j's raw model inputs from the history, with the actions taken from `p_des`.
-    fn state_inputs(&self, j: usize, p_des: &[f64; N_MUSCLES]) -> Vec<f64> {
-        self.inputs[j]
-            .iter()
-            .map(|&(s, lag)| match (s, lag) {
-                (Source::PDes(m), 0) => p_des[m],
-                _ => self.value(s, lag),
-            })
-            .collect()
-    }
-
-    /// Joint j's term of Eq. 3.19 (Eq. 3.17 without the variance) at the actions `u` (each
-    /// in units of its muscle's range, 0 at the bottom and 1 at the top), scaled by
-    /// `1 / y_std^2` of the joint's GP so that the solver's tolerances mean the same for
-    /// every joint and model, with its gradient in `u` and the prediction. `r` is the
-    /// wanted change `q_des[t+1] - q[t]`; `raw` holds the state inputs, its action entries
-    /// are overwritten.
+    /// Joint j's cost at the actions `u` (each in units of its muscle's range, 0 at the
+    /// bottom and 1 at the top), held for the horizon: the sum over k = 1..H of Eq. 3.19's
+    /// term `(r_k - (q[t+k] - q[t]))^2 + var(q[t+k])` (Eq. 3.17's without the variance),
+    /// weighted by the joint's q weight and scaled by `1 / y_std^2` of its GP so that the
+    /// solver's tolerances mean the same for every joint and model; with its gradient in
+    /// `u` (forward-mode through the rollout, the GP's input gradients of Eqs. 2.9 and
+    /// 2.10) and the one-step prediction. `r[k-1]` is the wanted change `q_des[t+k] -
+    /// q[t]`. With H = 1 this is the thesis's Eq. 3.19 for joint j.
     fn scaled_cost(
         &self,
         j: usize,
-        r: f64,
+        r: &[f64],
         u: &[f64],
-        raw: &mut [f64],
     ) -> (f64, Vec<f64>, crate::gp::PointPrediction) {
         let jm = &self.model.joints[j];
         let gp = &jm.gp;
         let acts = &self.actions[j];
+        let n = acts.len();
         let (lo, hi) = (&self.lo, &self.hi);
-        for (i, &(k, m)) in acts.iter().enumerate() {
-            raw[k] = lo[m] + u[i] * (hi[m] - lo[m]);
-        }
-        let x: Vec<f64> = (0..gp.d)
-            .map(|k| (raw[k] - jm.x_mean[k]) / jm.x_std[k])
-            .collect();
-        let pp = gp.predict_with_gradient(&x);
-        let e = r - pp.mean;
-        let mut f = e * e;
-        if self.opts.variance {
-            f += pp.var;
-        }
-        let w = self.opts.q_weights[j] / (gp.y_std * gp.y_std);
-        let g: Vec<f64> = acts
+        let a: Vec<Dual> = acts
             .iter()
-            .map(|&(k, m)| {
-                let mut dk = -2.0 * e * pp.dmean[k];
-                if self.opts.variance {
-                    dk += pp.dvar[k];
+            .enumerate()
+            .map(|(i, &(_, m))| {
+                let mut d = vec![0.0; n];
+                d[i] = hi[m] - lo[m];
+                Dual {
+                    v: lo[m] + u[i] * (hi[m] - lo[m]),
+                    d,
                 }
-                w * dk * (hi[m] - lo[m]) / jm.x_std[k]
             })
             .collect();
-        (w * f, g, pp)
+        let horizon = r.len();
+        let q0 = self.hist_q[0][j];
+        let mut qf: Vec<Dual> = Vec::with_capacity(horizon);
+        let mut pf: Vec<Vec<Dual>> = vec![Vec::with_capacity(horizon); n];
+        let (mut f, mut g) = (0.0, vec![0.0; n]);
+        // The accumulated variance and its gradient.
+        let (mut var, mut dvar) = (0.0, vec![0.0; n]);
+        let mut first = None;
+        let mut change = Dual::constant(0.0, n);
+        for k in 0..horizon {
+            let x: Vec<Dual> = self.inputs[j]
+                .iter()
+                .map(|&si| self.rollout_input(j, si, k, &qf, &pf, &a))
+                .collect();
+            let xs: Vec<f64> = (0..gp.d)
+                .map(|i| (x[i].v - jm.x_mean[i]) / jm.x_std[i])
+                .collect();
+            let pp = gp.predict_with_gradient(&xs);
+            // Chain rule: d/du = sum_i (d/dx_i) (dx_i/du) / x_std_i.
+            let chain = |grad: &[f64]| -> Vec<f64> {
+                (0..n)
+                    .map(|c| {
+                        (0..gp.d)
+                            .map(|i| grad[i] / jm.x_std[i] * x[i].d[c])
+                            .sum::<f64>()
+                    })
+                    .collect()
+            };
+            let (dmu, dv) = (chain(&pp.dmean), chain(&pp.dvar));
+            // The change q[t+k+1] - q[t] as a sum of predicted steps (not a difference of
+            // angles, which would lose the small steps' low bits).
+            change = Dual {
+                v: change.v + pp.mean,
+                d: change.d.iter().zip(&dmu).map(|(a, b)| a + b).collect(),
+            };
+            let e = r[k] - change.v;
+            f += e * e;
+            for c in 0..n {
+                g[c] += -2.0 * e * change.d[c];
+            }
+            let next = Dual {
+                v: q0 + change.v,
+                d: change.d.clone(),
+            };
+            if self.opts.variance {
+                var += pp.var;
+                for c in 0..n {
+                    dvar[c] += dv[c];
+                }
+                f += var;
+                for c in 0..n {
+                    g[c] += dvar[c];
+                }
+            }
+            qf.push(next);
+            if k + 1 < horizon {
+                // The pressure lag: p[t+k+1] = p[t+k] + c (a - p[t+k]), the step capped at
+                // the largest measured one (where capped, the command has no effect).
+                for (i, &(_, m)) in acts.iter().enumerate() {
+                    let c = self.pressure_gain(m);
+                    let cap = self.max_step[m];
+                    let pk = if k == 0 {
+                        Dual::constant(self.hist_p[0][m], n)
+                    } else {
+                        pf[i][k - 1].clone()
+                    };
+                    let step = c * (a[i].v - pk.v);
+                    let next = if step.abs() <= cap {
+                        Dual {
+                            v: pk.v + step,
+                            d: (0..n)
+                                .map(|cc| (1.0 - c) * pk.d[cc] + c * a[i].d[cc])
+                                .collect(),
+                        }
+                    } else {
+                        Dual {
+                            v: pk.v + cap.copysign(step),
+                            d: pk.d.clone(),
+                        }
+                    };
+                    pf[i].push(next);
+                }
+            }
+            if k == 0 {
+                first = Some(pp);
+            }
+        }
+        let w = self.opts.q_weights[j] / (gp.y_std * gp.y_std);
+        (
+            w * f,
+            g.into_iter().map(|v| w * v).collect(),
+            first.expect("a horizon of at least one step"),
+        )
+    }
+
+    /// The wanted changes `q_des[t+k] - q[t]`, k = 1..H, each clipped to k times the range
+    /// of joint j's training targets; `refs` beyond its end repeat its last entry.
+    fn wanted_ahead(&self, j: usize, refs: &[[f64; N_JOINTS]]) -> Vec<f64> {
+        let (lo, hi) = self.reach[j];
+        let q0 = self.hist_q[0][j];
+        (1..=self.opts.horizon)
+            .map(|k| {
+                let target = refs[(k - 1).min(refs.len() - 1)][j];
+                (target - q0).clamp(k as f64 * lo, k as f64 * hi)
+            })
+            .collect()
     }
 
     /// Eq. 3.19's term of joint `j` (or Eq. 3.17's, without the variance) at the current
@@ -328,14 +539,21 @@ impl Vrc {
     /// matter), in rad^2 times the joint's weight. After a
     /// [`Vrc::step`], the history is that step's.
     pub fn cost(&self, j: usize, q_next: f64, p_des: &[f64; N_MUSCLES]) -> f64 {
-        let mut raw = self.state_inputs(j, p_des);
+        let mut refs = [self.hist_q[0]];
+        refs[0][j] = q_next;
+        self.cost_ahead(j, &refs, p_des)
+    }
+
+    /// [`Vrc::cost`] over the horizon, for the reference angles `refs[k-1]` of t+k (as in
+    /// [`Vrc::step_ahead`]).
+    pub fn cost_ahead(&self, j: usize, refs: &[[f64; N_JOINTS]], p_des: &[f64; N_MUSCLES]) -> f64 {
         let u: Vec<f64> = self.actions[j]
             .iter()
             .map(|&(_, m)| (p_des[m] - self.lo[m]) / (self.hi[m] - self.lo[m]))
             .collect();
-        let r = self.wanted(j, q_next - self.hist_q[0][j]);
+        let r = self.wanted_ahead(j, refs);
         let gp = &self.model.joints[j].gp;
-        self.scaled_cost(j, r, &u, &mut raw).0 * gp.y_std * gp.y_std
+        self.scaled_cost(j, &r, &u).0 * gp.y_std * gp.y_std
     }
 
     /// The command the plant applied at this step (after its own clipping), which becomes
@@ -347,18 +565,25 @@ impl Vrc {
     /// Joint j's prediction at the current history for the pressures `p_des`: the angle at
     /// t+1 (rad) and the latent variance of its change (rad^2).
     pub fn predict(&self, j: usize, p_des: &[f64; N_MUSCLES]) -> (f64, f64) {
-        let mut raw = self.state_inputs(j, p_des);
         let u: Vec<f64> = self.actions[j]
             .iter()
             .map(|&(_, m)| (p_des[m] - self.lo[m]) / (self.hi[m] - self.lo[m]))
             .collect();
-        let (_, _, pp) = self.scaled_cost(j, 0.0, &u, &mut raw);
+        let (_, _, pp) = self.scaled_cost(j, &[0.0], &u);
         (self.hist_q[0][j] + pp.mean, pp.var)
     }
 
     /// Decide the desired pressures at the observation `obs`, for the reference angles
-    /// `q_next` one control period later.
+    /// `q_next` one control period later (a horizon of one step; with a longer one the
+    /// reference is held beyond t+1: use [`Vrc::step_ahead`]).
     pub fn step(&mut self, obs: &Observation, q_next: &[f64; N_JOINTS]) -> VrcStep {
+        self.step_ahead(obs, std::slice::from_ref(q_next))
+    }
+
+    /// Decide the desired pressures at the observation `obs`, for the reference angles
+    /// `refs[k-1]` of t+k, k = 1..H (at least one; missing ones repeat the last).
+    pub fn step_ahead(&mut self, obs: &Observation, refs: &[[f64; N_JOINTS]]) -> VrcStep {
+        assert!(!refs.is_empty(), "step_ahead: no reference");
         if self.hist_q.is_empty() {
             // The missing past: the arm at rest at its first observation, commanded to the
             // pressures it measures.
@@ -372,11 +597,25 @@ impl Vrc {
         } else {
             self.hist_q.push_front(obs.q);
             self.hist_p.push_front(obs.p);
-            self.hist_q.truncate(self.max_lag + 1);
-            self.hist_p.truncate(self.max_lag + 1);
+            self.hist_q.truncate(self.max_lag.max(1) + 1);
+            self.hist_p.truncate(self.max_lag.max(1) + 1);
             if let Some(c) = self.last.take() {
                 self.hist_cmd.push_front(c);
                 self.hist_cmd.truncate(self.max_lag.max(1));
+                // The pressure lag's least squares: how far p moved towards the command.
+                for m in 0..N_MUSCLES {
+                    let step = c[m] - self.hist_p[1][m];
+                    let moved = self.hist_p[0][m] - self.hist_p[1][m];
+                    if step.is_finite() && moved.is_finite() {
+                        self.gain_sums[m].0 += step * moved;
+                        self.gain_sums[m].1 += step * step;
+                        self.max_step[m] = if self.max_step[m].is_finite() {
+                            self.max_step[m].max(moved.abs())
+                        } else {
+                            moved.abs()
+                        };
+                    }
+                }
             }
         }
         let warm = self.hist_cmd[0];
@@ -389,8 +628,7 @@ impl Vrc {
         for j in 0..N_JOINTS {
             let acts = &self.actions[j];
             let (lo, hi) = (&self.lo, &self.hi);
-            let r = self.wanted(j, q_next[j] - obs.q[j]);
-            let mut raw = self.state_inputs(j, &warm);
+            let r = self.wanted_ahead(j, refs);
             let u0: Vec<f64> = acts
                 .iter()
                 .map(|&(_, m)| (warm[m] - lo[m]) / (hi[m] - lo[m]))
@@ -401,10 +639,15 @@ impl Vrc {
                 max_evals: 4 * self.opts.max_iter,
                 ..Default::default()
             };
-            let mut scratch = raw.clone();
+            // The prediction at the lowest cost evaluated, which is where the solver ends:
+            // kept so that the result needs no extra evaluation.
+            let mut best: Option<(f64, Vec<f64>, crate::gp::PointPrediction)> = None;
             let res = lbfgsb::minimize(
                 |u| {
-                    let (f, g, _) = self.scaled_cost(j, r, u, &mut scratch);
+                    let (f, g, pp) = self.scaled_cost(j, &r, u);
+                    if best.as_ref().is_none_or(|(bf, _, _)| f < *bf) {
+                        best = Some((f, u.to_vec(), pp));
+                    }
                     (f, g)
                 },
                 &u0,
@@ -412,7 +655,10 @@ impl Vrc {
                 &uhi,
                 &opts,
             );
-            let (_, _, pp) = self.scaled_cost(j, r, &res.x, &mut raw);
+            let pp = match best {
+                Some((_, x, pp)) if x == res.x => pp,
+                _ => self.scaled_cost(j, &r, &res.x).2,
+            };
             for (i, &(_, m)) in acts.iter().enumerate() {
                 out.p_des[m] = lo[m] + res.x[i] * (hi[m] - lo[m]);
             }
@@ -454,45 +700,106 @@ mod tests {
     #[test]
     fn the_cost_gradient_matches_finite_differences() {
         let (m, cfg) = model("s4", vec![0, 1, 2, 3]);
-        let arm = SimArm::new(&cfg, 3);
-        for variance in [true, false] {
+        let reference = Reference::named("sine0.1").unwrap();
+        for (variance, horizon) in [(true, 1), (false, 1), (true, 4), (false, 4)] {
             let opts = VrcOptions {
                 variance,
+                horizon,
                 q_weights: [1.0, 2.0, 0.5, 1.0],
                 ..Default::default()
             };
+            let mut arm = SimArm::new(&cfg, 3);
             let mut vrc = Vrc::new(m.clone(), arm.pressure_range(), 0.01, opts).unwrap();
+            // A history in motion, and pressure gains estimated from it.
+            for _ in 0..30 {
+                let obs = arm.observe().clone();
+                let refs: Vec<[f64; N_JOINTS]> = (1..=horizon)
+                    .map(|k| reference.at(obs.t + 0.01 * k as f64).q)
+                    .collect();
+                let out = vrc.step_ahead(&obs, &refs);
+                vrc.applied(&arm.step(&out.p_des));
+            }
             let obs = arm.observe().clone();
-            // Wanted changes of the size of one step's motion in the data.
-            let q_next = std::array::from_fn(|j| obs.q[j] + 2e-4 * (j as f64 - 1.5));
-            vrc.step(&obs, &q_next);
+            vrc.step_ahead(&obs, &[obs.q]);
+            // The rollout's pressure steps are capped at the largest measured step, a kink
+            // that central differences would straddle: lifted here (the capped branch, whose
+            // derivative in the command is 0, is a copy of the held pressure's).
+            vrc.max_step = [f64::INFINITY; N_MUSCLES];
             for j in 0..N_JOINTS {
-                let r = q_next[j] - obs.q[j];
-                let mut raw = vrc.state_inputs(j, &[0.0; N_MUSCLES]);
+                // Wanted changes of the size of a few steps' motion in the data.
+                let r: Vec<f64> = (1..=horizon)
+                    .map(|k| 2e-4 * k as f64 * (j as f64 - 1.5))
+                    .collect();
                 for u in [[0.3, 0.6], [0.8, 0.1], [0.5, 0.5]] {
-                    let (f, g, _) = vrc.scaled_cost(j, r, &u, &mut raw);
+                    let (f, g, _) = vrc.scaled_cost(j, &r, &u);
                     for i in 0..2 {
                         // Fourth-order central differences with a step large against the
                         // rounding noise of the variance (sf2 - k^T K^-1 k cancels: about
                         // 1e-9 here) and small against the lengthscales.
                         let h = 5e-3;
-                        let at = |t: f64, raw: &mut Vec<f64>| {
+                        let at = |t: f64| {
                             let mut a = u;
                             a[i] += t;
-                            vrc.scaled_cost(j, r, &a, raw).0
+                            vrc.scaled_cost(j, &r, &a).0
                         };
-                        let fd = (8.0 * (at(h, &mut raw) - at(-h, &mut raw))
-                            - (at(2.0 * h, &mut raw) - at(-2.0 * h, &mut raw)))
-                            / (12.0 * h);
-                        let tol = 1e-4 * fd.abs() + 1e-8 * (1.0 + f.abs()) / h;
+                        let fd =
+                            (8.0 * (at(h) - at(-h)) - (at(2.0 * h) - at(-2.0 * h))) / (12.0 * h);
+                        let tol = 1e-4 * fd.abs() + 1e-8 * horizon as f64 * (1.0 + f.abs()) / h;
                         assert!(
                             (g[i] - fd).abs() <= tol,
-                            "joint {j} u {u:?} input {i}: {} against {fd}",
+                            "horizon {horizon} joint {j} u {u:?} input {i}: {} against {fd}",
                             g[i]
                         );
                     }
                 }
             }
+        }
+    }
+
+    /// The rollout's pressure lag, estimated from the history, is the plant's first-order
+    /// lag: `1 - exp(-dt / tau)` per step for the ideal arm's time constants (52 ms for the
+    /// 1 m muscles of joint 0, 40 ms for the others), whatever the prior, under commands
+    /// slow enough for the valve's flow limit (30 bar/s) not to act; the largest step is
+    /// the largest measured one.
+    #[test]
+    fn the_pressure_gain_is_the_plants_first_order_lag() {
+        let (m, cfg) = model("s4", vec![0, 1, 2, 3]);
+        let mut arm = SimArm::new(&cfg, 5);
+        let opts = VrcOptions {
+            horizon: 3,
+            ..Default::default()
+        };
+        let mut vrc = Vrc::new(m, arm.pressure_range(), 0.01, opts).unwrap();
+        for m in 0..N_MUSCLES {
+            assert_eq!(vrc.pressure_gain(m), PRESSURE_GAIN_PRIOR);
+            assert_eq!(vrc.pressure_max_step(m), f64::INFINITY);
+        }
+        let mut largest = [0.0f64; N_MUSCLES];
+        let mut last_p = arm.observe().p;
+        for k in 0..300 {
+            let obs = arm.observe().clone();
+            for m in 0..N_MUSCLES {
+                largest[m] = largest[m].max((obs.p[m] - last_p[m]).abs());
+            }
+            last_p = obs.p;
+            vrc.step_ahead(&obs, &[obs.q]);
+            // The commands are the test's own: slow antagonistic sines (under 1 bar/s).
+            let t = 0.01 * k as f64;
+            let cmd: [f64; N_MUSCLES] = std::array::from_fn(|m| {
+                let s = if m % 2 == 0 { 1.0 } else { -1.0 };
+                1.65 + s * 0.3 * (std::f64::consts::TAU * 0.5 * t + m as f64).sin()
+            });
+            vrc.applied(&arm.step(&cmd));
+        }
+        for m in 0..N_MUSCLES {
+            let tau: f64 = if m < 2 { 0.052 } else { 0.040 };
+            let want = 1.0 - (-0.01 / tau).exp();
+            let got = vrc.pressure_gain(m);
+            assert!(
+                (got - want).abs() <= 0.05 * want,
+                "muscle {m}: gain {got} against {want} of a {tau} s lag"
+            );
+            assert_eq!(vrc.pressure_max_step(m), largest[m], "muscle {m}");
         }
     }
 

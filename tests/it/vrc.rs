@@ -112,6 +112,82 @@ fn vrc_tracks_with_its_predictions_recorded_and_the_variance_term_matters() {
         with < without,
         "RMSE summed over joints: {with} with the variance term, {without} without"
     );
+
+    // A horizon (beyond the thesis) is a different controller on the same arm and model;
+    // outside 1..=50 it is refused before anything runs.
+    run(&["--horizon", "3"], "h3.parquet");
+    let h3 = d.read("h3.parquet");
+    assert_eq!(h3.nrows(), 1000);
+    assert!(
+        col(&h3, "p_des_0") != col(&vrc, "p_des_0"),
+        "--horizon 3 chose the one-step commands"
+    );
+    let r = d.run(&[
+        "track-vrc",
+        "--preset",
+        "ideal",
+        "--model",
+        "gp.json",
+        "--reference",
+        "sine0.1",
+        "--horizon",
+        "0",
+        "-o",
+        "h0.parquet",
+    ]);
+    assert!(
+        r.code != 0 && r.stderr.contains("--horizon"),
+        "{}",
+        r.stderr
+    );
+    assert!(!d.path("h0.parquet").exists());
+
+    // Fig. 3.4: the run beside the ablation, with the table of what the summary printed.
+    run(
+        &[
+            "--plot",
+            "fig.svg",
+            "--compare",
+            "no variance=ablation.parquet",
+        ],
+        "vrc2.parquet",
+    );
+    // The same run (the provenance differs: it records the command line).
+    let vrc2 = d.read("vrc2.parquet");
+    assert!(
+        vrc2.columns == vrc.columns,
+        "a plot changes the run's columns"
+    );
+    let svg = std::fs::read_to_string(d.path("fig.svg")).unwrap();
+    for label in [
+        "reference",
+        "VRC",
+        "no variance",
+        "+-1 deg",
+        "joint 3: error",
+    ] {
+        assert!(svg.contains(label), "the plot lacks `{label}`");
+    }
+    let cell = |t: &pam::data::Table, j: usize| {
+        let within = {
+            let (q, r) = (col(t, &format!("q_{j}")), col(t, &format!("q_ref_{j}")));
+            q.iter()
+                .zip(r)
+                .filter(|(a, b)| (*a - *b).to_degrees().abs() <= 1.0)
+                .count() as f64
+                / q.len() as f64
+        };
+        format!("{:.2} ({:.0} %)", rmse_deg(t, j), 100.0 * within)
+    };
+    for j in 0..4 {
+        for t in [&vrc, &abl] {
+            assert!(
+                svg.contains(&cell(t, j)),
+                "the plot's table lacks {}",
+                cell(t, j)
+            );
+        }
+    }
 }
 
 #[test]
@@ -155,7 +231,27 @@ fn models_and_references_vrc_cannot_use_are_refused_without_output() {
         b"t,q_ref_0,q_ref_1,q_ref_2,q_ref_3\n0,0,0,0,0\n1,2.5,0,0,0\n",
     );
     d.write("bad-ref.csv", b"t,q_ref_0\n0,0\n1,0.1\n");
-    let cases: [(&[&str], &str); 6] = [
+    // Within range, but sampled every 20 ms (the arm's control period is 10 ms).
+    let coarse: String = (0..=60)
+        .map(|i| format!("{},0.1,0,0,0\n", 0.02 * i as f64))
+        .collect();
+    d.write(
+        "coarse-ref.csv",
+        format!("t,q_ref_0,q_ref_1,q_ref_2,q_ref_3\n{coarse}").as_bytes(),
+    );
+    // Sampled every 10 ms, but only for half a second.
+    let short: String = (0..=50)
+        .map(|i| format!("{},0.1,0,0,0\n", 0.01 * i as f64))
+        .collect();
+    d.write(
+        "short-ref.csv",
+        format!("t,q_ref_0,q_ref_1,q_ref_2,q_ref_3\n{short}").as_bytes(),
+    );
+    d.write(
+        "no-ref.csv",
+        b"t,q_0,q_1,q_2,q_3\n0,0,0,0,0\n0.01,0,0,0,0\n",
+    );
+    let cases: [(&[&str], &str); 11] = [
         (
             &["--model", "physics.json"],
             "a physics model (pam calibrate)",
@@ -171,6 +267,40 @@ fn models_and_references_vrc_cannot_use_are_refused_without_output() {
             "q_ref_1",
         ),
         (&["--model", "missing.json"], "missing.json"),
+        (
+            &["--model", "gp.json", "--reference", "coarse-ref.csv"],
+            "20.0 ms apart, coarser than the 10 ms control period",
+        ),
+        (
+            &["--model", "gp.json", "--reference", "short-ref.csv"],
+            "ends at t = 0.50 s",
+        ),
+        (
+            &[
+                "--model",
+                "gp.json",
+                "--plot",
+                "fig.svg",
+                "--compare",
+                "PID=no-ref.csv",
+            ],
+            "no-ref.csv: no column `q_ref_0`",
+        ),
+        (
+            &[
+                "--model",
+                "gp.json",
+                "--plot",
+                "fig.svg",
+                "--compare",
+                "pid.parquet",
+            ],
+            "expected LABEL=FILE",
+        ),
+        (
+            &["--model", "gp.json", "--plot", "fig.pdf"],
+            "must end in .svg or .png",
+        ),
     ];
     for (args, msg) in cases {
         let mut a = vec![
@@ -191,5 +321,6 @@ fn models_and_references_vrc_cannot_use_are_refused_without_output() {
         assert!(r.stderr.contains(msg), "{a:?}: {}", r.stderr);
         assert_eq!(r.stderr.trim().lines().count(), 1, "{}", r.stderr);
         assert!(!d.path("out.parquet").exists(), "{a:?} left an output");
+        assert!(!d.path("fig.svg").exists(), "{a:?} left a plot");
     }
 }

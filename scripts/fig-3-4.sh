@@ -1,0 +1,154 @@
+#!/usr/bin/env bash
+# Fig. 3.4 of the thesis on the simulated arm (issue 15): variance-regularised control (VRC,
+# Eq. 3.19) with a GP forward model learnt from the data of a PID tracking a reference with
+# sharp edges, against that PID, the BO-tuned PID of `scripts/tune-bo.sh`
+# (results/tune-bo/tuned-gains.toml) and the ablation without the variance term (Eq. 3.17).
+#
+# Per arm and seed S: 120 s of the hand-tuned PID tracking the truncated triangle (plant seed
+# S), filtered; an s4 model of 300 k-means points with filtered targets (seed S); then 30 s of
+# each controller on the triangle, and of VRC and the data's PID on the 0.1 Hz sine, which the
+# model was not trained on (plant seed 100 + S, the same for every controller). Arms: the
+# realistic preset without its 12 ms valve delay (one-step control cannot act through a delay
+# longer than the 10 ms period; `pam track-vrc --help`), and the ideal preset.
+#
+# Writes OUT/table.md (RMSE and time within +-1 deg per joint, mean and spread over the seeds),
+# OUT/fig-3-4-<arm>.svg (seed 1 on the triangle) and OUT/runs.csv (every run). Beyond the
+# thesis, VRC with a 6-step horizon (`--horizon 6`) on both references. About 12 minutes on 2
+# cores (the horizon's runs are most of it). Needs python3.
+#
+#   scripts/fig-3-4.sh [OUT]          (default results/fig-3-4; SEEDS="1 2 3" to change seeds)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+out="$(realpath -m "${1:-$root/results/fig-3-4}")"
+cargo build --release --quiet --manifest-path "$root/Cargo.toml"
+pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}"
+gains="$root/results/tune-bo/tuned-gains.toml"
+seeds="${SEEDS:-1 2 3}"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+mkdir -p "$out"
+start=$(date +%s)
+
+run_arm() {
+  local arm="$1"; shift
+  local s d
+  for s in $seeds; do
+    d="$work/$arm-$s"
+    mkdir -p "$d"
+    "$pam" -q record "$@" --excite pid:triangle --duration 120 --seed "$s" -o "$d/data.parquet"
+    "$pam" -q filter "$d/data.parquet" --suffix _f -o "$d/data-f.parquet"
+    "$pam" -q fit-gp "$d/data-f.parquet" --features s4 --select kmeans -n 300 --target-suffix _f \
+      --seed "$s" -o "$d/gp.json"
+    local plant_seed=$((100 + s))
+    "$pam" -q record "$@" --excite pid:triangle --duration 30 --seed "$plant_seed" \
+      -o "$d/pid-triangle.parquet"
+    "$pam" -q record "$@" --excite pid:triangle --gains "$gains" --duration 30 \
+      --seed "$plant_seed" -o "$d/bo-pid-triangle.parquet"
+    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference triangle --no-variance \
+      --duration 30 --seed "$plant_seed" -o "$d/ablation-triangle.parquet"
+    # The figure: the first seed on the triangle.
+    local plot=()
+    if [ "$s" = "${seeds%% *}" ]; then
+      plot=(--plot "$out/fig-3-4-$arm.svg"
+        --compare "data's PID=$d/pid-triangle.parquet"
+        --compare "BO-tuned PID=$d/bo-pid-triangle.parquet"
+        --compare "without variance=$d/ablation-triangle.parquet")
+    fi
+    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference triangle --duration 30 \
+      --seed "$plant_seed" -o "$d/vrc-triangle.parquet" "${plot[@]}"
+    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
+      --seed "$plant_seed" -o "$d/vrc-sine0.1.parquet"
+    # Beyond the thesis: a horizon of 6 steps (60 ms) with the rolled-out model.
+    for ref in triangle sine0.1; do
+      "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
+        --horizon 6 --seed "$plant_seed" -o "$d/vrc6-$ref.parquet"
+    done
+    "$pam" -q record "$@" --excite pid:sine0.1 --duration 30 --seed "$plant_seed" \
+      -o "$d/pid-sine0.1.parquet"
+  done
+}
+
+# The two arms side by side (one core each); a failure of either fails the script.
+run_arm nodelay --without delay &
+nodelay=$!
+run_arm ideal --preset ideal &
+ideal=$!
+wait "$nodelay"
+wait "$ideal"
+for f in "$work"/*/*.parquet; do
+  case "$f" in *data*) continue ;; esac
+  "$pam" convert "$f" --format csv -o "${f%.parquet}.csv"
+done
+secs=$(( $(date +%s) - start ))
+
+python3 - "$work" "$out" "$secs" $seeds <<'PY'
+import csv, glob, math, os, statistics, sys
+work, out, secs, seeds = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
+arms = {"nodelay": "realistic preset without its valve delay (`--without delay`)",
+        "ideal": "ideal preset (`--preset ideal`)"}
+runs = [("vrc-triangle", "VRC (Eq. 3.19)", "triangle"),
+        ("pid-triangle", "the data's PID (hand-tuned)", "triangle"),
+        ("bo-pid-triangle", "BO-tuned PID (`tune-bo.sh`)", "triangle"),
+        ("ablation-triangle", "without variance (Eq. 3.17)", "triangle"),
+        ("vrc6-triangle", "VRC, horizon 6 (beyond the thesis)", "triangle"),
+        ("vrc-sine0.1", "VRC, reference not trained on", "sine0.1"),
+        ("vrc6-sine0.1", "VRC, horizon 6, reference not trained on", "sine0.1"),
+        ("pid-sine0.1", "the data's PID", "sine0.1")]
+
+def stats(path):
+    rows = list(csv.DictReader(open(path)))
+    res = []
+    for j in range(4):
+        e = [math.degrees(float(r[f"q_{j}"]) - float(r[f"q_ref_{j}"])) for r in rows]
+        rmse = math.sqrt(sum(v * v for v in e) / len(e))
+        within = sum(abs(v) <= 1.0 for v in e) / len(e)
+        # Return after the edges: the longest stretch outside +-1 deg (s).
+        longest = cur = 0
+        for v in e:
+            cur = cur + 1 if abs(v) > 1.0 else 0
+            longest = max(longest, cur)
+        res.append((rmse, within, longest * 0.01))
+    return res
+
+all_rows = [("arm", "seed", "run", "reference", "joint", "rmse_deg", "within_1deg", "longest_outside_s")]
+lines = ["# Fig. 3.4 on the simulated arm (issue 15)", "",
+         f"Made by `scripts/fig-3-4.sh` in {secs} s, seeds {' '.join(seeds)}. Per seed S: 120 s of the",
+         "hand-tuned PID on the truncated triangle (plant seed S) make the data; an s4 GP of 300",
+         "k-means points with filtered targets; then 30 s of each controller (plant seed 100 + S). RMSE",
+         "in degrees (mean over seeds, and the smallest and largest), then the share of time within",
+         "+-1 deg and the longest stretch outside it (s), means over seeds.", ""]
+table = {}
+for arm, title in arms.items():
+    lines += [f"## {title}", "", "| controller | reference | joint 0 | joint 1 | joint 2 | joint 3 |",
+              "| --- | --- | --- | --- | --- | --- |"]
+    for key, label, ref in runs:
+        per_seed = [stats(f"{work}/{arm}-{s}/{key}.csv") for s in seeds]
+        for s, st in zip(seeds, per_seed):
+            for j, (r, w, l) in enumerate(st):
+                all_rows.append((arm, s, key, ref, j, f"{r:.4f}", f"{w:.4f}", f"{l:.2f}"))
+        cells = []
+        for j in range(4):
+            r = [st[j][0] for st in per_seed]
+            w = statistics.mean(st[j][1] for st in per_seed)
+            l = statistics.mean(st[j][2] for st in per_seed)
+            table[(arm, key, j)] = (statistics.mean(r), w)
+            cells.append(f"{statistics.mean(r):.2f} ({min(r):.2f}-{max(r):.2f}); {100 * w:.0f} %, {l:.1f} s")
+        lines.append(f"| {label} | {ref} | " + " | ".join(cells) + " |")
+    lines.append("")
+
+lines += ["## Which of the thesis's findings hold", ""]
+for arm, title in arms.items():
+    beats = [j for j in range(4) if table[(arm, "vrc-triangle", j)][0] < table[(arm, "pid-triangle", j)][0]]
+    most = [j for j in range(4) if table[(arm, "vrc-triangle", j)][1] > 0.5]
+    lines.append(f"- {title}: VRC's RMSE is below its data's PID's on joints "
+                 f"{beats if beats else 'none'}; VRC is within +-1 deg more than half of the time on joints "
+                 f"{most if most else 'none'}.")
+    beats6 = [j for j in range(4) if table[(arm, "vrc6-triangle", j)][0] < table[(arm, "pid-triangle", j)][0]]
+    lines.append(f"  With a 6-step horizon, VRC's RMSE is below the data's PID's on joints "
+                 f"{beats6 if beats6 else 'none'}.")
+lines.append("")
+open(os.path.join(out, "table.md"), "w").write("\n".join(lines))
+with open(os.path.join(out, "runs.csv"), "w", newline="") as f:
+    csv.writer(f).writerows(all_rows)
+print("\n".join(lines))
+PY
