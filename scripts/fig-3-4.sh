@@ -4,8 +4,15 @@
 # sharp edges, against that PID, the BO-tuned PID of `scripts/tune-bo.sh`
 # (results/tune-bo/tuned-gains.toml) and the ablation without the variance term (Eq. 3.17).
 #
-# Per arm and seed S: 120 s of the hand-tuned PID tracking the truncated triangle (plant seed
-# S), filtered; an s4 model of 300 k-means points with filtered targets (seed S); then 30 s of
+# The reference with sharp edges is the truncated triangle of Fig. 2.7 begun a quarter period
+# in (2.5 s), where joints 0-2 pass through 0 deg: the arm starts at rest at 0 deg, and the
+# named `triangle` starts 21 deg away, a jump that neither the PID's data nor a model of them
+# cover (TRAIN_REF=triangle runs the named one). Joint 3's reference is the rectangle of Fig.
+# 2.7, all jumps. The shifted triangle is the named one as `pam record` writes it (q_ref_*),
+# a table reference sampled at the 10 ms control period.
+#
+# Per arm and seed S: 120 s of the hand-tuned PID tracking that triangle (plant seed S),
+# filtered; an s4 model of 300 k-means points with filtered targets (seed S); then 30 s of
 # each controller on the triangle, and of VRC and the data's PID on the 0.1 Hz sine, which the
 # model was not trained on (plant seed 100 + S, the same for every controller). Arms: the
 # realistic preset without its 12 ms valve delay (one-step control cannot act through a delay
@@ -21,13 +28,27 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$root/results/fig-3-4}")"
 cargo build --release --quiet --manifest-path "$root/Cargo.toml"
-pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}"
+pam="$(realpath "${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}")"
 gains="$root/results/tune-bo/tuned-gains.toml"
 seeds="${SEEDS:-1 2 3}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 mkdir -p "$out"
 start=$(date +%s)
+cd "$work"
+# The triangle from rest: 160 s of the named triangle as q_ref_*, from t = 2.5 s on, t - 2.5.
+"$pam" -q record --preset ideal --excite pid:triangle --duration 160 --seed 0 -o tri.parquet
+"$pam" convert tri.parquet --format csv -o tri.csv
+python3 - <<'PY'
+import csv
+with open("triangle-from-rest.csv", "w") as f:
+    f.write("t,q_ref_0,q_ref_1,q_ref_2,q_ref_3\n")
+    for k, r in enumerate(csv.DictReader(open("tri.csv"))):
+        if k >= 250:
+            f.write("%.2f,%s,%s,%s,%s\n" % ((k - 250) / 100,
+                    *(r["q_ref_%d" % j] for j in range(4))))
+PY
+ref="${TRAIN_REF:-triangle-from-rest.csv}"
 
 run_arm() {
   local arm="$1"; shift
@@ -35,16 +56,16 @@ run_arm() {
   for s in $seeds; do
     d="$work/$arm-$s"
     mkdir -p "$d"
-    "$pam" -q record "$@" --excite pid:triangle --duration 120 --seed "$s" -o "$d/data.parquet"
+    "$pam" -q record "$@" --excite "pid:$ref" --duration 120 --seed "$s" -o "$d/data.parquet"
     "$pam" -q filter "$d/data.parquet" --suffix _f -o "$d/data-f.parquet"
     "$pam" -q fit-gp "$d/data-f.parquet" --features s4 --select kmeans -n 300 --target-suffix _f \
       --seed "$s" -o "$d/gp.json"
     local plant_seed=$((100 + s))
-    "$pam" -q record "$@" --excite pid:triangle --duration 30 --seed "$plant_seed" \
+    "$pam" -q record "$@" --excite "pid:$ref" --duration 30 --seed "$plant_seed" \
       -o "$d/pid-triangle.parquet"
-    "$pam" -q record "$@" --excite pid:triangle --gains "$gains" --duration 30 \
+    "$pam" -q record "$@" --excite "pid:$ref" --gains "$gains" --duration 30 \
       --seed "$plant_seed" -o "$d/bo-pid-triangle.parquet"
-    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference triangle --no-variance \
+    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --no-variance \
       --duration 30 --seed "$plant_seed" -o "$d/ablation-triangle.parquet"
     # The figure: the first seed on the triangle.
     local plot=()
@@ -54,15 +75,15 @@ run_arm() {
         --compare "BO-tuned PID=$d/bo-pid-triangle.parquet"
         --compare "without variance=$d/ablation-triangle.parquet")
     fi
-    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference triangle --duration 30 \
+    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
       --seed "$plant_seed" -o "$d/vrc-triangle.parquet" "${plot[@]}"
     "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
       --seed "$plant_seed" -o "$d/vrc-sine0.1.parquet"
     # Beyond the thesis: a horizon of 6 steps (60 ms) with the rolled-out model.
-    for ref in triangle sine0.1; do
-      "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
-        --horizon 6 --seed "$plant_seed" -o "$d/vrc6-$ref.parquet"
-    done
+    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
+      --horizon 6 --seed "$plant_seed" -o "$d/vrc6-triangle.parquet"
+    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
+      --horizon 6 --seed "$plant_seed" -o "$d/vrc6-sine0.1.parquet"
     "$pam" -q record "$@" --excite pid:sine0.1 --duration 30 --seed "$plant_seed" \
       -o "$d/pid-sine0.1.parquet"
   done
@@ -81,9 +102,9 @@ for f in "$work"/*/*.parquet; do
 done
 secs=$(( $(date +%s) - start ))
 
-python3 - "$work" "$out" "$secs" $seeds <<'PY'
+python3 - "$work" "$out" "$secs" "$ref" $seeds <<'PY'
 import csv, glob, math, os, statistics, sys
-work, out, secs, seeds = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
+work, out, secs, ref_name, seeds = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
 arms = {"nodelay": "realistic preset without its valve delay (`--without delay`)",
         "ideal": "ideal preset (`--preset ideal`)"}
 runs = [("vrc-triangle", "VRC (Eq. 3.19)", "triangle"),
@@ -112,8 +133,9 @@ def stats(path):
 
 all_rows = [("arm", "seed", "run", "reference", "joint", "rmse_deg", "within_1deg", "longest_outside_s")]
 lines = ["# Fig. 3.4 on the simulated arm (issue 15)", "",
-         f"Made by `scripts/fig-3-4.sh` in {secs} s, seeds {' '.join(seeds)}. Per seed S: 120 s of the",
-         "hand-tuned PID on the truncated triangle (plant seed S) make the data; an s4 GP of 300",
+         f"Made by `scripts/fig-3-4.sh` in {secs} s, seeds {' '.join(seeds)}, reference `{ref_name}`",
+         "(`triangle` in the table). Per seed S: 120 s of the",
+         "hand-tuned PID on it (plant seed S) make the data; an s4 GP of 300",
          "k-means points with filtered targets; then 30 s of each controller (plant seed 100 + S). RMSE",
          "in degrees (mean over seeds, and the smallest and largest), then the share of time within",
          "+-1 deg and the longest stretch outside it (s), means over seeds.", ""]
