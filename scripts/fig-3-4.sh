@@ -7,7 +7,7 @@
 # The reference with sharp edges is the truncated triangle of Fig. 2.7 begun a quarter period
 # in (2.5 s), where joints 0-2 pass through 0 deg: the arm starts at rest at 0 deg, and the
 # named `triangle` starts 21 deg away, a jump that neither the PID's data nor a model of them
-# cover (TRAIN_REF=triangle runs the named one). Joint 3's reference is the rectangle of Fig.
+# cover (TRAIN_REF=triangle runs the named one; TRAIN_REF takes a name or an absolute path). Joint 3's reference is the rectangle of Fig.
 # 2.7, all jumps. The shifted triangle is the named one as `pam record` writes it (q_ref_*),
 # a table reference sampled at the 10 ms control period.
 #
@@ -67,10 +67,14 @@ run_arm() {
       --seed "$plant_seed" -o "$d/bo-pid-triangle.parquet"
     "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --no-variance \
       --duration 30 --seed "$plant_seed" -o "$d/ablation-triangle.parquet"
+    # Beyond the thesis: a horizon of 6 steps (60 ms) with the rolled-out model.
+    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
+      --horizon 6 --seed "$plant_seed" -o "$d/vrc6-triangle.parquet"
     # The figure: the first seed on the triangle.
     local plot=()
     if [ "$s" = "${seeds%% *}" ]; then
       plot=(--plot "$out/fig-3-4-$arm.svg"
+        --compare "VRC, horizon 6=$d/vrc6-triangle.parquet"
         --compare "data's PID=$d/pid-triangle.parquet"
         --compare "BO-tuned PID=$d/bo-pid-triangle.parquet"
         --compare "without variance=$d/ablation-triangle.parquet")
@@ -79,9 +83,6 @@ run_arm() {
       --seed "$plant_seed" -o "$d/vrc-triangle.parquet" "${plot[@]}"
     "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
       --seed "$plant_seed" -o "$d/vrc-sine0.1.parquet"
-    # Beyond the thesis: a horizon of 6 steps (60 ms) with the rolled-out model.
-    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
-      --horizon 6 --seed "$plant_seed" -o "$d/vrc6-triangle.parquet"
     "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
       --horizon 6 --seed "$plant_seed" -o "$d/vrc6-sine0.1.parquet"
     "$pam" -q record "$@" --excite pid:sine0.1 --duration 30 --seed "$plant_seed" \
