@@ -660,21 +660,11 @@ fn bench_bo() {
 /// percentile and largest step time and the mean solver iterations per joint.
 fn bench_vrc() {
     use pam::control::vrc::{Vrc, VrcOptions};
-    use pam::control::{pid, Pid, Reference};
+    use pam::control::Reference;
     use pam::model::dynamics::{DynamicsModel, FitSpec};
     let cfg = PlantConfig::preset("ideal").expect("preset");
     let reference = Reference::named("sine0.1").expect("sine0.1");
-    let mut arm = SimArm::new(&cfg, 1);
-    let pid = Pid::new(
-        pid::hand_tuned(),
-        arm.pressure_range(),
-        arm.control_period(),
-    );
-    let mut drv = Driver::Track {
-        pid: Box::new(pid),
-        reference: reference.clone(),
-    };
-    let table = run(&mut arm, &mut drv, 6000, |_| {});
+    let table = pam::control::record_tracking(&cfg, "sine0.1", 6000, 1);
     let spec = FitSpec {
         features: pam::data::features::FeatureSpec::parse("s4").expect("s4"),
         target_suffix: String::new(),

@@ -44,9 +44,9 @@ pub(crate) fn record_random(cfg: &crate::plant::PlantConfig, secs: f64, seed: u6
 }
 
 /// `steps` control steps of pam's arm `cfg` tracking the named reference with the
-/// hand-tuned PID, its noise from `seed`: the tracking data the library's tests fit to.
-#[cfg(test)]
-pub(crate) fn record_tracking(
+/// hand-tuned PID, its noise from `seed`: the tracking data the library's tests and the
+/// VRC bench fit to (`pam record --excite pid:REF` in one call).
+pub fn record_tracking(
     cfg: &crate::plant::PlantConfig,
     reference: &str,
     steps: usize,

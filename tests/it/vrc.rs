@@ -60,7 +60,7 @@ fn rmse_deg(t: &pam::data::Table, j: usize) -> f64 {
 fn vrc_tracks_with_its_predictions_recorded_and_the_variance_term_matters() {
     let d = Dir::new();
     model(&d);
-    let run = |extra: &[&str], out: &str| {
+    let args = |extra: &[&'static str], out: &'static str| {
         let mut a = vec![
             "track-vrc",
             "--preset",
@@ -77,8 +77,9 @@ fn vrc_tracks_with_its_predictions_recorded_and_the_variance_term_matters() {
             out,
         ];
         a.extend_from_slice(extra);
-        d.ok(&a)
+        a
     };
+    let run = |extra: &[&'static str], out: &'static str| d.ok(&args(extra, out));
     let r = run(&[], "vrc.parquet");
     assert!(r.stderr.contains("joint 3: RMSE"), "{}", r.stderr);
     let first = std::fs::read(d.path("vrc.parquet")).unwrap();
@@ -122,19 +123,7 @@ fn vrc_tracks_with_its_predictions_recorded_and_the_variance_term_matters() {
         col(&h3, "p_des_0") != col(&vrc, "p_des_0"),
         "--horizon 3 chose the one-step commands"
     );
-    let r = d.run(&[
-        "track-vrc",
-        "--preset",
-        "ideal",
-        "--model",
-        "gp.json",
-        "--reference",
-        "sine0.1",
-        "--horizon",
-        "0",
-        "-o",
-        "h0.parquet",
-    ]);
+    let r = d.run(&args(&["--horizon", "0"], "h0.parquet"));
     assert!(
         r.code != 0 && r.stderr.contains("--horizon"),
         "{}",
