@@ -656,8 +656,9 @@ fn bench_bo() {
 /// 10 ms): an s4 model of 300 k-means points from 60 s of PID tracking of the 0.1 Hz sine
 /// on the ideal arm (where VRC tracks: on the realistic arm it leaves the data and its
 /// solves end at the bounds at once), then 3000 closed-loop steps on the sine, each
-/// `Vrc::step` timed alone (the plant's step excluded). Prints the median, 99th
-/// percentile and largest step time and the mean solver iterations per joint.
+/// `Vrc::step_ahead` timed alone (the plant's step excluded). Prints the median, 99th
+/// percentile and largest step time and the mean solver iterations and cost evaluations
+/// per joint. `PAM_VRC_BENCH_HORIZON=H` times the H-step controller (default 1).
 fn bench_vrc() {
     use pam::control::vrc::{Vrc, VrcOptions};
     use pam::control::Reference;
@@ -677,23 +678,34 @@ fn bench_vrc() {
     let model = DynamicsModel::fit(&table, &spec).expect("fit");
     let mut arm = SimArm::new(&cfg, 2);
     let dt = arm.control_period();
-    let mut vrc =
-        Vrc::new(model, arm.pressure_range(), dt, VrcOptions::default()).expect("controller");
+    let horizon: usize = std::env::var("PAM_VRC_BENCH_HORIZON")
+        .ok()
+        .map(|v| v.parse().expect("PAM_VRC_BENCH_HORIZON: a number of steps"))
+        .unwrap_or(1);
+    let opts = VrcOptions {
+        horizon,
+        ..VrcOptions::default()
+    };
+    let mut vrc = Vrc::new(model, arm.pressure_range(), dt, opts).expect("controller");
     let steps = 3000;
     let mut timed = Vec::with_capacity(steps);
     let mut cpu = Vec::with_capacity(steps);
-    let mut iterations = 0usize;
+    let (mut iterations, mut evaluations) = (0usize, 0usize);
     for _ in 0..steps {
         let obs = arm.observe().clone();
-        let target = reference.at(obs.t + dt).q;
+        let refs: Vec<[f64; 4]> = (1..=horizon)
+            .map(|k| reference.at(obs.t + k as f64 * dt).q)
+            .collect();
         let c0 = thread_cpu_seconds();
         let t0 = Instant::now();
-        let out = vrc.step(&obs, &target);
+        let out = vrc.step_ahead(&obs, &refs);
         let wall = t0.elapsed().as_secs_f64();
         cpu.push(thread_cpu_seconds() - c0);
         let its: usize = out.iterations.iter().sum();
-        timed.push((wall, its));
+        let evals: usize = out.evaluations.iter().sum();
+        timed.push((wall, its, evals));
         iterations += its;
+        evaluations += evals;
         let applied = arm.step(&out.p_des);
         vrc.applied(&applied);
     }
@@ -702,21 +714,26 @@ fn bench_vrc() {
     // Whether the slowest steps are the ones whose solves iterate longest (the work) or
     // ordinary ones (the machine's other load).
     let tail = &timed[steps - steps / 100..];
-    let tail_iterations = tail.iter().map(|t| t.1).sum::<usize>() as f64 / (4 * tail.len()) as f64;
+    let per_joint = |v: usize, steps: usize| v as f64 / (4 * steps) as f64;
+    let tail_iterations = per_joint(tail.iter().map(|t| t.1).sum(), tail.len());
+    let tail_evaluations = per_joint(tail.iter().map(|t| t.2).sum(), tail.len());
     cpu.sort_by(f64::total_cmp);
     let at = |v: &[f64], q: f64| v[((q * (steps - 1) as f64).round() as usize).min(steps - 1)];
     println!(
-        "vrc: one control step, 300-point s4 model of the ideal arm, 4 joints, {steps} steps: wall time median {:.3} ms, \
+        "vrc: one control step, 300-point s4 model of the ideal arm, 4 joints, horizon {horizon}, {steps} steps: wall time median {:.3} ms, \
          99th percentile {:.3} ms, largest {:.3} ms; thread CPU time median {:.3} ms, 99th percentile {:.3} ms, \
-         largest {:.3} ms; {:.1} solver iterations per joint, {:.1} in the slowest 1 % of steps",
+         largest {:.3} ms; per joint {:.1} solver iterations and {:.1} cost evaluations, {:.1} and {:.1} in the \
+         slowest 1 % of steps",
         1e3 * at(&times, 0.5),
         1e3 * at(&times, 0.99),
         1e3 * times[steps - 1],
         1e3 * at(&cpu, 0.5),
         1e3 * at(&cpu, 0.99),
         1e3 * cpu[steps - 1],
-        iterations as f64 / (4 * steps) as f64,
-        tail_iterations
+        per_joint(iterations, steps),
+        per_joint(evaluations, steps),
+        tail_iterations,
+        tail_evaluations
     );
 }
 

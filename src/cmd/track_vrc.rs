@@ -33,8 +33,9 @@ use pam::report::{Figure, Panel, Series};
 /// on an arm whose valve delay exceeds the 10 ms control period (the realistic preset's 12
 /// ms) it cannot, and VRC loses the arm. --horizon H (beyond the thesis) holds the command
 /// for H steps and rolls the model out, the pressures following the command by a
-/// first-order lag fitted online; it costs about H times the solve time (a 6-step horizon
-/// took 30 ms per step here, beyond the robot's 10 ms). The model's data should come from
+/// first-order lag fitted online; it costs more than H times the solve time (a 6-step
+/// horizon took 8.6 ms per step at the median here and 12.7 ms at the 99th percentile,
+/// against 0.4 and 0.7 ms for one step; the robot's budget is 10 ms). The model's data should come from
 /// PID tracking near the reference (`pam record --excite pid:REF`, `--dither` to show what
 /// a command does).
 ///

@@ -119,6 +119,12 @@ impl Default for VrcOptions {
 const PRESSURE_GAIN_PRIOR: f64 = 0.221;
 const PRESSURE_GAIN_PRIOR_WEIGHT: f64 = 0.01;
 
+/// The resolution of the solve, in units of each muscle's pressure range: 1e-5 of a 3 bar
+/// range is 30 microbar, far below what a proportional valve resolves. Without it, the
+/// solver backtracks to the last bit where the cost's rounding noise (a variance computed
+/// as a small difference of the signal variance and `k^T K^-1 k`) hides the decrease.
+const ACTION_TOL: f64 = 1e-5;
+
 /// Where one model input comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Source {
@@ -157,6 +163,8 @@ pub struct VrcStep {
     pub var: [f64; N_JOINTS],
     /// Solver iterations per joint.
     pub iterations: [usize; N_JOINTS],
+    /// Cost evaluations per joint (each one GP prediction per horizon step).
+    pub evaluations: [usize; N_JOINTS],
 }
 
 /// The controller: a model, its input wiring and the measured history.
@@ -187,6 +195,9 @@ pub struct Vrc {
     /// Per muscle, the largest pressure change in one step seen so far (bar): the valve's
     /// flow limit, which caps the rollout's pressure steps.
     max_step: [f64; N_MUSCLES],
+    /// Per joint, the curvature pairs of its last solve, which start the next one (the
+    /// cost changes little from one step to the next).
+    memory: Vec<lbfgsb::Memory>,
 }
 
 /// A value in the rolled-out history and its derivatives in the joint's actions `u`.
@@ -301,6 +312,7 @@ impl Vrc {
                 PRESSURE_GAIN_PRIOR * PRESSURE_GAIN_PRIOR_WEIGHT,
                 PRESSURE_GAIN_PRIOR_WEIGHT,
             ); N_MUSCLES],
+            memory: vec![lbfgsb::Memory::new(); N_JOINTS],
         })
     }
 
@@ -442,13 +454,20 @@ impl Vrc {
             let xs: Vec<f64> = (0..gp.d)
                 .map(|i| (x[i].v - jm.x_mean[i]) / jm.x_std[i])
                 .collect();
-            let pp = gp.predict_with_gradient(&xs);
+            // Only the inputs the actions move need a gradient: at the first step the
+            // actions themselves, later also what the rollout has predicted.
+            let moved: Vec<usize> = (0..gp.d)
+                .filter(|&i| x[i].d.iter().any(|&v| v != 0.0))
+                .collect();
+            let pp = gp.predict_with_gradient_in(&xs, &moved);
             // Chain rule: d/du = sum_i (d/dx_i) (dx_i/du) / x_std_i.
             let chain = |grad: &[f64]| -> Vec<f64> {
                 (0..n)
                     .map(|c| {
-                        (0..gp.d)
-                            .map(|i| grad[i] / jm.x_std[i] * x[i].d[c])
+                        moved
+                            .iter()
+                            .zip(grad)
+                            .map(|(&i, g)| g / jm.x_std[i] * x[i].d[c])
                             .sum::<f64>()
                     })
                     .collect()
@@ -624,6 +643,7 @@ impl Vrc {
             mean: [0.0; N_JOINTS],
             var: [0.0; N_JOINTS],
             iterations: [0; N_JOINTS],
+            evaluations: [0; N_JOINTS],
         };
         for j in 0..N_JOINTS {
             let acts = &self.actions[j];
@@ -637,12 +657,14 @@ impl Vrc {
             let opts = lbfgsb::Options {
                 max_iter: self.opts.max_iter,
                 max_evals: 4 * self.opts.max_iter,
+                xtol: ACTION_TOL,
                 ..Default::default()
             };
             // The prediction at the lowest cost evaluated, which is where the solver ends:
             // kept so that the result needs no extra evaluation.
             let mut best: Option<(f64, Vec<f64>, crate::gp::PointPrediction)> = None;
-            let res = lbfgsb::minimize(
+            let mut memory = std::mem::take(&mut self.memory[j]);
+            let res = lbfgsb::minimize_with_memory(
                 |u| {
                     let (f, g, pp) = self.scaled_cost(j, &r, u);
                     if best.as_ref().is_none_or(|(bf, _, _)| f < *bf) {
@@ -654,7 +676,9 @@ impl Vrc {
                 &ulo,
                 &uhi,
                 &opts,
+                &mut memory,
             );
+            self.memory[j] = memory;
             let pp = match best {
                 Some((_, x, pp)) if x == res.x => pp,
                 _ => self.scaled_cost(j, &r, &res.x).2,
@@ -665,6 +689,7 @@ impl Vrc {
             out.mean[j] = obs.q[j] + pp.mean;
             out.var[j] = pp.var;
             out.iterations[j] = res.iterations;
+            out.evaluations[j] = res.evaluations;
         }
         self.last = Some(out.p_des);
         out

@@ -20,7 +20,11 @@
 //!
 //! It stops, like scipy's L-BFGS-B with its defaults, when the projected gradient's largest
 //! component is below `pgtol`, when the relative decrease `(f_k - f_k+1) / max(|f_k|,
-//! |f_k+1|, 1)` falls below `ftol`, or at `max_iter` iterations / `max_evals` evaluations.
+//! |f_k+1|, 1)` falls below `ftol`, or at `max_iter` iterations / `max_evals` evaluations;
+//! and, with `xtol > 0`, when the line search has backtracked to a step shorter than `xtol`
+//! in every coordinate without a decrease: the resolution the caller needs, below which
+//! a function with rounding noise (a GP variance near its signal variance) would otherwise
+//! be searched to the last bit.
 
 use std::collections::VecDeque;
 
@@ -34,6 +38,8 @@ pub struct Options {
     pub memory: usize,
     pub pgtol: f64,
     pub ftol: f64,
+    /// The smallest step worth taking, per coordinate (0: none, as scipy).
+    pub xtol: f64,
 }
 
 impl Default for Options {
@@ -44,6 +50,7 @@ impl Default for Options {
             memory: 10,
             pgtol: 1e-5,
             ftol: 1e7 * f64::EPSILON,
+            xtol: 0.0,
         }
     }
 }
@@ -55,6 +62,8 @@ pub enum Status {
     Converged,
     /// Relative decrease below `ftol`.
     SmallDecrease,
+    /// No decrease within steps longer than `xtol`.
+    SmallStep,
     /// `max_iter` or `max_evals` reached.
     MaxIterations,
     /// No step along steepest descent decreased the function (at the precision of `f`).
@@ -69,6 +78,7 @@ impl Status {
         match self {
             Status::Converged => "converged",
             Status::SmallDecrease => "small-decrease",
+            Status::SmallStep => "small-step",
             Status::MaxIterations => "max-iterations",
             Status::LineSearchFailed => "line-search-failed",
             Status::StartFailed => "start-failed",
@@ -114,11 +124,38 @@ fn projected_gradient_norm(x: &[f64], g: &[f64], lo: &[f64], hi: &[f64]) -> f64 
 /// Minimise `f` over the box `[lo, hi]` starting from `x0` (clamped into the box). `f`
 /// returns the value and gradient; a non-finite value marks a point that cannot be
 /// evaluated. Bounds may be infinite.
-pub fn minimize<F>(mut f: F, x0: &[f64], lo: &[f64], hi: &[f64], opts: &Options) -> Outcome
+pub fn minimize<F>(f: F, x0: &[f64], lo: &[f64], hi: &[f64], opts: &Options) -> Outcome
+where
+    F: FnMut(&[f64]) -> (f64, Vec<f64>),
+{
+    minimize_with_memory(f, x0, lo, hi, opts, &mut Memory::new())
+}
+
+/// The curvature pairs `(s, y)` of the L-BFGS recursion, oldest first.
+pub type Memory = VecDeque<(Vec<f64>, Vec<f64>)>;
+
+/// [`minimize`] starting from the curvature pairs of an earlier solve of a similar problem
+/// (a controller's previous step), which it updates: the first direction is then a
+/// quasi-Newton one instead of steepest descent with a unit-length step, which saves the
+/// line search's backtracking when the minimum is near the start. A memory that misleads
+/// is dropped as within a solve (no descent direction, or a failed line search). Pairs of
+/// another dimension are ignored.
+pub fn minimize_with_memory<F>(
+    mut f: F,
+    x0: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    opts: &Options,
+    mem: &mut Memory,
+) -> Outcome
 where
     F: FnMut(&[f64]) -> (f64, Vec<f64>),
 {
     let n = x0.len();
+    mem.retain(|(s, y)| s.len() == n && y.len() == n);
+    while mem.len() > opts.memory {
+        mem.pop_front();
+    }
     assert!(lo.len() == n && hi.len() == n, "bounds of the wrong length");
     assert!(
         (0..n).all(|i| lo[i] <= hi[i]),
@@ -137,7 +174,6 @@ where
             status: Status::StartFailed,
         };
     }
-    let mut mem: VecDeque<(Vec<f64>, Vec<f64>)> = VecDeque::new();
     let mut iterations = 0;
     let mut free = vec![true; n];
     let mut d = vec![0.0; n];
@@ -154,7 +190,7 @@ where
         }
         let mut steepest = mem.is_empty();
         if !steepest {
-            two_loop(&mem, &g, &free, &mut d);
+            two_loop(mem, &g, &free, &mut d);
             clip_outward(&x, lo, hi, &mut d);
             let gd = dot(&g, &d);
             if gd >= -1e-14 * dot(&g, &g).sqrt() * dot(&d, &d).sqrt() || gd.is_nan() {
@@ -189,6 +225,9 @@ where
         );
         evaluations = search.evaluations;
         let Some((ft, gt)) = search.accepted else {
+            if search.small_step && (steepest || search.tried) {
+                break Status::SmallStep;
+            }
             if steepest {
                 break Status::LineSearchFailed;
             }
@@ -282,6 +321,11 @@ fn clip_outward(x: &[f64], lo: &[f64], hi: &[f64], d: &mut [f64]) {
 struct Search {
     accepted: Option<(f64, Vec<f64>)>,
     evaluations: usize,
+    /// Stopped at a step shorter than `xtol`.
+    small_step: bool,
+    /// At least one trial was evaluated (a quasi-Newton direction shorter than `xtol`
+    /// from the start is the memory's fault, not the function's).
+    tried: bool,
 }
 
 /// Backtracking along `P(x + t d)`; on success `xt` holds the accepted point.
@@ -312,6 +356,14 @@ where
         }
         for i in 0..n {
             xt[i] = (x[i] + t * d[i]).clamp(lo[i], hi[i]);
+        }
+        if opts.xtol > 0.0 && (0..n).all(|i| (xt[i] - x[i]).abs() < opts.xtol) {
+            return Search {
+                accepted: None,
+                evaluations,
+                small_step: true,
+                tried: trial > 0,
+            };
         }
         // The predicted first-order change along the (possibly bent) projected path.
         let pred: f64 = (0..n).map(|i| g[i] * (xt[i] - x[i])).sum();
@@ -344,6 +396,8 @@ where
             return Search {
                 accepted: Some((ft, gt)),
                 evaluations,
+                small_step: false,
+                tried: true,
             };
         }
         t = if ok {
@@ -364,6 +418,8 @@ where
     Search {
         accepted: None,
         evaluations,
+        small_step: false,
+        tried: true,
     }
 }
 
@@ -440,6 +496,109 @@ mod tests {
         let r = minimize(f, &[0.0], &[-1e3], &[1e3], &Options::default());
         // pgtol 1e-5 holds within 0.5 of it.
         assert!((r.x[0] - 100.0).abs() < 0.5, "{r:?}");
+    }
+
+    /// An ill-scaled bowl `sum_i c_i (x_i - m_i)^2` with its minimum at `m`.
+    fn bowl(c: &[f64], m: &[f64]) -> impl Fn(&[f64]) -> (f64, Vec<f64>) {
+        let (c, m) = (c.to_vec(), m.to_vec());
+        move |x: &[f64]| {
+            let f = (0..x.len()).map(|i| c[i] * (x[i] - m[i]).powi(2)).sum();
+            (
+                f,
+                (0..x.len()).map(|i| 2.0 * c[i] * (x[i] - m[i])).collect(),
+            )
+        }
+    }
+
+    /// A controller's solves: the same ill-scaled bowl with its minimum moved a little. From
+    /// the last solve's curvature pairs the next takes fewer evaluations than from none,
+    /// and ends at the same minimum.
+    #[test]
+    fn the_memory_of_a_similar_solve_saves_evaluations() {
+        let c = [400.0, 1.0];
+        let opts = Options {
+            pgtol: 1e-9,
+            ftol: 0.0,
+            ..Options::default()
+        };
+        let (lo, hi) = ([-10.0; 2], [10.0; 2]);
+        let mut mem = Memory::new();
+        let first =
+            minimize_with_memory(bowl(&c, &[0.3, 0.6]), &[0.0; 2], &lo, &hi, &opts, &mut mem);
+        assert_eq!(first.status, Status::Converged, "{first:?}");
+        assert!(!mem.is_empty());
+        let next_min = [0.31, 0.58];
+        let cold = minimize(bowl(&c, &next_min), &first.x, &lo, &hi, &opts);
+        let warm = minimize_with_memory(bowl(&c, &next_min), &first.x, &lo, &hi, &opts, &mut mem);
+        for r in [&cold, &warm] {
+            assert_eq!(r.status, Status::Converged, "{r:?}");
+            assert!(
+                (r.x[0] - 0.31).abs() < 1e-8 && (r.x[1] - 0.58).abs() < 1e-8,
+                "{r:?}"
+            );
+        }
+        assert!(
+            warm.evaluations < cold.evaluations,
+            "warm {} against cold {} evaluations",
+            warm.evaluations,
+            cold.evaluations
+        );
+        // A memory of another dimension is ignored, not a panic.
+        let mut wrong: Memory = [(vec![1.0; 3], vec![1.0; 3])].into_iter().collect();
+        let r = minimize_with_memory(bowl(&c, &next_min), &[0.0; 2], &lo, &hi, &opts, &mut wrong);
+        assert_eq!(r.status, Status::Converged, "{r:?}");
+    }
+
+    /// A memory from a far steeper problem makes the first quasi-Newton step shorter than
+    /// `xtol`: that is the memory's fault, so the solve drops it and goes on, rather than
+    /// stopping where it started.
+    #[test]
+    fn a_misleading_memory_does_not_stop_the_solve_at_its_start() {
+        let opts = Options {
+            xtol: 1e-5,
+            ..Options::default()
+        };
+        let (lo, hi) = ([-10.0], [10.0]);
+        let mut mem = Memory::new();
+        minimize_with_memory(bowl(&[1e8], &[1.0]), &[0.0], &lo, &hi, &opts, &mut mem);
+        assert!(!mem.is_empty());
+        let r = minimize_with_memory(bowl(&[1.0], &[3.0]), &[1.0], &lo, &hi, &opts, &mut mem);
+        assert!((r.x[0] - 3.0).abs() < 1e-4, "{r:?}");
+    }
+
+    /// An ill-scaled bowl with rounding noise of 1e-7 of its value (above `ftol`, as a GP
+    /// variance computed as a difference of large numbers): without `xtol` the line searches
+    /// backtrack towards the last bit; with it the solve stops within `xtol` of where the
+    /// noise begins, in fewer evaluations.
+    #[test]
+    fn xtol_stops_the_search_where_rounding_noise_hides_the_decrease() {
+        let noisy = |x: &[f64]| {
+            let (a, b) = (x[0] - 0.4, x[1] - 0.7);
+            let noise = 1e-7 * (1e7 * (x[0] + 2.0 * x[1])).sin();
+            (
+                1.0 + 300.0 * a * a + b * b + noise,
+                vec![600.0 * a, 2.0 * b],
+            )
+        };
+        let (lo, hi) = ([0.0; 2], [1.0; 2]);
+        let plain = minimize(noisy, &[0.9, 0.1], &lo, &hi, &Options::default());
+        let opts = Options {
+            xtol: 1e-5,
+            ..Options::default()
+        };
+        let r = minimize(noisy, &[0.9, 0.1], &lo, &hi, &opts);
+        assert_eq!(r.status, Status::SmallStep, "{r:?}");
+        // Where the noise (1e-7) outweighs the bowl, |b| < 1e-3 or so.
+        assert!(
+            (r.x[0] - 0.4).abs() < 1e-3 && (r.x[1] - 0.7).abs() < 3e-3,
+            "{r:?} {plain:?}"
+        );
+        assert!(
+            r.evaluations < plain.evaluations,
+            "with xtol {} evaluations, without {}",
+            r.evaluations,
+            plain.evaluations
+        );
     }
 
     fn rosenbrock(x: &[f64]) -> (f64, Vec<f64>) {

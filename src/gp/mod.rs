@@ -383,6 +383,11 @@ fn restart_box(x: &[f64], n: usize, d: usize, lo: &[f64], hi: &[f64]) -> (Vec<f6
 /// Test points per block in prediction: bounds the n x block cross-covariance buffer.
 const PREDICT_BLOCK: usize = 256;
 
+/// Up to this many gradient inputs, [`Gp::predict_with_gradient_in`] takes the variance's
+/// gradient from one forward substitution with several right-hand sides; beyond, from a
+/// forward and a backward one (fewer operations, two passes over the factor).
+pub const FEW_GRADIENT_DIMS: usize = 3;
+
 impl Gp {
     /// Fit hyperparameters by maximising the log marginal likelihood, then condition.
     pub fn fit(x: &[f64], n: usize, d: usize, y: &[f64], opts: &FitOptions) -> Result<Gp, GpError> {
@@ -583,63 +588,107 @@ impl Gp {
     /// `dvar/dx_d = -2 y_std^2 (K^-1 k) . dk/dx_d`, with `K^-1 k = L^-T L^-1 k`. Where the
     /// variance is clipped at 0 its gradient is 0. O(n^2 + n d).
     pub fn predict_with_gradient(&self, x: &[f64]) -> PointPrediction {
+        let dims: Vec<usize> = (0..self.d).collect();
+        self.point_prediction(x, &dims, false)
+    }
+
+    /// [`Gp::predict_with_gradient`] with the gradients in the inputs `dims` only
+    /// (`dmean[c]` and `dvar[c]` are the derivatives in input `dims[c]`): what a solve over
+    /// a few of the inputs needs (VRC's actions, the other inputs held by the state).
+    ///
+    /// With at most [`FEW_GRADIENT_DIMS`] of them, the variance's gradient comes from one
+    /// forward substitution with `1 + dims.len()` right-hand sides, `dk . K^-1 k = (L^-1
+    /// dk) . (L^-1 k)`, instead of a forward and a backward one: one pass over the factor
+    /// instead of two, which is what an evaluation costs once the factor no longer fits
+    /// in the core's cache (n = 300 is 720 kB).
+    pub fn predict_with_gradient_in(&self, x: &[f64], dims: &[usize]) -> PointPrediction {
+        self.point_prediction(x, dims, dims.len() <= FEW_GRADIENT_DIMS)
+    }
+
+    /// The prediction at `x` with its gradients in `dims`: by one forward substitution with
+    /// several right-hand sides (`one_pass`) or by a forward and a backward one.
+    fn point_prediction(&self, x: &[f64], dims: &[usize], one_pass: bool) -> PointPrediction {
         assert_eq!(x.len(), self.d, "predict_with_gradient: {} inputs", self.d);
-        let (n, d) = (self.n, self.d);
+        assert!(
+            dims.iter().all(|&j| j < self.d),
+            "predict_with_gradient_in: dims beyond {} inputs",
+            self.d
+        );
+        let (n, d, nd) = (self.n, self.d, dims.len());
         let ls = self.lengthscales();
         let inv_l2: Vec<f64> = ls.iter().map(|l| 1.0 / (l * l)).collect();
         let sf2 = self.hyper.log_signal_var.exp();
         let _f = fpenv::Flushed::new();
-        let mut k = vec![0.0; n];
+        // k(x, X) in b[..n] and the kernel's slopes; with few gradient inputs, b's column
+        // 1 + c is dk/dx_{dims[c]}, with dk_i/dx_j = -slope_i (x_j - X_ij) / l_j^2.
+        let few = one_pass;
+        let mut b = vec![0.0; if few { n * (1 + nd) } else { n }];
         let mut slope = vec![0.0; n];
         for i in 0..n {
             let row = &self.x[i * d..(i + 1) * d];
             let r2: f64 = (0..d).map(|j| (x[j] - row[j]).powi(2) * inv_l2[j]).sum();
             let (ki, gi) = self.kernel.eval_with_slope(r2, sf2);
-            k[i] = ki;
+            b[i] = ki;
             slope[i] = gi;
+            if few {
+                for (c, &j) in dims.iter().enumerate() {
+                    b[(1 + c) * n + i] = -gi * (x[j] - row[j]) * inv_l2[j];
+                }
+            }
         }
-        // dk_i/dx_j = -slope_i (x_j - X_ij) / l_j^2, contracted with a weight vector.
+        // sum_i w_i dk_i/dx_{dims[c]} for each c.
         let contract = |w: &[f64]| -> Vec<f64> {
-            let mut g = vec![0.0; d];
+            let mut g = vec![0.0; nd];
             for i in 0..n {
                 let c = w[i] * slope[i];
                 if c != 0.0 {
                     let row = &self.x[i * d..(i + 1) * d];
-                    for j in 0..d {
-                        g[j] -= c * (x[j] - row[j]) * inv_l2[j];
+                    for (gc, &j) in g.iter_mut().zip(dims) {
+                        *gc -= c * (x[j] - row[j]) * inv_l2[j];
                     }
                 }
             }
             g
         };
-        let f: f64 = k.iter().zip(&self.alpha).map(|(a, b)| a * b).sum();
+        let dot = |a: &[f64], b: &[f64]| -> f64 { a.iter().zip(b).map(|(a, b)| a * b).sum() };
+        let f = dot(&b[..n], &self.alpha);
         let mean = self.y_mean + self.y_std * f;
         let dmean: Vec<f64> = contract(&self.alpha)
             .into_iter()
             .map(|g| self.y_std * g)
             .collect();
-        // v = L^-1 k (Eq. 2.10's k^T K^-1 k = |v|^2), then w = L^-T v = K^-1 k.
         let l = faer::MatRef::from_column_major_slice(&self.chol, n, n);
-        let mut w = k;
-        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-            l,
-            faer::MatMut::from_column_major_slice_mut(&mut w, n, 1),
-            faer::Par::Seq,
-        );
-        let q: f64 = w.iter().map(|a| a * a).sum();
-        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
-            l.transpose(),
-            faer::MatMut::from_column_major_slice_mut(&mut w, n, 1),
-            faer::Par::Seq,
-        );
+        let solve_lower = |m: &mut [f64], cols: usize| {
+            faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+                l,
+                faer::MatMut::from_column_major_slice_mut(m, n, cols),
+                faer::Par::Seq,
+            )
+        };
+        let (q, dq) = if few {
+            // V = L^-1 [k | dk]: q = |v_0|^2 (Eq. 2.10's k^T K^-1 k), dq_c = 2 v_0 . v_c.
+            solve_lower(&mut b, 1 + nd);
+            let (v0, rest) = b.split_at(n);
+            let dq: Vec<f64> = rest.chunks_exact(n).map(|vc| 2.0 * dot(v0, vc)).collect();
+            (dot(v0, v0), dq)
+        } else {
+            // v = L^-1 k, then w = L^-T v = K^-1 k: dq_c = 2 w . dk_c.
+            solve_lower(&mut b, 1);
+            let q = dot(&b, &b);
+            faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+                l.transpose(),
+                faer::MatMut::from_column_major_slice_mut(&mut b, n, 1),
+                faer::Par::Seq,
+            );
+            (q, contract(&b).into_iter().map(|g| 2.0 * g).collect())
+        };
         lml::clear_upper_simd_state();
         let y2 = self.y_std * self.y_std;
         let latent = sf2 - q;
         let (var, dvar) = if latent > 0.0 {
-            let g = contract(&w).into_iter().map(|g| -2.0 * y2 * g).collect();
-            (latent * y2, g)
+            (latent * y2, dq.into_iter().map(|g| -y2 * g).collect())
         } else {
-            (0.0, vec![0.0; d])
+            (0.0, vec![0.0; nd])
         };
         PointPrediction {
             mean,

@@ -552,49 +552,70 @@ fn fit_is_deterministic_on_the_parallel_path() {
 
 #[test]
 fn point_prediction_gradients_match_finite_differences_and_predict() {
-    let (n, d) = (40, 3);
-    let (x, y) = random_data(n, d, 7);
-    let mut rng = Rng::new(5);
-    for kernel in [Kernel::SquaredExp, Kernel::Matern52] {
-        let h = Hyper {
-            log_lengthscale: vec![0.8f64.ln(), 1.3f64.ln(), 2.0f64.ln()],
-            log_signal_var: 1.5f64.ln(),
-            log_noise_var: 0.01f64.ln(),
-        };
-        let gp = Gp::with_hyper(&x, n, d, &y, kernel, &h).unwrap();
-        for _ in 0..5 {
-            // Near the data (where the variance is small and curved) and away from it.
-            let p: Vec<f64> = (0..d).map(|_| 3.0 * rng.uniform() - 1.5).collect();
-            let pp = gp.predict_with_gradient(&p);
-            let (m, v) = gp.predict(&p, 1);
-            assert!((pp.mean - m[0]).abs() <= 1e-12 * (1.0 + m[0].abs()));
-            assert!((pp.var - v[0]).abs() <= 1e-12 * (1.0 + v[0]));
-            assert!(pp.var > 0.0);
-            let step = 1e-6;
-            for j in 0..d {
-                let (mut a, mut b) = (p.clone(), p.clone());
-                a[j] += step;
-                b[j] -= step;
-                let (ma, va) = gp.predict(&a, 1);
-                let (mb, vb) = gp.predict(&b, 1);
-                let fd_m = (ma[0] - mb[0]) / (2.0 * step);
-                let fd_v = (va[0] - vb[0]) / (2.0 * step);
-                assert!(
-                    (pp.dmean[j] - fd_m).abs() <= 1e-6 * (1.0 + fd_m.abs()),
-                    "{kernel:?} dmean[{j}] {} against {fd_m}",
-                    pp.dmean[j]
-                );
-                assert!(
-                    (pp.dvar[j] - fd_v).abs() <= 1e-6 * (1.0 + fd_v.abs()),
-                    "{kernel:?} dvar[{j}] {} against {fd_v}",
-                    pp.dvar[j]
-                );
+    // `predict_with_gradient` takes the variance's gradient from a forward and a backward
+    // substitution; `predict_with_gradient_in` with at most `FEW_GRADIENT_DIMS` inputs from
+    // one forward substitution with several right-hand sides, with more as the full one.
+    const { assert!(super::FEW_GRADIENT_DIMS >= 2 && super::FEW_GRADIENT_DIMS < 5) };
+    for d in [3, 5] {
+        let n = 40;
+        let (x, y) = random_data(n, d, 7);
+        let mut rng = Rng::new(5);
+        for kernel in [Kernel::SquaredExp, Kernel::Matern52] {
+            let h = Hyper {
+                log_lengthscale: (0..d).map(|j| (0.8 + 0.6 * j as f64).ln()).collect(),
+                log_signal_var: 1.5f64.ln(),
+                log_noise_var: 0.01f64.ln(),
+            };
+            let gp = Gp::with_hyper(&x, n, d, &y, kernel, &h).unwrap();
+            for _ in 0..5 {
+                // Near the data (where the variance is small and curved) and away from it.
+                let p: Vec<f64> = (0..d).map(|_| 3.0 * rng.uniform() - 1.5).collect();
+                let pp = gp.predict_with_gradient(&p);
+                let (m, v) = gp.predict(&p, 1);
+                assert!((pp.mean - m[0]).abs() <= 1e-12 * (1.0 + m[0].abs()));
+                assert!((pp.var - v[0]).abs() <= 1e-12 * (1.0 + v[0]));
+                assert!(pp.var > 0.0);
+                let step = 1e-6;
+                for j in 0..d {
+                    let (mut a, mut b) = (p.clone(), p.clone());
+                    a[j] += step;
+                    b[j] -= step;
+                    let (ma, va) = gp.predict(&a, 1);
+                    let (mb, vb) = gp.predict(&b, 1);
+                    let fd_m = (ma[0] - mb[0]) / (2.0 * step);
+                    let fd_v = (va[0] - vb[0]) / (2.0 * step);
+                    assert!(
+                        (pp.dmean[j] - fd_m).abs() <= 1e-6 * (1.0 + fd_m.abs()),
+                        "d {d} {kernel:?} dmean[{j}] {} against {fd_m}",
+                        pp.dmean[j]
+                    );
+                    assert!(
+                        (pp.dvar[j] - fd_v).abs() <= 1e-6 * (1.0 + fd_v.abs()),
+                        "d {d} {kernel:?} dvar[{j}] {} against {fd_v}",
+                        pp.dvar[j]
+                    );
+                }
+                // Some inputs' gradients, by the one-pass path (two inputs) and by the
+                // full one (all inputs, reordered), are those entries.
+                let mut all: Vec<usize> = (0..d).rev().collect();
+                all.rotate_left(1);
+                for dims in [vec![d - 1, 0], all] {
+                    let some = gp.predict_with_gradient_in(&p, &dims);
+                    assert_eq!(some.dmean.len(), dims.len());
+                    assert!((some.mean - pp.mean).abs() <= 1e-12 * (1.0 + pp.mean.abs()));
+                    assert!((some.var - pp.var).abs() <= 1e-12 * (1.0 + pp.var));
+                    for (c, &j) in dims.iter().enumerate() {
+                        let tol = |v: f64| 1e-10 * (1.0 + v.abs());
+                        assert!((some.dmean[c] - pp.dmean[j]).abs() <= tol(pp.dmean[j]));
+                        assert!((some.dvar[c] - pp.dvar[j]).abs() <= tol(pp.dvar[j]));
+                    }
+                }
             }
+            // Far from the data: the prior, mean y_mean and variance sf2 y_std^2, both flat.
+            let far = gp.predict_with_gradient(&vec![100.0; d]);
+            assert!((far.mean - gp.y_mean).abs() < 1e-12);
+            assert!((far.var - gp.signal_var()).abs() < 1e-9 * gp.signal_var());
+            assert!(far.dmean.iter().chain(&far.dvar).all(|g| *g == 0.0));
         }
-        // Far from the data: the prior, mean y_mean and variance sf2 y_std^2, both flat.
-        let far = gp.predict_with_gradient(&[100.0, -100.0, 100.0]);
-        assert!((far.mean - gp.y_mean).abs() < 1e-12);
-        assert!((far.var - gp.signal_var()).abs() < 1e-9 * gp.signal_var());
-        assert!(far.dmean.iter().chain(&far.dvar).all(|g| *g == 0.0));
     }
 }
