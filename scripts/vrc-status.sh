@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Where `pam track-vrc` stands (issue 15, in progress): VRC, its ablation without the variance
+# Where `pam track-vrc` stands (issue 15): VRC, its ablation without the variance
 # term and the PID that made the model's data, on the 0.1 Hz sine, per arm. For each arm: 120 s
 # of PID tracking (seed 1), filtered, an s4 model of 300 k-means points with filtered targets,
 # then 30 s of control (seed 2). Prints per joint the RMSE (deg) and the share of time within
