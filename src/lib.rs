@@ -1,8 +1,8 @@
 //! pam: robot learning for pneumatic-muscle robots. The library behind the `pam` binary:
 //! the simulated arm (`plant`), its controllers and excitations (`control`),
 //! the time-series data layer (`data`), the models fitted to it (`model`), the diagnosis
-//! (`diagnose`), tuning (`tune`) and the optimisers. Nothing here depends on the command
-//! line; `cmd` in the binary sits on top.
+//! (`diagnose`), tuning (`tune`), the optimisers and the table-tennis world (`world`).
+//! Nothing here depends on the command line; `cmd` in the binary sits on top.
 
 // Numerics over joints and muscles read best with explicit indices (j, 2j, 2j+1).
 #![allow(clippy::needless_range_loop)]
@@ -21,3 +21,4 @@ pub mod report;
 pub mod rng;
 pub mod stats;
 pub mod tune;
+pub mod world;
