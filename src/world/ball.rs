@@ -1,5 +1,7 @@
-//! The ball's flight, `dv/dt = -g e_z - k |v| v` (gravity and quadratic air drag, no spin,
-//! as the thesis's simulation), and its contacts with the table, the net and the floor.
+//! The ball's flight, `dv/dt = -g e_z - k |v| v + |v| (c x v)` (gravity, quadratic air drag
+//! and, where a flight's spin is fitted, the Magnus lift of a constant spin axis; the
+//! thesis's simulation has no spin, `c = 0`), and its contacts with the table, the net and
+//! the floor.
 //!
 //! The drag per unit mass is `k = rho C_d A / (2 m)` with the ball's cross-section `A = pi
 //! r^2`. Integration is the classical Runge-Kutta method on fixed substeps; a contact within
@@ -22,8 +24,11 @@ pub const AIR_DENSITY: f64 = 1.204;
 pub const GRAVITY: f64 = 9.806_65;
 /// A smooth sphere's drag coefficient in the subcritical regime (Reynolds numbers 1e4-2e5,
 /// which a 40 mm ball reaches at 0.4-75 m/s): about 0.47 (e.g. Hoerner, Fluid-Dynamic
-/// Drag, 1965). The recorded flights give their own (`pam replay-balls --fit-drag`).
+/// Drag, 1965): where the fits start.
 pub const SPHERE_DRAG_COEFFICIENT: f64 = 0.47;
+/// The drag coefficient of the recorded flights: fitted to the 20 shipped ones
+/// ([`crate::world::fit::fit_flights`], without spin: 0.382 +- 0.008).
+pub const RECORDED_DRAG_COEFFICIENT: f64 = 0.38;
 
 /// The ball's centre: position (m) and velocity (m/s) in the table frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -39,6 +44,9 @@ pub struct Flight {
     pub gravity: f64,
     /// k (1/m): the drag's deceleration is `k |v|^2`.
     pub drag: f64,
+    /// c (1/m): the spin axis times the Magnus coefficient, `rho C_L A / (2 m)`; the lift
+    /// is `|v| (c x v)`, perpendicular to the flight (zero: no spin).
+    pub lift: [f64; 3],
 }
 
 impl Flight {
@@ -47,6 +55,7 @@ impl Flight {
         Flight {
             gravity: GRAVITY,
             drag: AIR_DENSITY * cd * PI * BALL_RADIUS * BALL_RADIUS / (2.0 * BALL_MASS),
+            lift: [0.0; 3],
         }
     }
 
@@ -58,8 +67,18 @@ impl Flight {
     /// `dv/dt` at velocity `v`.
     pub fn acceleration(&self, v: &[f64; 3]) -> [f64; 3] {
         let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        let c = -self.drag * speed;
-        [c * v[0], c * v[1], c * v[2] - self.gravity]
+        let d = -self.drag * speed;
+        let c = &self.lift;
+        let cross = [
+            c[1] * v[2] - c[2] * v[1],
+            c[2] * v[0] - c[0] * v[2],
+            c[0] * v[1] - c[1] * v[0],
+        ];
+        [
+            d * v[0] + speed * cross[0],
+            d * v[1] + speed * cross[1],
+            d * v[2] + speed * cross[2] - self.gravity,
+        ]
     }
 
     /// One classical Runge-Kutta step of length `h` (no contacts).
@@ -109,16 +128,17 @@ impl Table {
     /// (0.7625, 1.37, 0.02)), so the surface is at z = -0.455 with x in 0.0375..1.5625 and y
     /// in 0.33..3.07 (ITTF: 1.525 x 2.74 m); the recorded bounces' lowest centres, 0.02-0.035
     /// m above it, agree. The net is the ITTF's, 15.25 cm high, 15.25 cm beyond each side
-    /// line. The bounce is the group's contact model's (pam_mujoco,
-    /// src/recompute_state_after_contact.cpp: 0.92 normal, 0.73 tangential) until the
-    /// recorded flights give their own.
+    /// line. The bounce is fitted to the 20 shipped flights' first bounces
+    /// ([`crate::world::fit::fit_table_bounce`]: 0.942 +- 0.003 normal, 0.68 +- 0.01
+    /// tangential; the group's contact model, pam_mujoco
+    /// src/recompute_state_after_contact.cpp, has 0.92 and 0.73).
     pub fn recorded() -> Table {
         Table {
             x: [0.0375, 1.5625],
             y: [0.33, 3.07],
             surface: -0.455,
-            restitution: 0.92,
-            tangential: 0.73,
+            restitution: 0.94,
+            tangential: 0.68,
             net_height: 0.1525,
             net_overhang: 0.1525,
         }
@@ -143,11 +163,23 @@ pub enum Stop {
     Floor,
 }
 
+/// A bounce on the table.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounce {
+    /// The time into the step (s).
+    pub t: f64,
+    /// The ball's centre at the contact.
+    pub p: [f64; 3],
+    /// The velocity before and after.
+    pub v_in: [f64; 3],
+    pub v_out: [f64; 3],
+}
+
 /// What happened during one step.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct StepEvents {
-    /// The bounces on the table: the time into the step (s) and the point of each.
-    pub bounces: [Option<(f64, [f64; 3])>; 2],
+    /// The bounces on the table.
+    pub bounces: [Option<Bounce>; 2],
     /// The flight ended (the state is where it ended, the velocity zero).
     pub stop: Option<Stop>,
 }
@@ -168,11 +200,11 @@ pub struct World {
 }
 
 impl World {
-    /// The ITTF ball over the recorded table, with a sphere's drag, 1 ms substeps for 10 ms
-    /// steps.
+    /// The ITTF ball over the recorded table, with the recorded flights' drag, 1 ms
+    /// substeps for 10 ms steps.
     pub fn recorded() -> World {
         World {
-            flight: Flight::with_drag_coefficient(SPHERE_DRAG_COEFFICIENT),
+            flight: Flight::with_drag_coefficient(RECORDED_DRAG_COEFFICIENT),
             table: Table::recorded(),
             floor: RECORDED_FLOOR,
             radius: BALL_RADIUS,
@@ -214,6 +246,7 @@ impl World {
                         match what {
                             Contact::Table => {
                                 let t = &self.table;
+                                let v_in = s.v;
                                 s.p[2] = t.surface + self.radius;
                                 s.v = [
                                     t.tangential * s.v[0],
@@ -221,7 +254,12 @@ impl World {
                                     -t.restitution * s.v[2],
                                 ];
                                 if nb < events.bounces.len() {
-                                    events.bounces[nb] = Some((elapsed, s.p));
+                                    events.bounces[nb] = Some(Bounce {
+                                        t: elapsed,
+                                        p: s.p,
+                                        v_in,
+                                        v_out: s.v,
+                                    });
                                     nb += 1;
                                 }
                             }
@@ -333,6 +371,7 @@ mod tests {
         Flight {
             gravity: GRAVITY,
             drag: 0.0,
+            lift: [0.0; 3],
         }
     }
 
@@ -406,6 +445,7 @@ mod tests {
         let flight = Flight {
             gravity: 0.0,
             drag: 0.13,
+            lift: [0.0; 3],
         };
         let mut w = world(flight);
         w.table.x = [10.0, 11.0];
@@ -444,9 +484,14 @@ mod tests {
         let mut apex: f64 = 0.0;
         for _ in 0..60 {
             let e = w.step(&mut s, dt);
-            if let Some((tau, p)) = e.bounces[0] {
+            if let Some(b) = e.bounces[0] {
                 assert!(bounce.is_none(), "one bounce");
-                bounce = Some((t + tau, p));
+                assert!(
+                    (b.v_in[2] + (2.0 * GRAVITY * h).sqrt()).abs() < 1e-9,
+                    "{b:?}"
+                );
+                assert_eq!(b.v_out[2], -0.9 * b.v_in[2]);
+                bounce = Some((t + b.t, b.p));
             }
             assert!(e.stop.is_none());
             t += dt;
@@ -510,6 +555,33 @@ mod tests {
             assert!(w.step(&mut high, 0.01).stop.is_none());
         }
         assert!(high.p[1] < 0.0);
+    }
+
+    /// Lift alone (no gravity, no drag) is perpendicular to the flight: the speed stays,
+    /// and with the spin axis perpendicular to the velocity the ball turns on a circle of
+    /// radius `1 / |c|` (`|v|^2 |c| = |v|^2 / R`).
+    #[test]
+    fn lift_alone_turns_the_ball_on_a_circle_at_constant_speed() {
+        let flight = Flight {
+            gravity: 0.0,
+            drag: 0.0,
+            lift: [0.5, 0.0, 0.0],
+        };
+        let mut s = BallState {
+            p: [0.0, 0.0, 0.0],
+            v: [0.0, -4.0, 0.0],
+        };
+        // The centre: at distance R = 2 m along the lift at the start, c x v = (0, 0, -2).
+        let centre = [0.0, 0.0, -2.0];
+        for _ in 0..300 {
+            s = flight.rk4(&s, 0.001);
+            let speed = (s.v[1] * s.v[1] + s.v[2] * s.v[2]).sqrt();
+            let r = ((s.p[1] - centre[1]).powi(2) + (s.p[2] - centre[2]).powi(2)).sqrt();
+            assert!(
+                (speed - 4.0).abs() < 1e-9 && (r - 2.0).abs() < 1e-9,
+                "{speed} {r}"
+            );
+        }
     }
 
     /// With drag the mechanical energy falls at every step, and the ITTF ball's k is
