@@ -1,8 +1,8 @@
 //! The table-tennis world of thesis chapter 4 (issue 16, in progress): the ball's flight with
 //! air drag and its bounce on the table (`ball`), recorded flights (`flights`), the flight
-//! model fitted to them (`fit`) and the arm's forward kinematics to its racket
-//! (`kinematics`). The racket's contact (Eq. 4.5), `pam replay-balls` and the episode of
-//! Algorithm 2 follow.
+//! model fitted to them (`fit`), the arm's forward kinematics to its racket (`kinematics`)
+//! and the racket's contact and rebound (Eq. 4.5, `racket`). `pam replay-balls` and the
+//! episode of Algorithm 2 follow.
 //!
 //! Frame: the table frame of the recorded flights (`datasets/README.md`): x along the
 //! table's short edge, y along its long edge (the launcher at y = +3 m, balls flying towards
@@ -12,3 +12,4 @@ pub mod ball;
 pub mod fit;
 pub mod flights;
 pub mod kinematics;
+pub mod racket;
