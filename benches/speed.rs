@@ -1066,6 +1066,61 @@ fn bench_gp_pipeline() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The table-tennis episode of Algorithm 2 (issue 16's speed requirement: well under 1 ms
+/// of wall time per 10 ms step, 1.5 million steps under 30 s on one core): episodes on the
+/// 20 shipped real flights with the realistic plant and random pressure changes (seeded),
+/// 200 000 steps in all, the plant's own step included. Prints the time per step and the
+/// time 1.5 million steps take at that rate.
+fn bench_episode() {
+    use pam::world::episode::{Episode, EpisodeConfig, Task};
+    use pam::world::flights::parse_flight_json;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/ball-flights");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .expect("datasets/ball-flights")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    names.sort();
+    let flights: Vec<_> = names
+        .iter()
+        .map(|n| parse_flight_json(&std::fs::read_to_string(n).unwrap()).unwrap())
+        .collect();
+    let cfg = EpisodeConfig::recorded(Task::Return);
+    let plant_cfg = PlantConfig::preset("realistic").unwrap();
+    let total = 200_000;
+    let times: Vec<(f64, usize, usize)> = (0..3)
+        .map(|_| {
+            let mut rng = pam::rng::Rng::new(5);
+            let (mut steps, mut episodes, mut hits) = (0, 0, 0);
+            let start = Instant::now();
+            while steps < total {
+                let arm = SimArm::new(&plant_cfg, episodes as u64);
+                let mut ep = Episode::new(&cfg, arm, &flights, &mut rng);
+                loop {
+                    let action: [f64; 8] = std::array::from_fn(|_| 0.3 * rng.normal());
+                    let out = ep.step(&action);
+                    steps += 1;
+                    if out.done.is_some() {
+                        break;
+                    }
+                }
+                hits += usize::from(ep.hit().is_some());
+                episodes += 1;
+            }
+            (start.elapsed().as_secs_f64() / steps as f64, episodes, hits)
+        })
+        .collect();
+    let per_step = median(times.iter().map(|t| t.0).collect());
+    let (_, episodes, hits) = times[0];
+    println!(
+        "episode: {total} steps of Algorithm 2 (realistic plant, 20 real flights, random actions; {episodes} episodes, {hits} hits): \
+         {:.1} us per 10 ms step ({:.0}x real time); 1.5 million steps in {:.1} s",
+        1e6 * per_step,
+        0.01 / per_step,
+        1.5e6 * per_step
+    );
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test` runs benches only with --benches.
     if std::env::args().any(|a| a == "--list") {
@@ -1093,6 +1148,9 @@ fn main() {
     }
     if want("vrc") {
         bench_vrc();
+    }
+    if want("episode") {
+        bench_episode();
     }
     // Only when named: is a 10-point design luck (no reference library needed)?
     if only.iter().any(|o| o == "bo-design") {
