@@ -1121,6 +1121,87 @@ fn bench_episode() {
     );
 }
 
+/// The flight model fitted to the 20 shipped real flights (issue 16, item 2; the tests in
+/// `world::fit` assert these figures' bounds): the drag coefficient with its standard error,
+/// without and with a fitted spin, the fitted paths' RMS and largest distance, the
+/// prediction of every other flight from its first 100 ms with the drag of the rest, and the
+/// table's restitution from the bounces. Not a timing: the fits take milliseconds.
+fn bench_flights() {
+    use pam::world::ball::{Flight, Table, GRAVITY};
+    use pam::world::fit::{fit_flights, fit_table_bounce, predict_flight};
+    use pam::world::flights::parse_flight_json;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/ball-flights");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .expect("datasets/ball-flights")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    names.sort();
+    let flights: Vec<_> = names
+        .iter()
+        .map(|n| parse_flight_json(&std::fs::read_to_string(n).unwrap()).unwrap())
+        .collect();
+    for lift in [false, true] {
+        let fit = fit_flights(&flights, lift).expect("fits");
+        let (cd, se) = fit.drag_coefficient();
+        let rms: Vec<f64> = fit.flights.iter().map(|f| f.rms).collect();
+        let max: Vec<f64> = fit.flights.iter().map(|f| f.max).collect();
+        let range = |v: &[f64]| {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(0.0, f64::max);
+            format!("{:.1}-{:.1} cm", 100.0 * lo, 100.0 * hi)
+        };
+        println!(
+            "flights: {} real flights, {}: drag coefficient {cd:.3} +- {se:.3}; fitted paths to the bounce {} RMS, {} at most",
+            fit.flights.len(),
+            if lift { "drag and a fitted spin per flight" } else { "drag only (no spin)" },
+            range(&rms),
+            range(&max)
+        );
+    }
+    let half: Vec<_> = flights.iter().step_by(2).cloned().collect();
+    let drag = fit_flights(&half, false).expect("fits").drag;
+    let flight = Flight {
+        gravity: GRAVITY,
+        drag,
+        lift: [0.0; 3],
+    };
+    let errs: Vec<f64> = flights
+        .iter()
+        .skip(1)
+        .step_by(2)
+        .filter_map(|f| predict_flight(f, &flight, 10))
+        .collect();
+    let no_drag = Flight {
+        drag: 0.0,
+        ..flight
+    };
+    let errs0: Vec<f64> = flights
+        .iter()
+        .skip(1)
+        .step_by(2)
+        .filter_map(|f| predict_flight(f, &no_drag, 10))
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    println!(
+        "flights: the other 10 predicted from their first 100 ms with the drag of 10: largest distance to the bounce {:.1}-{:.1} cm (mean {:.1}); without drag mean {:.1} cm",
+        100.0 * errs.iter().copied().fold(f64::INFINITY, f64::min),
+        100.0 * errs.iter().copied().fold(0.0, f64::max),
+        100.0 * mean(&errs),
+        100.0 * mean(&errs0)
+    );
+    let b = fit_table_bounce(&flights, &Table::recorded()).expect("bounces");
+    println!(
+        "flights: {} first bounces: normal restitution {:.3} +- {:.3}, tangential factor {:.3} +- {:.3}; outgoing velocity predicted within {:.2} m/s RMS",
+        b.bounces.len(),
+        b.restitution.0,
+        b.restitution.1,
+        b.tangential.0,
+        b.tangential.1,
+        b.rms_error
+    );
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test` runs benches only with --benches.
     if std::env::args().any(|a| a == "--list") {
@@ -1151,6 +1232,9 @@ fn main() {
     }
     if want("episode") {
         bench_episode();
+    }
+    if want("flights") {
+        bench_flights();
     }
     // Only when named: is a 10-point design luck (no reference library needed)?
     if only.iter().any(|o| o == "bo-design") {
