@@ -1151,10 +1151,19 @@ fn bench_flights() {
             let hi = v.iter().copied().fold(0.0, f64::max);
             format!("{:.1}-{:.1} cm", 100.0 * lo, 100.0 * hi)
         };
+        let k: Vec<f64> = fit.flights.iter().map(|f| f.drag).collect();
+        let cx: Vec<f64> = fit.flights.iter().map(|f| f.lift[0]).collect();
+        let span = |v: &[f64]| {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            format!("{lo:.3}-{hi:.3} /m")
+        };
         println!(
-            "flights: {} real flights, {}: drag coefficient {cd:.3} +- {se:.3}; fitted paths to the bounce {} RMS, {} at most",
+            "flights: {} real flights, {}: drag coefficient {cd:.3} +- {se:.3} (k {}{}); fitted paths to the bounce {} RMS, {} at most",
             fit.flights.len(),
             if lift { "drag and a fitted spin per flight" } else { "drag only (no spin)" },
+            span(&k),
+            if lift { format!(", spin c_x {}", span(&cx)) } else { String::new() },
             range(&rms),
             range(&max)
         );
