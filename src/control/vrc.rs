@@ -19,8 +19,12 @@
 //! Table 3.1: joint j's model sees muscles 2j and 2j+1), so the sum splits into one
 //! problem per joint over its muscles' pressures, each solved within the pressure ranges by
 //! the bounded quasi-Newton method of the GP fit ([`crate::gp::lbfgsb`]) with the analytic
-//! gradients of the mean and variance ([`crate::gp::Gp::predict_with_gradient`]), started
-//! from the previous step's action.
+//! gradients of the mean and variance in the action inputs only
+//! ([`crate::gp::Gp::predict_with_gradient_in`]: one pass over the Cholesky factor), started
+//! from the previous step's action and the previous solve's curvature pairs
+//! ([`crate::gp::lbfgsb::minimize_with_memory`]), and stopped at a resolution of 1e-5 of
+//! each pressure range (`ACTION_TOL`). Together these keep a step of four joints with a
+//! 300-point model within 1 ms at the 99th percentile (`cargo bench --bench speed -- vrc`).
 //!
 //! Beyond the thesis: the wanted change `q_des_j[t+1] - q_j[t]` is clipped to the range of
 //! changes in joint j's training targets. A GP knows nothing of larger changes in one step
