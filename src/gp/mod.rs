@@ -619,10 +619,9 @@ impl Gp {
         let inv_l2: Vec<f64> = ls.iter().map(|l| 1.0 / (l * l)).collect();
         let sf2 = self.hyper.log_signal_var.exp();
         let _f = fpenv::Flushed::new();
-        // k(x, X) in b[..n] and the kernel's slopes; with few gradient inputs, b's column
+        // k(x, X) in b[..n] and the kernel's slopes; in one pass, b's column
         // 1 + c is dk/dx_{dims[c]}, with dk_i/dx_j = -slope_i (x_j - X_ij) / l_j^2.
-        let few = one_pass;
-        let mut b = vec![0.0; if few { n * (1 + nd) } else { n }];
+        let mut b = vec![0.0; if one_pass { n * (1 + nd) } else { n }];
         let mut slope = vec![0.0; n];
         for i in 0..n {
             let row = &self.x[i * d..(i + 1) * d];
@@ -630,7 +629,7 @@ impl Gp {
             let (ki, gi) = self.kernel.eval_with_slope(r2, sf2);
             b[i] = ki;
             slope[i] = gi;
-            if few {
+            if one_pass {
                 for (c, &j) in dims.iter().enumerate() {
                     b[(1 + c) * n + i] = -gi * (x[j] - row[j]) * inv_l2[j];
                 }
@@ -665,7 +664,7 @@ impl Gp {
                 faer::Par::Seq,
             )
         };
-        let (q, dq) = if few {
+        let (q, dq) = if one_pass {
             // V = L^-1 [k | dk]: q = |v_0|^2 (Eq. 2.10's k^T K^-1 k), dq_c = 2 v_0 . v_c.
             solve_lower(&mut b, 1 + nd);
             let (v0, rest) = b.split_at(n);
