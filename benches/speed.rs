@@ -1066,6 +1066,16 @@ fn bench_gp_pipeline() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The 20 real flights shipped in datasets/ball-flights.
+fn shipped_flights() -> Vec<pam::world::flights::RecordedFlight> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/ball-flights");
+    pam::world::flights::read_flight_dir(&dir)
+        .expect("datasets/ball-flights")
+        .into_iter()
+        .map(|(_, f)| f)
+        .collect()
+}
+
 /// The table-tennis episode of Algorithm 2 (issue 16's speed requirement: well under 1 ms
 /// of wall time per 10 ms step, 1.5 million steps under 30 s on one core): episodes on the
 /// 20 shipped real flights with the realistic plant and random pressure changes (seeded),
@@ -1073,18 +1083,7 @@ fn bench_gp_pipeline() {
 /// time 1.5 million steps take at that rate.
 fn bench_episode() {
     use pam::world::episode::{Episode, EpisodeConfig, Task};
-    use pam::world::flights::parse_flight_json;
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/ball-flights");
-    let mut names: Vec<_> = std::fs::read_dir(&dir)
-        .expect("datasets/ball-flights")
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .collect();
-    names.sort();
-    let flights: Vec<_> = names
-        .iter()
-        .map(|n| parse_flight_json(&std::fs::read_to_string(n).unwrap()).unwrap())
-        .collect();
+    let flights = shipped_flights();
     let cfg = EpisodeConfig::recorded(Task::Return);
     let plant_cfg = PlantConfig::preset("realistic").unwrap();
     let total = 200_000;
@@ -1129,18 +1128,7 @@ fn bench_episode() {
 fn bench_flights() {
     use pam::world::ball::{Flight, Table, GRAVITY};
     use pam::world::fit::{fit_flights, fit_table_bounce, predict_flight};
-    use pam::world::flights::parse_flight_json;
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/ball-flights");
-    let mut names: Vec<_> = std::fs::read_dir(&dir)
-        .expect("datasets/ball-flights")
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .collect();
-    names.sort();
-    let flights: Vec<_> = names
-        .iter()
-        .map(|n| parse_flight_json(&std::fs::read_to_string(n).unwrap()).unwrap())
-        .collect();
+    let flights = shipped_flights();
     for lift in [false, true] {
         let fit = fit_flights(&flights, lift).expect("fits");
         let (cd, se) = fit.drag_coefficient();

@@ -385,19 +385,14 @@ pub fn fit_table_bounce(
 mod tests {
     use super::*;
     use crate::rng::Rng;
-    use crate::world::flights::parse_flight_json;
+    use crate::world::flights::read_flight_dir;
 
     fn shipped() -> Vec<RecordedFlight> {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/ball-flights");
-        let mut names: Vec<_> = std::fs::read_dir(&dir)
+        read_flight_dir(&dir)
             .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "json"))
-            .collect();
-        names.sort();
-        names
-            .iter()
-            .map(|n| parse_flight_json(&std::fs::read_to_string(n).unwrap()).unwrap())
+            .into_iter()
+            .map(|(_, f)| f)
             .collect()
     }
 

@@ -67,6 +67,49 @@ pub fn parse_flight_json(text: &str) -> Result<RecordedFlight, FlightError> {
     Ok(RecordedFlight { states, dropped })
 }
 
+/// A flight file that could not be read, with its path.
+#[derive(Debug, thiserror::Error)]
+pub enum FlightFileError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Flight { path: String, source: FlightError },
+}
+
+/// Every `*.json` flight in `dir`, in the order of their names, with their paths.
+pub fn read_flight_dir(
+    dir: &std::path::Path,
+) -> Result<Vec<(std::path::PathBuf, RecordedFlight)>, FlightFileError> {
+    let io = |source| FlightFileError::Io {
+        path: dir.display().to_string(),
+        source,
+    };
+    let mut paths = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io)? {
+        let path = entry.map_err(io)?.path();
+        if path.extension().is_some_and(|e| e == "json") {
+            paths.push(path);
+        }
+    }
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|path| {
+            let name = path.display().to_string();
+            let text = std::fs::read_to_string(&path).map_err(|source| FlightFileError::Io {
+                path: name.clone(),
+                source,
+            })?;
+            let flight = parse_flight_json(&text)
+                .map_err(|source| FlightFileError::Flight { path: name, source })?;
+            Ok((path, flight))
+        })
+        .collect()
+}
+
 impl RecordedFlight {
     /// The index of the first bounce on the table: the lowest sample before the ball first
     /// rises 2 cm above its lowest point so far (well above the positions' noise), after
@@ -124,6 +167,27 @@ mod tests {
         );
     }
 
+    /// A folder's flights in name order, other files ignored; a bad one is an error that
+    /// names its file.
+    #[test]
+    fn a_folder_is_read_in_name_order_and_a_bad_file_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let row = |y: f64| format!("[1, {y}, 0.3, 0, -4, 0.5]");
+        let flight = |y0: f64| {
+            let rows: Vec<String> = (0..12).map(|i| row(y0 - 0.04 * i as f64)).collect();
+            format!("{{\"ob\": [{}]}}", rows.join(", "))
+        };
+        std::fs::write(dir.path().join("b.json"), flight(2.0)).unwrap();
+        std::fs::write(dir.path().join("a.json"), flight(3.0)).unwrap();
+        std::fs::write(dir.path().join("notes.txt"), "not a flight").unwrap();
+        let got = read_flight_dir(dir.path()).unwrap();
+        assert_eq!(got.len(), 2);
+        assert!(got[0].0.ends_with("a.json") && got[0].1.states[0].p[1] == 3.0);
+        std::fs::write(dir.path().join("c.json"), "{\"ob\": [[1, 2]]}").unwrap();
+        let err = read_flight_dir(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("c.json") && err.contains("2 numbers"), "{err}");
+    }
+
     /// The 20 real flights shipped in datasets/ball-flights bounce where the table of
     /// [`Table::recorded`] (taken from the group's MuJoCo scene, not from these data) is:
     /// the lowest centre of each first bounce is within 0.5-6 cm above the surface (a
@@ -135,12 +199,7 @@ mod tests {
         let table = Table::recorded();
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/ball-flights");
         let mut n = 0;
-        for e in std::fs::read_dir(&dir).unwrap() {
-            let path = e.unwrap().path();
-            if path.extension().is_none_or(|x| x != "json") {
-                continue;
-            }
-            let f = parse_flight_json(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        for (path, f) in read_flight_dir(&dir).unwrap() {
             let low = f.states[f.first_bounce().expect("a bounce")];
             let above = low.p[2] - table.surface;
             assert!((0.005..0.06).contains(&above), "{path:?}: {above} m above");

@@ -215,13 +215,7 @@ mod tests {
             }
         }
         let (mut near, mut n) = (0, 0);
-        for e in std::fs::read_dir(&dir).unwrap() {
-            let path = e.unwrap().path();
-            if path.extension().is_none_or(|x| x != "json") {
-                continue;
-            }
-            let text = std::fs::read_to_string(&path).unwrap();
-            let f = crate::world::flights::parse_flight_json(&text).unwrap();
+        for (path, f) in crate::world::flights::read_flight_dir(&dir).unwrap() {
             let closest = poses
                 .iter()
                 .flat_map(|p| f.states.iter().map(move |s| sub(&s.p, p)))
