@@ -1181,7 +1181,8 @@ fn bench_flights() {
         .collect();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     println!(
-        "flights: the other 10 predicted from their first 100 ms with the drag of 10: largest distance to the bounce {:.1}-{:.1} cm (mean {:.1}); without drag mean {:.1} cm",
+        "flights: {} of the other 10 predicted from their first 100 ms with the drag of 10 (a flight needs 20 samples before its bounce): largest distance to the bounce {:.1}-{:.1} cm (mean {:.1}); without drag mean {:.1} cm",
+        errs.len(),
         100.0 * errs.iter().copied().fold(f64::INFINITY, f64::min),
         100.0 * errs.iter().copied().fold(0.0, f64::max),
         100.0 * mean(&errs),

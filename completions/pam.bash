@@ -49,6 +49,9 @@ _pam() {
             pam,record)
                 cmd="pam__subcmd__record"
                 ;;
+            pam,replay-balls)
+                cmd="pam__subcmd__replay__subcmd__balls"
+                ;;
             pam,subsample)
                 cmd="pam__subcmd__subsample"
                 ;;
@@ -91,6 +94,9 @@ _pam() {
             pam__subcmd__help,record)
                 cmd="pam__subcmd__help__subcmd__record"
                 ;;
+            pam__subcmd__help,replay-balls)
+                cmd="pam__subcmd__help__subcmd__replay__subcmd__balls"
+                ;;
             pam__subcmd__help,subsample)
                 cmd="pam__subcmd__help__subcmd__subsample"
                 ;;
@@ -107,7 +113,7 @@ _pam() {
 
     case "${cmd}" in
         pam)
-            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help"
+            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -587,7 +593,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help)
-            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help"
+            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -741,6 +747,20 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help__subcmd__record)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        pam__subcmd__help__subcmd__replay__subcmd__balls)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
@@ -937,6 +957,104 @@ _pam() {
                     ;;
                 --format)
                     COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        pam__subcmd__replay__subcmd__balls)
+            opts="-o -q -h -V --hitting-plane --launch-plane --fit-drag --drag-coefficient --simulate --seed --permutations --report-format --output --format --plot --input-format --episodes --episode-plot --task --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --hitting-plane)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --launch-plane)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --drag-coefficient)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --simulate)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --seed)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --permutations)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --report-format)
+                    COMPREPLY=($(compgen -W "text json" -- "${cur}"))
+                    return 0
+                    ;;
+                --output)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                -o)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
+                    return 0
+                    ;;
+                --plot)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --input-format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
+                    return 0
+                    ;;
+                --episodes)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --episode-plot)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --task)
+                    COMPREPLY=($(compgen -W "return smash" -- "${cur}"))
+                    return 0
+                    ;;
+                --plant)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --preset)
+                    COMPREPLY=($(compgen -W "ideal realistic" -- "${cur}"))
+                    return 0
+                    ;;
+                --with)
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
+                    return 0
+                    ;;
+                --without)
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
+                    return 0
+                    ;;
+                --perturb-arm)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --arm-seed)
+                    COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
                 *)

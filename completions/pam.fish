@@ -39,6 +39,7 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "diagnose" -d 'Diagnose a mo
 complete -c pam -n "__fish_pam_needs_command" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
 complete -c pam -n "__fish_pam_needs_command" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
 complete -c pam -n "__fish_pam_needs_command" -f -a "track-vrc" -d 'Track a reference with variance-regularised control (VRC) and a GP forward model'
+complete -c pam -n "__fish_pam_needs_command" -f -a "replay-balls" -d 'Replay recorded table-tennis ball flights: their spread (Fig. 4.2), drag and launcher'
 complete -c pam -n "__fish_pam_needs_command" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
@@ -465,6 +466,69 @@ complete -c pam -n "__fish_pam_using_subcommand track-vrc" -l no-variance -d 'Dr
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand track-vrc" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l hitting-plane -d 'y of the robot\'s hitting plane (m, table frame; default: the arm\'s base, 0.1175)' -r
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l launch-plane -d 'y of the launch plane, where the launch states are taken (m; default: the median of the flights\' third samples, about 10 cm in front of the launcher)' -r
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l drag-coefficient -d 'The drag coefficient of the simulated balls (the ITTF ball: 40 mm, 2.7 g). The default was fitted to the 20 shipped flights (0.384 +- 0.007)' -r
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l simulate -d 'Draw N flights from the launcher model fitted to the flights read' -r
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l seed -d 'Seed of the launches, of the test\'s permutations and of the arm\'s sensor noise in --episodes: same seed, same bytes' -r
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l permutations -d 'Permutations of the two-sample test' -r
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l report-format -d 'The report\'s format (on stdout)' -r -f -a "text\t''
+json\t''"
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -s o -l output -d 'Write the flights as a ball table (.parquet, .mcap, .csv): the simulated ones with --simulate, else the recorded ones as read' -r -F
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l format -d 'The format of -o and --episodes (default: from the extension)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''"
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l plot -d 'Figure (.svg or .png): top and side views of the flights with the table, the bounces and the crossings of the hitting plane; the mean and spread against time' -r -F
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l input-format -d 'Input format of ball tables (default: from the extension, else sniffed)' -r -f -a "parquet\t''
+mcap\t''
+csv\t''"
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l episodes -d 'Replay each flight (the simulated ones with --simulate) in the episode of the thesis\'s Algorithm 2 against the simulated arm at rest (its desired pressures held) and write the episodes as one time series (.parquet, .mcap, .csv): the contract\'s columns, the ball\'s and the racket\'s (`/pam/ball` and `/pam/racket` in MCAP, for Foxglove), hit, reward, episode' -r -F
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l episode-plot -d 'With --episodes: top and side views of the ball\'s and the racket\'s paths of the first 10 episodes (.svg or .png)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l task -d 'With --episodes: the task whose reward the episodes get (Eqs. 4.3 and 4.4)' -r -f -a "return\t'Return the ball to b_des (Eq. 4.4)'
+smash\t'Return it there fast: Eq. 4.4 times the ball\'s largest speed after the hit'"
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
+realistic\t'Every effect of the arm'"
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l without -d 'Switch effects off (comma-separated names)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l fit-drag -d 'Fit the drag to each flight (by Levenberg-Marquardt on its positions before the first bounce); the simulated balls fly with drags and bounce with restitutions drawn with their launches'
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand replay-balls" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand check" -l format -d 'Report as text (default) or json (one array of reports)' -r -f -a "text\t''
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand check" -l list -d 'Violations listed per column (the rest are counted)' -r
@@ -477,17 +541,18 @@ complete -c pam -n "__fish_pam_using_subcommand check" -l max-gap -d 'Largest st
 complete -c pam -n "__fish_pam_using_subcommand check" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand check" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand check" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "record" -d 'Record a time series from the simulated arm'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "track-vrc" -d 'Track a reference with variance-regularised control (VRC) and a GP forward model'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc check help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "track-vrc" -d 'Track a reference with variance-regularised control (VRC) and a GP forward model'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "replay-balls" -d 'Replay recorded table-tennis ball flights: their spread (Fig. 4.2), drag and launcher'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

@@ -28,6 +28,24 @@ pub fn spd_inverse(a: &[f64], n: usize) -> Option<Vec<f64>> {
     v.iter().all(|x| x.is_finite()).then_some(v)
 }
 
+/// The lower Cholesky factor `L` (row-major, zeros above the diagonal, `a = L L^T`) of a
+/// symmetric positive definite `a`; `None` if it is not.
+pub fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
+    let llt = to_mat(a, n).llt(Side::Lower).ok()?;
+    let l = llt.L();
+    let v: Vec<f64> = (0..n * n)
+        .map(|k| {
+            let (i, j) = (k / n, k % n);
+            if j <= i {
+                l[(i, j)]
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    v.iter().all(|x| x.is_finite()).then_some(v)
+}
+
 /// `a x = b` for a general square `a` (LU with partial pivoting); `None` if singular.
 pub fn solve(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
     let lu = to_mat(a, n).partial_piv_lu();
@@ -55,6 +73,14 @@ mod tests {
         assert!(solve_spd(&ind, &[1.0, 1.0], 2).is_none());
         let y = solve(&ind, &[3.0, 3.0], 2).unwrap();
         assert!((y[0] - 1.0).abs() < 1e-12 && (y[1] - 1.0).abs() < 1e-12);
+        let l = cholesky(&a, 3).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let llt: f64 = (0..3).map(|k| l[i * 3 + k] * l[j * 3 + k]).sum();
+                assert!((llt - a[i * 3 + j]).abs() < 1e-12 && (j <= i || l[i * 3 + j] == 0.0));
+            }
+        }
+        assert!(cholesky(&ind, 2).is_none());
         let inv = spd_inverse(&a, 3).unwrap();
         for i in 0..3 {
             for j in 0..3 {

@@ -284,6 +284,34 @@ fn tail(ax: f64, r: f64) -> f64 {
     (-y * y).exp() * (-del).exp() * r
 }
 
+/// The random-effects mean of estimates `x` with standard errors `se` (DerSimonian and
+/// Laird 1986): the between-estimate variance `tau^2 = max(0, (Q - (k - 1)) / (S1 - S2 /
+/// S1))` from Cochran's `Q = sum w (x - x_w)^2` with `w = 1 / se^2`, `S1 = sum w`, `S2 =
+/// sum w^2`, then the mean weighted by `1 / (se^2 + tau^2)`. Returns the mean, its standard
+/// error `(sum 1 / (se^2 + tau^2))^-1/2` and `tau^2`. An estimate with a large error of its
+/// own counts less; estimates that scatter more than their errors say are weighted nearly
+/// alike. `None` for no estimates or a non-positive or non-finite error.
+pub fn random_effects_mean(x: &[f64], se: &[f64]) -> Option<(f64, f64, f64)> {
+    if x.is_empty() || x.len() != se.len() || se.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+        return None;
+    }
+    let w: Vec<f64> = se.iter().map(|s| 1.0 / (s * s)).collect();
+    let s1: f64 = w.iter().sum();
+    let s2: f64 = w.iter().map(|w| w * w).sum();
+    let xw = x.iter().zip(&w).map(|(x, w)| w * x).sum::<f64>() / s1;
+    let q: f64 = x.iter().zip(&w).map(|(x, w)| w * (x - xw).powi(2)).sum();
+    let k = x.len() as f64;
+    let tau2 = if x.len() > 1 {
+        ((q - (k - 1.0)) / (s1 - s2 / s1)).max(0.0)
+    } else {
+        0.0
+    };
+    let ws: Vec<f64> = se.iter().map(|s| 1.0 / (s * s + tau2)).collect();
+    let sw: f64 = ws.iter().sum();
+    let mean = x.iter().zip(&ws).map(|(x, w)| w * x).sum::<f64>() / sw;
+    Some((mean, (1.0 / sw).sqrt(), tau2))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -427,5 +455,29 @@ mod tests {
         assert_eq!(diebold_mariano(&[1.0; 5], 1).p, 1.0);
         assert_eq!(diebold_mariano(&[0.0; 50], 1).p, 1.0);
         assert_eq!(diebold_mariano(&[0.5; 50], 1).p, 0.0);
+    }
+
+    /// By hand: estimates 1, 3, 6 with errors 1, 1, 2 (w = 1, 1, 0.25: the fixed-effect mean
+    /// 5.5 / 2.25, Q, tau^2 and the reweighted mean step by step); equal errors and no
+    /// scatter beyond them give the plain mean and tau^2 = 0.
+    #[test]
+    fn the_random_effects_mean_by_hand() {
+        let (x, se) = ([1.0, 3.0, 6.0], [1.0, 1.0, 2.0]);
+        let xw: f64 = (1.0 + 3.0 + 0.25 * 6.0) / 2.25;
+        let q = (1.0 - xw).powi(2) + (3.0 - xw).powi(2) + 0.25 * (6.0 - xw).powi(2);
+        let tau2 = ((q - 2.0) / (2.25 - 2.0625 / 2.25)).max(0.0);
+        let w = [1.0 / (1.0 + tau2), 1.0 / (1.0 + tau2), 1.0 / (4.0 + tau2)];
+        let sw: f64 = w.iter().sum();
+        let mean = (w[0] * 1.0 + w[1] * 3.0 + w[2] * 6.0) / sw;
+        let (m, e, t) = random_effects_mean(&x, &se).unwrap();
+        assert!(tau2 > 0.0);
+        assert!(
+            (m - mean).abs() < 1e-14
+                && (e - sw.powf(-0.5)).abs() < 1e-14
+                && (t - tau2).abs() < 1e-14
+        );
+        let (m, e, t) = random_effects_mean(&[1.0, 1.1, 0.9], &[1.0; 3]).unwrap();
+        assert!((m - 1.0).abs() < 1e-14 && t == 0.0 && (e - 3f64.powf(-0.5)).abs() < 1e-14);
+        assert!(random_effects_mean(&[1.0], &[0.0]).is_none());
     }
 }

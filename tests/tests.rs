@@ -5,6 +5,8 @@ mod common;
 
 #[path = "it/bad_input.rs"]
 mod bad_input;
+#[path = "it/balls.rs"]
+mod balls;
 #[path = "it/check.rs"]
 mod check;
 #[path = "it/cli.rs"]

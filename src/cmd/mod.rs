@@ -17,6 +17,7 @@ pub mod generate;
 pub mod pareto;
 pub mod plant;
 pub mod record;
+pub mod replay_balls;
 pub mod subsample;
 pub mod track_vrc;
 pub mod tune_bo;
@@ -53,6 +54,7 @@ pub enum Command {
     TuneBo(tune_bo::Args),
     Pareto(pareto::Args),
     TrackVrc(track_vrc::Args),
+    ReplayBalls(replay_balls::Args),
     Check(check::Args),
 }
 
@@ -71,6 +73,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::TuneBo(a) => tune_bo::run(a, quiet),
         Command::Pareto(a) => pareto::run(a),
         Command::TrackVrc(a) => track_vrc::run(a, quiet),
+        Command::ReplayBalls(a) => replay_balls::run(a, quiet),
         Command::Check(a) => check::run(a),
     }
 }

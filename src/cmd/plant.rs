@@ -70,6 +70,46 @@ fn param_lines(
     }
 }
 
+/// The table-tennis world the arm plays in (`pam replay-balls`, the episodes), with the
+/// sources of its geometry and constants.
+fn world_text() -> String {
+    use pam::world::ball::{World, BALL_MASS, BALL_RADIUS};
+    use pam::world::kinematics::Arm;
+    use pam::world::racket::{RACKET_RADIUS, RACKET_RESTITUTION};
+    let arm = Arm::pamy1();
+    let w = World::recorded();
+    let t = &w.table;
+    let v = |a: &[f64]| {
+        a.iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    format!(
+        "\ntable-tennis world (table frame of the recorded flights: x along the table's short edge, y along its long edge towards the launcher, z up; m):
+  arm kinematics: joint 0 turns about the vertical through the base at ({}); joint 1 tilts {} m and joint 2 {} m above the base (arm upright at q = 0, positive q1, q2 tilt towards +x); joint 3 turns the forearm; the racket's centre at ({}) in the forearm's frame, its normal the frame's y axis
+      source: the group's public MuJoCo model, intelligent-soft-robots/pam_mujoco, models/robot_templates/pamy1/body_template.xml (the chain) and models/pamy.xml (the base's place beside the recordings' table)
+  racket: a disc of radius {RACKET_RADIUS} (a regulation blade is about 15 cm wide), restitution epsilon_R {RACKET_RESTITUTION} of Eq. 4.5 (pam_mujoco, src/recompute_state_after_contact.cpp)
+  ball: radius {BALL_RADIUS}, mass {BALL_MASS} kg (ITTF Technical Leaflet T3), drag coefficient {:.3} (fitted to the 20 shipped flights: `pam replay-balls datasets/ball-flights --fit-drag`)
+  table: surface at z = {}, x in {}..{}, y in {}..{} (pam_mujoco models/pamy.xml, body \"table\"; ITTF 1.525 x 2.74 m), net {} m high, bounce restitution {} normal and {} tangential (fitted to the shipped flights' first bounces); floor at z = {}
+",
+        v(&arm.base),
+        arm.shoulder,
+        arm.elbow,
+        v(&arm.racket),
+        w.flight.drag_coefficient(),
+        t.surface,
+        t.x[0],
+        t.x[1],
+        t.y[0],
+        t.y[1],
+        t.net_height,
+        t.restitution,
+        t.tangential,
+        w.floor
+    )
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = args.plant.load()?;
     let text = match args.format {
@@ -114,7 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 );
                 param_lines(&mut s, e.params, &c.params);
             }
-            s
+            s + &world_text()
         }
     };
     let mut out = std::io::stdout().lock();

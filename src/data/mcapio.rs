@@ -7,6 +7,11 @@
 //!     when the columns `dq_0..dq_3` etc. all exist;
 //!   - `/pam/pressures`: `{"t", "p": [8]}`;
 //!   - `/pam/pressure_des`: `{"t", "p_des": [8]}`;
+//!   - `/pam/ball`: `{"t", "position": {"x", "y", "z"}, "velocity": {..}}` from the columns
+//!     `ball_x`, `ball_y`, `ball_z` (and `ball_vx`, `ball_vy`, `ball_vz`) of a ball table or
+//!     an episode;
+//!   - `/pam/racket`: `{"t", "position", "velocity", "normal"}` (objects of x, y, z) from
+//!     `racket_x`.., `racket_vx`.., `racket_nx`..;
 //!   - `/pam/extra`: `{"t", "<col>": value, ...}` for every other column, written only if there
 //!     is one (or if no other channel is written, so that `t` survives).
 //!
@@ -28,7 +33,7 @@
 //!
 //! Reading gives back the written table, columns in their order. Without `column_order`, or
 //! when channels are missing, columns come in canonical order: `t`, `q_*`, `dq_*`, `q_ref_*`,
-//! `dq_ref_*`, `p_*`, `p_des_*`, then the extras. A missing channel means its columns are
+//! `dq_ref_*`, `p_*`, `p_des_*`, the ball's, the racket's, then the extras. A missing channel means its columns are
 //! absent (the contract check names them); messages on other topics are ignored. Without our
 //! layout keys (a file from another tool) the columns are inferred from the first message of
 //! each channel, extras in sorted order. Every channel must have as many messages as the
@@ -52,6 +57,8 @@ pub const TOPIC_JOINTS: &str = "/pam/joints";
 pub const TOPIC_PRESSURES: &str = "/pam/pressures";
 pub const TOPIC_PRESSURE_DES: &str = "/pam/pressure_des";
 pub const TOPIC_EXTRA: &str = "/pam/extra";
+pub const TOPIC_BALL: &str = "/pam/ball";
+pub const TOPIC_RACKET: &str = "/pam/racket";
 /// Name of the Metadata record holding `Table.meta`.
 pub const METADATA_NAME: &str = "pam";
 const KEY_COLUMN_TYPES: &str = "column_types";
@@ -60,34 +67,94 @@ const KEY_COLUMN_ORDER: &str = "column_order";
 /// Keys of the `pam` record that describe the layout, not the table's provenance.
 const LAYOUT_KEYS: [&str; 3] = [KEY_COLUMN_TYPES, KEY_EXTRA_COLUMNS, KEY_COLUMN_ORDER];
 
-/// A grouped channel: topic, schema name, and its array fields (JSON key, length). The first
-/// field is required for the channel to exist; `key` holds the columns `key_0..key_{n-1}`.
+/// A field of a grouped channel's message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Field {
+    /// `key`: an array of the columns `key_0..key_{n-1}`.
+    Array(&'static str, usize),
+    /// `key`: an object `{"x", "y", "z"}` of three named columns (Foxglove's Vector3).
+    Xyz(&'static str, [&'static str; 3]),
+}
+
+impl Field {
+    fn key(self) -> &'static str {
+        match self {
+            Field::Array(k, _) | Field::Xyz(k, _) => k,
+        }
+    }
+
+    fn columns(self) -> Vec<String> {
+        match self {
+            Field::Array(k, n) => (0..n).map(|i| format!("{k}_{i}")).collect(),
+            Field::Xyz(_, c) => c.iter().map(|c| c.to_string()).collect(),
+        }
+    }
+
+    fn schema(self) -> Value {
+        match self {
+            Field::Array(_, n) => {
+                json!({"type": "array", "items": Ty::F64.json_schema(), "minItems": n, "maxItems": n})
+            }
+            Field::Xyz(..) => json!({
+                "type": "object",
+                "properties": {
+                    "x": Ty::F64.json_schema(),
+                    "y": Ty::F64.json_schema(),
+                    "z": Ty::F64.json_schema(),
+                },
+                "required": ["x", "y", "z"],
+            }),
+        }
+    }
+}
+
+const XYZ: [&str; 3] = ["x", "y", "z"];
+
+/// A grouped channel: topic, schema name, and its fields. The first field is required for
+/// the channel to exist.
 struct Group {
     topic: &'static str,
     schema: &'static str,
-    fields: &'static [(&'static str, usize)],
+    fields: &'static [Field],
 }
 
-const GROUPS: [Group; 3] = [
+const GROUPS: [Group; 5] = [
     Group {
         topic: TOPIC_JOINTS,
         schema: "pam.Joints",
         fields: &[
-            ("q", N_JOINTS),
-            ("dq", N_JOINTS),
-            ("q_ref", N_JOINTS),
-            ("dq_ref", N_JOINTS),
+            Field::Array("q", N_JOINTS),
+            Field::Array("dq", N_JOINTS),
+            Field::Array("q_ref", N_JOINTS),
+            Field::Array("dq_ref", N_JOINTS),
         ],
     },
     Group {
         topic: TOPIC_PRESSURES,
         schema: "pam.Pressures",
-        fields: &[("p", N_MUSCLES)],
+        fields: &[Field::Array("p", N_MUSCLES)],
     },
     Group {
         topic: TOPIC_PRESSURE_DES,
         schema: "pam.PressureDes",
-        fields: &[("p_des", N_MUSCLES)],
+        fields: &[Field::Array("p_des", N_MUSCLES)],
+    },
+    Group {
+        topic: TOPIC_BALL,
+        schema: "pam.Ball",
+        fields: &[
+            Field::Xyz("position", ["ball_x", "ball_y", "ball_z"]),
+            Field::Xyz("velocity", ["ball_vx", "ball_vy", "ball_vz"]),
+        ],
+    },
+    Group {
+        topic: TOPIC_RACKET,
+        schema: "pam.Racket",
+        fields: &[
+            Field::Xyz("position", ["racket_x", "racket_y", "racket_z"]),
+            Field::Xyz("velocity", ["racket_vx", "racket_vy", "racket_vz"]),
+            Field::Xyz("normal", ["racket_nx", "racket_ny", "racket_nz"]),
+        ],
     },
 ];
 
@@ -143,7 +210,7 @@ impl Ty {
 /// stored `column_types`, on read.
 struct Layout {
     /// Grouped channels that exist: index into `GROUPS`, and the fields present.
-    groups: Vec<(usize, Vec<(&'static str, usize)>)>,
+    groups: Vec<(usize, Vec<Field>)>,
     /// Columns of `/pam/extra`, in order.
     extra: Vec<(String, Ty)>,
     write_extra: bool,
@@ -151,22 +218,16 @@ struct Layout {
 
 fn layout(cols: &[(String, Ty)]) -> Layout {
     let ty = |name: &str| cols.iter().find(|(n, _)| n == name).map(|(_, t)| *t);
-    let complete = |key: &str, n: usize| (0..n).all(|i| ty(&format!("{key}_{i}")) == Some(Ty::F64));
+    let complete = |f: Field| f.columns().iter().all(|c| ty(c) == Some(Ty::F64));
     let mut used: Vec<String> = vec!["t".into()];
     let mut groups = Vec::new();
     for (gi, g) in GROUPS.iter().enumerate() {
-        let (first, n) = g.fields[0];
-        if !complete(first, n) {
+        if !complete(g.fields[0]) {
             continue;
         }
-        let fields: Vec<_> = g
-            .fields
-            .iter()
-            .copied()
-            .filter(|&(k, n)| complete(k, n))
-            .collect();
-        for &(k, n) in &fields {
-            used.extend((0..n).map(|i| format!("{k}_{i}")));
+        let fields: Vec<Field> = g.fields.iter().copied().filter(|&f| complete(f)).collect();
+        for f in &fields {
+            used.extend(f.columns());
         }
         groups.push((gi, fields));
     }
@@ -244,34 +305,45 @@ pub fn encode(table: &Table) -> Result<Vec<u8>, DataError> {
         let g = &GROUPS[*gi];
         let mut props = Map::new();
         props.insert("t".into(), time_schema());
-        let mut arrays: Vec<(&str, Vec<&[f64]>)> = Vec::new();
-        for &(key, n) in fields {
-            props.insert(
-                key.into(),
-                json!({"type": "array", "items": Ty::F64.json_schema(), "minItems": n, "maxItems": n}),
-            );
-            let cols = (0..n)
-                .map(|i| table.f64(&format!("{key}_{i}")).expect("layout checked"))
+        let mut arrays: Vec<(Field, Vec<&[f64]>)> = Vec::new();
+        for &f in fields {
+            props.insert(f.key().into(), f.schema());
+            let cols = f
+                .columns()
+                .iter()
+                .map(|c| table.f64(c).expect("layout checked"))
                 .collect();
-            arrays.push((key, cols));
+            arrays.push((f, cols));
         }
         let required: Vec<&str> = std::iter::once("t")
-            .chain(fields.iter().map(|f| f.0))
+            .chain(fields.iter().map(|f| f.key()))
             .collect();
         let render: Render = Box::new(move |row, buf| {
             buf.push(b'{');
             put_key(buf, "t", true);
             put_f64(buf, t[row]);
-            for (key, cols) in &arrays {
-                put_key(buf, key, false);
-                buf.push(b'[');
-                for (j, c) in cols.iter().enumerate() {
-                    if j > 0 {
-                        buf.push(b',');
+            for (f, cols) in &arrays {
+                put_key(buf, f.key(), false);
+                match f {
+                    Field::Array(..) => {
+                        buf.push(b'[');
+                        for (j, c) in cols.iter().enumerate() {
+                            if j > 0 {
+                                buf.push(b',');
+                            }
+                            put_f64(buf, c[row]);
+                        }
+                        buf.push(b']');
                     }
-                    put_f64(buf, c[row]);
+                    Field::Xyz(..) => {
+                        buf.push(b'{');
+                        for (j, c) in cols.iter().enumerate() {
+                            put_key(buf, XYZ[j], j == 0);
+                            put_f64(buf, c[row]);
+                        }
+                        buf.push(b'}');
+                    }
                 }
-                buf.push(b']');
             }
             buf.push(b'}');
         });
@@ -438,6 +510,8 @@ fn read_records(bytes: &[u8]) -> Result<Records, DataError> {
             TOPIC_JOINTS,
             TOPIC_PRESSURES,
             TOPIC_PRESSURE_DES,
+            TOPIC_BALL,
+            TOPIC_RACKET,
             TOPIC_EXTRA,
         ]
         .into_iter()
@@ -569,18 +643,21 @@ fn build_table(
             continue;
         };
         let msgs = parse_messages(g.topic, raw)?;
-        let fields: Vec<(&str, usize)> = match &stored {
+        let fields: Vec<Field> = match &stored {
             Some(lay) => lay
                 .groups
                 .iter()
                 .find(|(i, _)| *i == gi)
                 .map(|(_, f)| f.clone())
                 .unwrap_or_default(),
-            // Another tool's file: the arrays the first message has.
+            // Another tool's file: the arrays (of any length) and objects the first message has.
             None => msgs.first().map_or_else(Vec::new, |(_, m)| {
                 g.fields
                     .iter()
-                    .filter_map(|&(k, _)| Some((k, m.get(k)?.as_array()?.len())))
+                    .filter_map(|&f| match f {
+                        Field::Array(k, _) => Some(Field::Array(k, m.get(k)?.as_array()?.len())),
+                        Field::Xyz(k, _) => m.get(k)?.as_object().map(|_| f),
+                    })
                     .collect()
             }),
         };
@@ -588,20 +665,38 @@ fn build_table(
             continue;
         }
         check_time(g.topic, times(g.topic, &msgs)?, &mut table)?;
-        for (key, n) in fields {
-            let mut cols = vec![Vec::with_capacity(msgs.len()); n];
+        for f in fields {
+            let key = f.key();
+            let names = f.columns();
+            let mut cols = vec![Vec::with_capacity(msgs.len()); names.len()];
             for (seq, m) in &msgs {
-                let arr = m.get(key).and_then(Value::as_array).ok_or_else(|| {
-                    mcap_err(format!("{} message {seq}: missing array `{key}`", g.topic))
-                })?;
-                if arr.len() != n {
-                    return Err(mcap_err(format!(
-                        "{} message {seq}: `{key}` has {} values, expected {n}",
-                        g.topic,
-                        arr.len()
-                    )));
-                }
-                for (c, v) in cols.iter_mut().zip(arr) {
+                let values: Vec<&Value> = match f {
+                    Field::Array(_, n) => {
+                        let arr = m.get(key).and_then(Value::as_array).ok_or_else(|| {
+                            mcap_err(format!("{} message {seq}: missing array `{key}`", g.topic))
+                        })?;
+                        if arr.len() != n {
+                            return Err(mcap_err(format!(
+                                "{} message {seq}: `{key}` has {} values, expected {n}",
+                                g.topic,
+                                arr.len()
+                            )));
+                        }
+                        arr.iter().collect()
+                    }
+                    Field::Xyz(..) => {
+                        let obj = m.get(key).and_then(Value::as_object);
+                        let got: Option<Vec<&Value>> =
+                            obj.and_then(|o| XYZ.iter().map(|c| o.get(*c)).collect());
+                        got.ok_or_else(|| {
+                            mcap_err(format!(
+                                "{} message {seq}: missing object `{key}` with x, y, z",
+                                g.topic
+                            ))
+                        })?
+                    }
+                };
+                for (c, v) in cols.iter_mut().zip(values) {
                     c.push(to_f64(v).ok_or_else(|| {
                         mcap_err(format!(
                             "{} message {seq}: `{key}` holds a non-number",
@@ -610,9 +705,9 @@ fn build_table(
                     })?);
                 }
             }
-            for (i, c) in cols.into_iter().enumerate() {
+            for (name, c) in names.into_iter().zip(cols) {
                 table.columns.push(Column {
-                    name: format!("{key}_{i}"),
+                    name,
                     data: ColumnData::F64(c),
                 });
             }

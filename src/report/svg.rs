@@ -121,6 +121,8 @@ pub struct Series {
     /// Stroke width in px instead of 1.5 (a wide line under thin ones stays visible where
     /// they coincide).
     pub width: Option<f64>,
+    /// A dash pattern, `DASHES[d % 4]`, instead of the index's (0: solid).
+    pub dash: Option<usize>,
 }
 
 /// A shaded vertical interval `[x0, x1]` with its label above the plot; non-finite ends hide it.
@@ -170,6 +172,7 @@ impl Series {
             y,
             colour,
             width,
+            dash: None,
         }
     }
 }
@@ -358,6 +361,7 @@ impl Panel {
         let mut entries = Vec::new();
         for (i, s) in self.series.iter().enumerate() {
             let (colour, dash) = series_style(i);
+            let dash = s.dash.map_or(dash, |d| DASHES[d % DASHES.len()]);
             let colour = s.colour.clone().unwrap_or(colour.to_string());
             let width = s.width.map_or(2.0, |w| finite_or(w, 2.0).clamp(2.0, 4.0));
             let key = Key::Line {
@@ -534,6 +538,7 @@ impl Panel {
         }
         for (i, s) in self.series.iter().enumerate() {
             let (colour, dash) = series_style(i);
+            let dash = s.dash.map_or(dash, |d| DASHES[d % DASHES.len()]);
             let colour = s.colour.as_deref().unwrap_or(colour);
             let dash = match dash {
                 "" => String::new(),

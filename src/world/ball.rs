@@ -27,7 +27,8 @@ pub const GRAVITY: f64 = 9.806_65;
 /// Drag, 1965): where the fits start.
 pub const SPHERE_DRAG_COEFFICIENT: f64 = 0.47;
 /// The drag coefficient of the recorded flights: fitted to the 20 shipped ones
-/// ([`crate::world::fit::fit_flights`], without spin: 0.382 +- 0.008).
+/// ([`crate::world::fit::fit_flights`], without spin: 0.384 +- 0.007; `pam replay-balls
+/// datasets/ball-flights --fit-drag`).
 pub const RECORDED_DRAG_COEFFICIENT: f64 = 0.38;
 
 /// The ball's centre: position (m) and velocity (m/s) in the table frame.

@@ -426,7 +426,11 @@ mod tests {
                 }
             })
             .collect();
-        RecordedFlight { states, dropped: 0 }
+        RecordedFlight {
+            states,
+            dropped: 0,
+            skipped: 0,
+        }
     }
 
     /// Aimed at the racket of the arm held at its start: a hit, the ball sent back at about

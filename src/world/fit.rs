@@ -3,9 +3,10 @@
 //! spin `c` (the Magnus term of [`Flight`]), by Levenberg-Marquardt on the recorded
 //! *positions* from there to just before its first bounce: the recorded velocities are a
 //! lagging estimate and are not used (the start's velocity begins at the positions'
-//! central difference). Across flights the drag is reported as the mean of the
-//! flights' fits with the standard error of their scatter, which is what another flight of
-//! the same launcher can expect (their spins differ).
+//! central difference). Across flights the drag is the random-effects mean of the flights'
+//! fits (DerSimonian-Laird, `stats::random_effects_mean`): their drags differ by more than
+//! their errors (their spins differ), so each counts nearly alike, except a flight seen over
+//! a short stretch only, whose drag is poorly determined.
 
 use super::ball::{BallState, Flight, GRAVITY, SPHERE_DRAG_COEFFICIENT};
 use super::flights::{RecordedFlight, FLIGHT_PERIOD};
@@ -36,7 +37,9 @@ pub struct FlightFit {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightsFit {
     pub flights: Vec<FlightFit>,
-    /// Mean drag k over the flights (1/m) and the standard error of the mean.
+    /// The index of each fitted flight in the set.
+    pub fitted: Vec<usize>,
+    /// The random-effects mean drag k over the flights (1/m) and its standard error.
     pub drag: f64,
     pub drag_se: f64,
 }
@@ -233,20 +236,52 @@ pub fn predict_flight(f: &RecordedFlight, flight: &Flight, n: usize) -> Option<f
     Some(distances(&r[3 * n..]).into_iter().fold(0.0, f64::max))
 }
 
+/// A flight's start (its state at the first fitted sample, [`FIRST`]) fitted to its
+/// positions up to its bounce with `flight` fixed: the launch state a launcher model
+/// describes. `None` as for [`fit_flight`].
+pub fn fit_start(f: &RecordedFlight, flight: &Flight) -> Option<BallState> {
+    let rec = fitted_positions(f)?;
+    let params = |t: &[f64]| -> Vec<f64> {
+        let mut p = t.to_vec();
+        p.push(flight.drag);
+        p.extend(flight.lift);
+        p
+    };
+    let (start, _, _) = levenberg_marquardt(rough_start(f), &rec, &params);
+    Some(flight_of(&params(&start)).0)
+}
+
+/// The sample of a recorded flight that [`fit_start`] and [`fit_flight`] fit the start at.
+pub const START_SAMPLE: usize = FIRST;
+
 /// Fits every flight that has a bounce after at least 10 samples; the mean drag and its
 /// standard error over them. `None` if none does.
 pub fn fit_flights(flights: &[RecordedFlight], lift: bool) -> Option<FlightsFit> {
-    let fits: Vec<FlightFit> = flights.iter().filter_map(|f| fit_flight(f, lift)).collect();
+    let (fitted, fits): (Vec<usize>, Vec<FlightFit>) = flights
+        .iter()
+        .enumerate()
+        .filter_map(|(i, f)| Some((i, fit_flight(f, lift)?)))
+        .unzip();
     if fits.is_empty() {
         return None;
     }
-    let n = fits.len() as f64;
-    let drag = fits.iter().map(|f| f.drag).sum::<f64>() / n;
-    let var = fits.iter().map(|f| (f.drag - drag).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    let k: Vec<f64> = fits.iter().map(|f| f.drag).collect();
+    let se: Vec<f64> = fits.iter().map(|f| f.drag_se).collect();
+    let (drag, drag_se) = match crate::stats::random_effects_mean(&k, &se) {
+        Some((mean, se, _)) => (mean, se),
+        // A fit without a finite error: the plain mean and the error of its scatter.
+        None => {
+            let n = k.len() as f64;
+            let mean = k.iter().sum::<f64>() / n;
+            let var = k.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+            (mean, (var / n).sqrt())
+        }
+    };
     Some(FlightsFit {
         flights: fits,
+        fitted,
         drag,
-        drag_se: (var / n).sqrt(),
+        drag_se,
     })
 }
 
@@ -430,7 +465,11 @@ mod tests {
             up.p[2] += 0.02 * k as f64;
             states.push(up);
         }
-        let f = RecordedFlight { states, dropped: 0 };
+        let f = RecordedFlight {
+            states,
+            dropped: 0,
+            skipped: 0,
+        };
         let with_lift = fit_flight(&f, true).unwrap();
         assert!(
             (with_lift.drag - 0.11).abs() < 3.0 * with_lift.drag_se,
@@ -446,8 +485,8 @@ mod tests {
 
     /// The 20 real flights of datasets/ball-flights (data this code did not generate): a
     /// drag coefficient of 0.38, [`crate::world::ball::RECORDED_DRAG_COEFFICIENT`]
-    /// (measured 0.382 +- 0.008; a smooth sphere's is about 0.47), each flight's fitted path within 2 cm RMS and 6 cm at most of its
-    /// recording up to the bounce. The drag of half the flights predicts the other half,
+    /// (measured 0.384 +- 0.007; a smooth sphere's is about 0.47), each flight's fitted path
+    /// within 2 cm RMS and 6 cm at most of its recording up to the bounce. The drag of half the flights predicts the other half,
     /// each started from its first 100 ms alone, within 15 cm over the next 0.3-0.5 s, and
     /// better than no drag.
     #[test]
@@ -473,14 +512,20 @@ mod tests {
             lift: [0.0; 3],
         };
         let without = Flight { drag: 0.0, ..with };
-        let (mut sum_with, mut sum_without) = (0.0, 0.0);
+        let (mut sum_with, mut sum_without, mut n) = (0.0, 0.0, 0);
+        // One flight is seen from 1.86 m on only (samples missing after its first): too
+        // short before its bounce for 10 samples and 10 more.
         for f in flights.iter().skip(1).step_by(2) {
-            let a = predict_flight(f, &with, 10).unwrap();
+            let Some(a) = predict_flight(f, &with, 10) else {
+                continue;
+            };
             let b = predict_flight(f, &without, 10).unwrap();
             assert!(a < 0.15, "{a}");
             sum_with += a;
             sum_without += b;
+            n += 1;
         }
+        assert!(n >= 9, "{n} of 10 flights predicted");
         assert!(
             sum_with < sum_without,
             "{sum_with} against {sum_without} without drag"

@@ -3,6 +3,7 @@
 //! lost dropped.
 
 use super::ball::BallState;
+use crate::data::{ColumnData, Table};
 
 /// The recordings' sampling period (s): 100 Hz.
 pub const FLIGHT_PERIOD: f64 = 0.01;
@@ -15,7 +16,7 @@ pub enum FlightError {
     Width { row: usize, count: usize },
     #[error("sample {row}: {what} is not finite")]
     NotFinite { row: usize, what: &'static str },
-    #[error("{0} samples before tracking is lost; a flight needs at least 10")]
+    #[error("{0} samples before tracking is lost or the ball jumps; a flight needs at least 10")]
     TooShort(usize),
 }
 
@@ -25,7 +26,15 @@ pub struct RecordedFlight {
     pub states: Vec<BallState>,
     /// Samples dropped at the end, where tracking was lost (all velocities zero).
     pub dropped: usize,
+    /// Samples dropped around jumps of the position (more than [`MAX_SAMPLE_STEP`] from one
+    /// sample to the next: samples missing from the recording): the longest run without a
+    /// jump is kept.
+    pub skipped: usize,
 }
+
+/// The largest plausible step of the ball between two samples (m): 25 m/s for 10 ms, far
+/// beyond an incoming ball's 4-8 m/s.
+pub const MAX_SAMPLE_STEP: f64 = 0.25;
 
 /// Reads a flight in the recordings' JSON layout.
 pub fn parse_flight_json(text: &str) -> Result<RecordedFlight, FlightError> {
@@ -34,15 +43,23 @@ pub fn parse_flight_json(text: &str) -> Result<RecordedFlight, FlightError> {
         ob: Vec<Vec<f64>>,
     }
     let raw: Raw = serde_json::from_str(text).map_err(|e| FlightError::Json(e.to_string()))?;
-    const NAMES: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
-    let mut states = Vec::with_capacity(raw.ob.len());
+    let mut rows = Vec::with_capacity(raw.ob.len());
     for (row, r) in raw.ob.iter().enumerate() {
-        if r.len() != 6 {
-            return Err(FlightError::Width {
-                row,
-                count: r.len(),
-            });
-        }
+        let r: [f64; 6] = r.as_slice().try_into().map_err(|_| FlightError::Width {
+            row,
+            count: r.len(),
+        })?;
+        rows.push(r);
+    }
+    flight_from_rows(&rows)
+}
+
+/// A flight from its samples `[x, y, z, vx, vy, vz]` (every [`FLIGHT_PERIOD`]): every value
+/// finite, the tail where tracking was lost dropped, at least 10 samples left.
+pub fn flight_from_rows(rows: &[[f64; 6]]) -> Result<RecordedFlight, FlightError> {
+    const NAMES: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
+    let mut states = Vec::with_capacity(rows.len());
+    for (row, r) in rows.iter().enumerate() {
         if let Some(i) = r.iter().position(|v| !v.is_finite()) {
             return Err(FlightError::NotFinite {
                 row,
@@ -61,10 +78,151 @@ pub fn parse_flight_json(text: &str) -> Result<RecordedFlight, FlightError> {
         .map_or(0, |i| i + 1);
     let dropped = states.len() - kept;
     states.truncate(kept);
+    // The longest run without a jump.
+    let (mut best, mut start) = (0..0, 0);
+    for k in 1..=states.len() {
+        let jump = k < states.len() && {
+            let (a, b) = (&states[k - 1].p, &states[k].p);
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+                > MAX_SAMPLE_STEP
+        };
+        if jump || k == states.len() {
+            if k - start > best.len() {
+                best = start..k;
+            }
+            start = k;
+        }
+    }
+    let skipped = states.len() - best.len();
+    let states: Vec<BallState> = states[best].to_vec();
     if states.len() < 10 {
         return Err(FlightError::TooShort(states.len()));
     }
-    Ok(RecordedFlight { states, dropped })
+    Ok(RecordedFlight {
+        states,
+        dropped,
+        skipped,
+    })
+}
+
+/// The ball table's columns after `t` (datasets/README.md): the ball's centre (m) and
+/// velocity (m/s) in the table frame.
+pub const BALL_COLUMNS: [&str; 6] = [
+    "ball_x", "ball_y", "ball_z", "ball_vx", "ball_vy", "ball_vz",
+];
+/// The ball table's optional flight label: a flight is a run of rows with one label.
+pub const FLIGHT_COLUMN: &str = "flight";
+
+/// Why a table is not a ball table.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum BallTableError {
+    #[error("no f64 column `{0}`: a ball table has t, ball_x, ball_y, ball_z, ball_vx, ball_vy, ball_vz (f64) and optionally flight (integer)")]
+    Missing(&'static str),
+    #[error("column `flight` must hold whole numbers (the flight's label)")]
+    FlightLabel,
+    #[error("the table has no rows")]
+    Empty,
+    #[error("flight {flight} (rows {first}..): {source}")]
+    Flight {
+        flight: i64,
+        first: usize,
+        source: FlightError,
+    },
+    #[error("flight {flight}: `t` does not step by 0.01 s at row {row} ({prev} then {next}); flights are sampled at 100 Hz")]
+    Period {
+        flight: i64,
+        row: usize,
+        prev: f64,
+        next: f64,
+    },
+}
+
+/// The `flight` labels of a ball table, if it has them: integers (i64, u32, or f64 holding
+/// whole numbers, as CSV gives them).
+pub fn flight_labels(table: &Table) -> Result<Option<Vec<i64>>, BallTableError> {
+    Ok(match table.column(FLIGHT_COLUMN).map(|c| &c.data) {
+        None => None,
+        Some(ColumnData::I64(v)) => Some(v.clone()),
+        Some(ColumnData::U32(v)) => Some(v.iter().map(|&x| i64::from(x)).collect()),
+        Some(ColumnData::F64(v)) if v.iter().all(|x| x.fract() == 0.0 && x.abs() < 9e15) => {
+            Some(v.iter().map(|&x| x as i64).collect())
+        }
+        Some(_) => return Err(BallTableError::FlightLabel),
+    })
+}
+
+/// The flights of a ball table, in the order of their rows: each run of rows with one
+/// `flight` label is a flight (the whole table without the column), its `t` stepping by
+/// [`FLIGHT_PERIOD`] (within 1 %).
+pub fn flights_from_table(table: &Table) -> Result<Vec<RecordedFlight>, BallTableError> {
+    let t = table.f64("t").ok_or(BallTableError::Missing("t"))?;
+    let mut cols = Vec::with_capacity(6);
+    for name in BALL_COLUMNS {
+        cols.push(table.f64(name).ok_or(BallTableError::Missing(name))?);
+    }
+    let labels = flight_labels(table)?.unwrap_or_else(|| vec![0; t.len()]);
+    if t.is_empty() {
+        return Err(BallTableError::Empty);
+    }
+    let mut flights = Vec::new();
+    let mut first = 0;
+    while first < t.len() {
+        let flight = labels[first];
+        let end = (first..t.len())
+            .find(|&i| labels[i] != flight)
+            .unwrap_or(t.len());
+        for row in first + 1..end {
+            let step = t[row] - t[row - 1];
+            let on_time = (step - FLIGHT_PERIOD).abs() <= 0.01 * FLIGHT_PERIOD;
+            if !on_time {
+                return Err(BallTableError::Period {
+                    flight,
+                    row,
+                    prev: t[row - 1],
+                    next: t[row],
+                });
+            }
+        }
+        let rows: Vec<[f64; 6]> = (first..end)
+            .map(|i| std::array::from_fn(|c| cols[c][i]))
+            .collect();
+        let f = flight_from_rows(&rows).map_err(|source| BallTableError::Flight {
+            flight,
+            first,
+            source,
+        })?;
+        flights.push(f);
+        first = end;
+    }
+    Ok(flights)
+}
+
+/// Flights as a ball table: `t` from 0 in each flight, the ball's columns, and `flight`
+/// (u32, the flight's index) when there is more than one.
+pub fn flights_to_table(flights: &[&[BallState]]) -> Table {
+    let mut table = Table::new();
+    let n: usize = flights.iter().map(|f| f.len()).sum();
+    let mut t = Vec::with_capacity(n);
+    let mut label = Vec::with_capacity(n);
+    let mut cols: Vec<Vec<f64>> = (0..6).map(|_| Vec::with_capacity(n)).collect();
+    for (i, f) in flights.iter().enumerate() {
+        for (k, s) in f.iter().enumerate() {
+            t.push(k as f64 * FLIGHT_PERIOD);
+            label.push(i as u32);
+            for c in 0..3 {
+                cols[c].push(s.p[c]);
+                cols[3 + c].push(s.v[c]);
+            }
+        }
+    }
+    table.set("t", ColumnData::F64(t));
+    for (name, c) in BALL_COLUMNS.iter().zip(cols) {
+        table.set(name, ColumnData::F64(c));
+    }
+    if flights.len() > 1 {
+        table.set(FLIGHT_COLUMN, ColumnData::U32(label));
+    }
+    table
 }
 
 /// A flight file that could not be read, with its path.
@@ -151,8 +309,15 @@ mod tests {
                 .join(", ")
         ))
         .unwrap();
-        assert_eq!((f.states.len(), f.dropped), (12, 2));
+        assert_eq!((f.states.len(), f.dropped, f.skipped), (12, 2, 0));
         assert_eq!(f.states[1].p, [1.0, 2.96, 0.3]);
+        // Samples missing at the start (a jump of 0.9 m in 10 ms): the run after it is kept.
+        let mut rows: Vec<[f64; 6]> = (0..14)
+            .map(|i| [1.0, 2.0 - 0.04 * i as f64, 0.3, 0.0, -4.0, 0.0])
+            .collect();
+        rows.insert(0, [1.0, 2.9, 0.4, 0.0, -4.0, 0.0]);
+        let f = flight_from_rows(&rows).unwrap();
+        assert_eq!((f.states.len(), f.skipped, f.states[0].p[1]), (14, 1, 2.0));
         assert_eq!(
             parse_flight_json("{\"ob\": [[1, 2, 3]]}"),
             Err(FlightError::Width { row: 0, count: 3 })

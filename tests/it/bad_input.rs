@@ -221,3 +221,69 @@ fn an_existing_output_survives_a_failed_run() {
     assert_eq!(r.code, 1);
     assert_eq!(std::fs::read(d.path("out.csv")).unwrap(), b"precious\n");
 }
+
+/// Ball flights (issue 16): a flight of the wrong shape, a non-finite sample in a ball
+/// table, a ball set none of whose flights reaches the robot. Each names its file, and
+/// nothing is written.
+#[test]
+fn bad_ball_flights() {
+    let d = Dir::new();
+    let row = |y: f64| format!("[1.0, {y}, 0.2, 0.1, -4.0, 0.5]");
+    let flight = |n: usize, y0: f64| {
+        let rows: Vec<String> = (0..n).map(|k| row(y0 - 0.04 * k as f64)).collect();
+        format!("{{\"ob\": [{}]}}", rows.join(", "))
+    };
+    std::fs::create_dir(d.path("set")).unwrap();
+    std::fs::write(d.path("set/a.json"), flight(40, 3.0)).unwrap();
+    std::fs::write(
+        d.path("set/b.json"),
+        "{\"ob\": [[1.0, 3.0, 0.2, 0.1, -4.0]]}",
+    )
+    .unwrap();
+    let out = [
+        "-o",
+        "out.parquet",
+        "--episodes",
+        "ep.mcap",
+        "--plot",
+        "f.svg",
+    ];
+    let args = |input: &'static str| -> Vec<&'static str> {
+        let mut a = vec!["replay-balls", input];
+        a.extend(out);
+        a
+    };
+    fails(&d, &args("set"), "b.json", "sample 0: 5 numbers");
+    std::fs::remove_file(d.path("set/b.json")).unwrap();
+    // Flights that end 1.4 m before the robot's hitting plane.
+    fails(
+        &d,
+        &args("set"),
+        "set",
+        "no flight reaches the robot's hitting plane",
+    );
+    let mut csv = String::from("t,ball_x,ball_y,ball_z,ball_vx,ball_vy,ball_vz,flight\n");
+    for f in 0..2 {
+        for k in 0..80 {
+            let vz = if f == 1 && k == 30 {
+                "NaN".to_string()
+            } else {
+                "0.5".to_string()
+            };
+            csv += &format!(
+                "{},1.0,{},0.2,0.1,-4.0,{vz},{f}\n",
+                k as f64 * 0.01,
+                3.0 - 0.04 * k as f64
+            );
+        }
+    }
+    d.write("nan.csv", csv.as_bytes());
+    fails(
+        &d,
+        &args("nan.csv"),
+        "nan.csv",
+        "flight 1 (rows 80..): sample 30: vz is not finite",
+    );
+    d.write("odd.csv", b"t,x,y\n0,1,2\n");
+    fails(&d, &args("odd.csv"), "odd.csv", "no f64 column `ball_x`");
+}
