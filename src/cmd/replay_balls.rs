@@ -560,6 +560,11 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         Some(p) => Some(pam::data::output_format(Some(p), format)?),
         None => None,
     };
+    // Everything a later output needs is read before the first is written.
+    let arm_cfg = match &args.episodes {
+        Some(_) => Some(args.plant.load()?),
+        None => None,
+    };
     let plane = args.hitting_plane.unwrap_or(Arm::pamy1().base[1]);
     if !plane.is_finite() {
         bail!("--hitting-plane must be a finite y in metres, got {plane}");
@@ -807,7 +812,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             Some((sims, _, _)) => sims,
             None => &flights,
         };
-        let cfg = args.plant.load()?;
+        let cfg = arm_cfg.as_ref().expect("loaded with --episodes");
         let mut episode = EpisodeConfig::recorded(match args.task {
             TaskArg::Return => Task::Return,
             TaskArg::Smash => Task::Smash,
@@ -817,7 +822,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         let mut paths = Vec::new();
         let mut hits = 0;
         for (i, f) in set.iter().enumerate() {
-            let arm = SimArm::new(&cfg, args.seed.wrapping_add(i as u64));
+            let arm = SimArm::new(cfg, args.seed.wrapping_add(i as u64));
             let mut ep = Episode::with_flight(&episode, arm, f);
             let first = trace.nrows();
             trace.run(&mut ep, |_| [0.0; 8]);
@@ -825,8 +830,8 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             paths.push(first..trace.nrows());
         }
         let mut table = trace.to_table();
-        let dt = SimArm::new(&cfg, 0).control_period();
-        crate::cmd::io::stamp_plant_run(&mut table, &cfg, dt, args.seed);
+        let dt = SimArm::new(cfg, 0).control_period();
+        crate::cmd::io::stamp_plant_run(&mut table, cfg, dt, args.seed);
         table
             .meta
             .insert("drag_coefficient".into(), format!("{cd}"));

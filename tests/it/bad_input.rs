@@ -284,6 +284,11 @@ fn bad_ball_flights() {
         "nan.csv",
         "flight 1 (rows 80..): sample 30: vz is not finite",
     );
+    // A bad plant for the episodes is refused before any output is written.
+    let flights = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/ball-flights");
+    let mut a = vec!["replay-balls", flights, "--plant", "no-such-arm.toml"];
+    a.extend(out);
+    fails(&d, &a, "no-such-arm.toml", "cannot read");
     d.write("odd.csv", b"t,x,y\n0,1,2\n");
     fails(&d, &args("odd.csv"), "odd.csv", "no f64 column `ball_x`");
 }

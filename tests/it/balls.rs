@@ -135,12 +135,12 @@ with open(sys.argv[1], "rb") as f:
 /// contract with the ball's and the racket's columns, an episode label per flight, the
 /// reward of Eq. 4.3 (minus the closest distance, no hit) on each episode's last row; in
 /// MCAP the ball and the racket are channels Foxglove can plot (Python's reader decodes
-/// them with their schemas).
+/// them with their schemas). Same seed, same bytes.
 #[test]
 fn episodes_are_written_as_time_series_and_mcap() {
     let d = Dir::new();
     let dir = flights_dir();
-    d.ok(&[
+    let args = [
         "replay-balls",
         &dir,
         "-q",
@@ -150,7 +150,8 @@ fn episodes_are_written_as_time_series_and_mcap() {
         "ep.svg",
         "--seed",
         "3",
-    ]);
+    ];
+    d.ok(&args);
     d.ok(&["check", "ep.parquet"]);
     let t = d.read("ep.parquet");
     let episode = t.numeric("episode").unwrap();
@@ -185,6 +186,10 @@ fn episodes_are_written_as_time_series_and_mcap() {
     }
     let svg = std::fs::read_to_string(d.path("ep.svg")).unwrap();
     assert!(svg.contains("racket") && svg.contains("b_des"));
+    let first = std::fs::read(d.path("ep.parquet")).unwrap();
+    d.ok(&args);
+    let second = std::fs::read(d.path("ep.parquet")).unwrap();
+    assert!(first == second, "same seed, same bytes");
     d.ok(&[
         "replay-balls",
         &dir,
