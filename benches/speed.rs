@@ -1200,6 +1200,49 @@ fn bench_flights() {
     );
 }
 
+/// PPO with Table 4.1's settings (1 x 512 tanh networks, 4096 steps per update, 8
+/// minibatches, 32 epochs) on a free environment of 36 observations and 8 actions: one
+/// update's wall time (`PAM_PPO_BENCH_UPDATES`, default 2, after one untimed), in f32 and
+/// f64, sequential and on the machine's cores, the steps per second and the time 1.5 million
+/// steps would take.
+fn bench_ppo() {
+    use pam::rl::envs::FreeStep;
+    use pam::rl::train::{Ppo, PpoConfig};
+    let updates: usize = std::env::var("PAM_PPO_BENCH_UPDATES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2);
+    let cores = pam::par::cores();
+    fn time<T: pam::rl::net::Real>(par: faer::Par, updates: usize) -> f64 {
+        let mut env = FreeStep::new(36, 8);
+        let cfg = PpoConfig::default();
+        let steps = cfg.nsteps;
+        let mut ppo: Ppo<T> = Ppo::new(&mut env, cfg, 366, 1);
+        ppo.par = par;
+        ppo.update(&mut env);
+        let start = Instant::now();
+        for _ in 0..updates {
+            ppo.update(&mut env);
+        }
+        start.elapsed().as_secs_f64() / (updates * steps) as f64
+    }
+    for (name, par) in [
+        ("1 thread", faer::Par::Seq),
+        ("all cores", faer::Par::rayon(cores)),
+    ] {
+        for (ty, per_step) in [
+            ("f32", time::<f32>(par, updates)),
+            ("f64", time::<f64>(par, updates)),
+        ] {
+            println!(
+                "ppo: Table 4.1 on a free 36/8 environment, {ty}, {name} ({cores} cores): {:.0} steps/s including updates; 1.5 million steps in {:.1} min",
+                1.0 / per_step,
+                1.5e6 * per_step / 60.0
+            );
+        }
+    }
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test` runs benches only with --benches.
     if std::env::args().any(|a| a == "--list") {
@@ -1233,6 +1276,9 @@ fn main() {
     }
     if want("flights") {
         bench_flights();
+    }
+    if want("ppo") {
+        bench_ppo();
     }
     // Only when named: is a 10-point design luck (no reference library needed)?
     if only.iter().any(|o| o == "bo-design") {

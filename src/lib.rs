@@ -18,6 +18,7 @@ pub mod model;
 pub mod par;
 pub mod plant;
 pub mod report;
+pub mod rl;
 pub mod rng;
 pub mod stats;
 pub mod tune;

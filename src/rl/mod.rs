@@ -1,0 +1,13 @@
+//! Reinforcement learning for the table-tennis task of thesis chapter 4 (issue 17, in
+//! progress): perceptrons with their backward pass (`net`), PPO with the semantics of OpenAI
+//! baselines' ppo2 (generalised advantage estimation, the clipped surrogate and value
+//! losses and their gradient, `ppo`), Adam, clipping by the global norm and running
+//! observation statistics (`optim`), the training loop over any environment (`train`), and
+//! its environments: the table-tennis episode, gymnasium's Pendulum-v1 and a free one for
+//! timing (`envs`).
+
+pub mod envs;
+pub mod net;
+pub mod optim;
+pub mod ppo;
+pub mod train;
