@@ -1217,12 +1217,12 @@ fn bench_ppo() {
         let mut env = FreeStep::new(36, 8);
         let cfg = PpoConfig::default();
         let steps = cfg.nsteps;
-        let mut ppo: Ppo<T> = Ppo::new(&mut env, cfg, 366, 1);
+        let mut ppo: Ppo<T> = Ppo::new(&env, cfg, 366, 1);
         ppo.par = par;
-        ppo.update(&mut env);
+        ppo.update(&mut env).expect("finite");
         let start = Instant::now();
         for _ in 0..updates {
-            ppo.update(&mut env);
+            ppo.update(&mut env).expect("finite");
         }
         start.elapsed().as_secs_f64() / (updates * steps) as f64
     }

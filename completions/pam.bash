@@ -58,6 +58,9 @@ _pam() {
             pam,track-vrc)
                 cmd="pam__subcmd__track__subcmd__vrc"
                 ;;
+            pam,train-ppo)
+                cmd="pam__subcmd__train__subcmd__ppo"
+                ;;
             pam,tune-bo)
                 cmd="pam__subcmd__tune__subcmd__bo"
                 ;;
@@ -103,6 +106,9 @@ _pam() {
             pam__subcmd__help,track-vrc)
                 cmd="pam__subcmd__help__subcmd__track__subcmd__vrc"
                 ;;
+            pam__subcmd__help,train-ppo)
+                cmd="pam__subcmd__help__subcmd__train__subcmd__ppo"
+                ;;
             pam__subcmd__help,tune-bo)
                 cmd="pam__subcmd__help__subcmd__tune__subcmd__bo"
                 ;;
@@ -113,7 +119,7 @@ _pam() {
 
     case "${cmd}" in
         pam)
-            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help"
+            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -593,7 +599,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help)
-            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help"
+            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -789,6 +795,20 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help__subcmd__track__subcmd__vrc)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        pam__subcmd__help__subcmd__train__subcmd__ppo)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
@@ -1206,6 +1226,136 @@ _pam() {
                     return 0
                     ;;
                 --compare)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        pam__subcmd__train__subcmd__ppo)
+            opts="-o -q -h -V --balls --task --steps --seed --output --log --plot --checkpoint-every --resume --max-updates --threads --hidden --nsteps --nminibatches --noptepochs --cliprange --vf-coef --ent-coef --gamma --lam --lr --max-grad-norm --adam-eps --no-normalize-obs --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --balls)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --task)
+                    COMPREPLY=($(compgen -W "return smash" -- "${cur}"))
+                    return 0
+                    ;;
+                --steps)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --seed)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --output)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                -o)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --log)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --plot)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --checkpoint-every)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-updates)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --threads)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --hidden)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --nsteps)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --nminibatches)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --noptepochs)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --cliprange)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --vf-coef)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --ent-coef)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --gamma)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --lam)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --lr)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-grad-norm)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --adam-eps)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --plant)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --preset)
+                    COMPREPLY=($(compgen -W "ideal realistic" -- "${cur}"))
+                    return 0
+                    ;;
+                --with)
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
+                    return 0
+                    ;;
+                --without)
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
+                    return 0
+                    ;;
+                --perturb-arm)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --arm-seed)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

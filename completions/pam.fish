@@ -40,6 +40,7 @@ complete -c pam -n "__fish_pam_needs_command" -f -a "tune-bo" -d 'Tune the PID +
 complete -c pam -n "__fish_pam_needs_command" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
 complete -c pam -n "__fish_pam_needs_command" -f -a "track-vrc" -d 'Track a reference with variance-regularised control (VRC) and a GP forward model'
 complete -c pam -n "__fish_pam_needs_command" -f -a "replay-balls" -d 'Replay recorded table-tennis ball flights: their spread (Fig. 4.2), drag and launcher'
+complete -c pam -n "__fish_pam_needs_command" -f -a "train-ppo" -d 'Learn to return (or smash) table-tennis balls with PPO on the simulated arm'
 complete -c pam -n "__fish_pam_needs_command" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
 complete -c pam -n "__fish_pam_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c pam -n "__fish_pam_using_subcommand record" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
@@ -529,6 +530,73 @@ complete -c pam -n "__fish_pam_using_subcommand replay-balls" -l fit-drag -d 'Fi
 complete -c pam -n "__fish_pam_using_subcommand replay-balls" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand replay-balls" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand replay-balls" -s V -l version -d 'Print version'
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l balls -d 'The ball set: folders of JSON flights, JSON flights or ball tables' -r -F
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l task -d 'The task of thesis 4.3' -r -f -a "return\t'Return the ball to b_des (Eq. 4.4)'
+smash\t'Return it there fast: Eq. 4.4 times the ball\'s largest speed after the hit'"
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l steps -d 'Environment steps of 10 ms to learn for (rounded up to whole updates)' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l seed -d 'Seed of the initial weights, the balls drawn, the actions and the arm\'s noise: same seed (and --threads), same bytes' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s o -l output -d 'The policy file (and checkpoint)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l log -d 'The learning log, one row per update (.parquet, .mcap, .csv)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l plot -d 'The learning curve (Fig. 4.3): the episodes\' reward and the hit rate against the steps (.svg or .png)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l checkpoint-every -d 'Write the policy file every U updates' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l max-updates -d 'Stop after U updates of this invocation, with a checkpoint (for batch jobs with a time limit: `--resume` goes on)' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l threads -d 'Threads for the networks\' products (the bytes depend on it)' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l hidden -d 'Hidden layers of each network' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l nsteps -d 'Steps per update' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l nminibatches -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l noptepochs -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l cliprange -d 'Clip range of the ratio and of the value' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l vf-coef -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l ent-coef -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l gamma -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l lam -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l lr -d 'Adam\'s learning rate at the start (it falls linearly to 0)' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l max-grad-norm -d 'The largest global norm of a gradient step' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l adam-eps -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
+realistic\t'Every effect of the arm'"
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l with -d 'Switch effects on (comma-separated names, after the file or preset); `EFFECT=S` also sets its strength `scale` to S (`hysteresis=2`: twice the default)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l without -d 'Switch effects off (comma-separated names)' -r -f -a "delay\t''
+pressure_lag\t''
+air\t''
+mckibben\t''
+force_velocity\t''
+hysteresis\t''
+slack\t''
+viscous\t''
+drag\t''
+friction\t''
+gravity\t''
+two_link\t''
+thermal\t''
+crosstalk\t''
+encoder_delay\t''
+quantization\t''
+pressure_noise\t''"
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l resume -d 'Go on from the policy file of -o (its settings must be this command\'s)'
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l no-normalize-obs -d 'Do not normalise the observations'
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s h -l help -d 'Print help (see more with \'--help\')'
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s V -l version -d 'Print version'
 complete -c pam -n "__fish_pam_using_subcommand check" -l format -d 'Report as text (default) or json (one array of reports)' -r -f -a "text\t''
 json\t''"
 complete -c pam -n "__fish_pam_using_subcommand check" -l list -d 'Violations listed per column (the rest are counted)' -r
@@ -541,18 +609,19 @@ complete -c pam -n "__fish_pam_using_subcommand check" -l max-gap -d 'Largest st
 complete -c pam -n "__fish_pam_using_subcommand check" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand check" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c pam -n "__fish_pam_using_subcommand check" -s V -l version -d 'Print version'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "record" -d 'Record a time series from the simulated arm'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "track-vrc" -d 'Track a reference with variance-regularised control (VRC) and a GP forward model'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "replay-balls" -d 'Replay recorded table-tennis ball flights: their spread (Fig. 4.2), drag and launcher'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
-complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls check help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "record" -d 'Record a time series from the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "filter" -d 'Zero-phase low-pass filter columns of a time series, optionally adding derivatives'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "subsample" -d 'Select N rows of a time series as a training set'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "plant" -d 'Print the plant\'s effects: what each does, whether it is on, its parameters'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "convert" -d 'Convert a time series between Parquet, MCAP and CSV'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "fit-gp" -d 'Fit GP forward-dynamics models (thesis ch. 3) on a recording'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "eval-nrmse" -d 'Evaluate a model file on a (held-out) recording: NRMSE per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "calibrate" -d 'Calibrate a physics model to measured data'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "diagnose" -d 'Diagnose a model on held-out data: where it fails and which physical effect is missing'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "tune-bo" -d 'Tune the PID + feedforward + co-contraction gains of each joint by Bayesian optimisation (thesis Algorithm 1)'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "pareto" -d 'The non-dominated trials of a tune-bo log (Eq. 2.19), per joint'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "track-vrc" -d 'Track a reference with variance-regularised control (VRC) and a GP forward model'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "replay-balls" -d 'Replay recorded table-tennis ball flights: their spread (Fig. 4.2), drag and launcher'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "train-ppo" -d 'Learn to return (or smash) table-tennis balls with PPO on the simulated arm'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "check" -d 'Check recordings against the time-series contract and the readers\' plausibility rules'
+complete -c pam -n "__fish_pam_using_subcommand help; and not __fish_seen_subcommand_from record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'

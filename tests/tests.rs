@@ -25,6 +25,8 @@ mod models;
 mod outputs;
 #[path = "it/physics.rs"]
 mod physics;
+#[path = "it/ppo.rs"]
+mod ppo;
 #[path = "it/rates.rs"]
 mod rates;
 #[path = "it/record.rs"]

@@ -20,6 +20,7 @@ pub mod record;
 pub mod replay_balls;
 pub mod subsample;
 pub mod track_vrc;
+pub mod train_ppo;
 pub mod tune_bo;
 
 use clap::{Parser, Subcommand};
@@ -55,6 +56,7 @@ pub enum Command {
     Pareto(pareto::Args),
     TrackVrc(track_vrc::Args),
     ReplayBalls(replay_balls::Args),
+    TrainPpo(train_ppo::Args),
     Check(check::Args),
 }
 
@@ -74,6 +76,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Pareto(a) => pareto::run(a),
         Command::TrackVrc(a) => track_vrc::run(a, quiet),
         Command::ReplayBalls(a) => replay_balls::run(a, quiet),
+        Command::TrainPpo(a) => train_ppo::run(a, quiet),
         Command::Check(a) => check::run(a),
     }
 }

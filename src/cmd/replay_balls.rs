@@ -23,10 +23,7 @@ use pam::rng::Rng;
 use pam::world::ball::{BallState, Flight, World, RECORDED_DRAG_COEFFICIENT};
 use pam::world::episode::{Episode, EpisodeConfig, Task};
 use pam::world::fit::{fit_bounce, fit_flights, fit_start, START_SAMPLE};
-use pam::world::flights::{
-    flight_labels, flights_from_table, flights_to_table, read_flight_dir, RecordedFlight,
-    FLIGHT_PERIOD,
-};
+use pam::world::flights::{flights_to_table, RecordedFlight, FLIGHT_PERIOD};
 use pam::world::kinematics::Arm;
 use pam::world::spread::{
     crossing, crossing_points, energy_test, launch_at, simulate, spread, time_profile, Launch,
@@ -150,44 +147,10 @@ type Named = Vec<(String, RecordedFlight)>;
 
 /// Reads one input: a folder of JSON flights, a JSON flight, or a ball table.
 fn read_input(path: &Path, format: Option<TableFormat>) -> anyhow::Result<Named> {
-    let name = path.display().to_string();
-    if path.is_dir() {
-        let flights = read_flight_dir(path)?;
-        if flights.is_empty() {
-            bail!("{name}: no *.json flights in this folder");
-        }
-        return Ok(flights
-            .into_iter()
-            .map(|(p, f)| (p.display().to_string(), f))
-            .collect());
-    }
-    let is_json = format.is_none()
-        && path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    if is_json {
-        let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{name}: {e}"))?;
-        let f =
-            pam::world::flights::parse_flight_json(&text).map_err(|e| anyhow!("{name}: {e}"))?;
-        return Ok(vec![(name, f)]);
-    }
-    let table = pam::data::read_table(Some(path), format.map(Into::into))?;
-    let flights = flights_from_table(&table).map_err(|e| anyhow!("{name}: {e}"))?;
-    let labels = flight_labels(&table)
-        .map_err(|e| anyhow!("{name}: {e}"))?
-        .unwrap_or_default();
-    let mut distinct = labels.clone();
-    distinct.dedup();
-    Ok(flights
-        .into_iter()
-        .enumerate()
-        .map(|(i, f)| {
-            let label = distinct
-                .get(i)
-                .map_or(String::new(), |l| format!(" flight {l}"));
-            (format!("{name}{label}"), f)
-        })
-        .collect())
+    Ok(pam::world::flights::read_flight_set(
+        path,
+        format.map(Into::into),
+    )?)
 }
 
 #[derive(Debug, Serialize)]

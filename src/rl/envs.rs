@@ -57,6 +57,7 @@ impl Env for Pendulum {
             obs: self.obs(),
             reward: -cost,
             done: self.steps >= 200,
+            success: None,
         }
     }
 }
@@ -94,6 +95,7 @@ impl Env for FreeStep {
             obs: vec![0.5; self.obs],
             reward: -action.iter().map(|a| a * a).sum::<f64>(),
             done: self.steps >= 100,
+            success: None,
         }
     }
 }
@@ -144,10 +146,12 @@ impl Env for TableTennis<'_> {
         let ep = self.episode.as_mut().expect("reset before step");
         let a: [f64; ACTION_DIM] = std::array::from_fn(|i| action[i]);
         let out = ep.step(&a);
+        let done = out.done.is_some();
         Step {
             obs: ep.state().to_vec(),
             reward: out.reward,
-            done: out.done.is_some(),
+            done,
+            success: done.then(|| ep.hit().is_some()),
         }
     }
 }

@@ -2,12 +2,13 @@
 //! progress): perceptrons with their backward pass (`net`), PPO with the semantics of OpenAI
 //! baselines' ppo2 (generalised advantage estimation, the clipped surrogate and value
 //! losses and their gradient, `ppo`), Adam, clipping by the global norm and running
-//! observation statistics (`optim`), the training loop over any environment (`train`), and
+//! observation statistics (`optim`), the training loop over any environment (`train`), the policy file (`policy`), and
 //! its environments: the table-tennis episode, gymnasium's Pendulum-v1 and a free one for
-//! timing (`envs`).
+//! timing (`envs`). `pam train-ppo` is its command.
 
 pub mod envs;
 pub mod net;
 pub mod optim;
+pub mod policy;
 pub mod ppo;
 pub mod train;

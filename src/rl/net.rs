@@ -19,11 +19,40 @@ pub trait Real:
     fn exp(self) -> Self;
     fn ln(self) -> Self;
     fn sqrt(self) -> Self;
+    /// tanh of every element, in place: the standard library's for f64, a vectorisable
+    /// approximation for f32 ([`tanh_f32`]).
+    fn tanh_all(xs: &mut [Self]);
+}
+
+/// tanh for f32 as `1 - 2 / (e^(2x) + 1)` with `e^y = 2^k e^r` (k the nearest integer to
+/// `y / ln 2`, `|r| <= ln 2 / 2`, `e^r` by its Taylor polynomial to degree 7), `y` clamped
+/// to +-40 (tanh is 1 in f32 beyond 9): within 2e-7 of tanh everywhere, branch-free, so
+/// that a loop of it vectorises.
+#[inline(always)]
+pub fn tanh_f32(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2: f32 = std::f32::consts::LN_2;
+    // 1.5 * 2^23: adding and subtracting it rounds to the nearest integer.
+    const ROUND: f32 = 12_582_912.0;
+    let y = (2.0 * x).clamp(-40.0, 40.0);
+    let k = (y * LOG2E + ROUND) - ROUND;
+    let r = y - k * LN2;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r / 5040.0))))));
+    let two_k = f32::from_bits(((k as i32 + 127) as u32) << 23);
+    1.0 - 2.0 / (p * two_k + 1.0)
 }
 
 macro_rules! real {
-    ($t:ty) => {
+    ($t:ty, $tanh_all:expr) => {
         impl Real for $t {
+            fn tanh_all(xs: &mut [Self]) {
+                let f: fn(&mut [Self]) = $tanh_all;
+                f(xs)
+            }
             fn of(x: f64) -> Self {
                 x as $t
             }
@@ -45,8 +74,8 @@ macro_rules! real {
         }
     };
 }
-real!(f32);
-real!(f64);
+real!(f32, |xs| xs.iter_mut().for_each(|x| *x = tanh_f32(*x)));
+real!(f64, |xs| xs.iter_mut().for_each(|x| *x = x.tanh()));
 
 /// A perceptron: `sizes[0]` inputs, tanh layers of `sizes[1..n-1]`, a linear output of
 /// `sizes[n-1]`. The parameters are one flat vector, layer by layer: the weights (outputs x
@@ -145,14 +174,13 @@ impl<T: Real> Mlp<T> {
                 matmul(zm, Accum::Replace, a, wm.transpose(), T::one(), par);
             }
             let bias = &self.params[b..b + o];
-            let hidden = l + 1 < layers;
             for row in z.chunks_exact_mut(o) {
                 for (v, bb) in row.iter_mut().zip(bias) {
                     *v += *bb;
-                    if hidden {
-                        *v = v.tanh();
-                    }
                 }
+            }
+            if l + 1 < layers {
+                T::tanh_all(&mut z);
             }
             acts.push(z);
         }
@@ -266,6 +294,20 @@ mod tests {
             .iter()
             .zip(&once)
             .all(|(g, o)| (g - 2.0 * o).abs() < 1e-12));
+    }
+
+    /// The f32 tanh is within 2e-7 of the exact one from -20 to 20, odd, and saturates.
+    #[test]
+    fn the_f32_tanh_is_within_2e_7() {
+        let mut worst = 0.0f64;
+        for i in -200_000..=200_000 {
+            let x = i as f32 * 1e-4;
+            let got = tanh_f32(x) as f64;
+            worst = worst.max((got - (x as f64).tanh()).abs());
+        }
+        assert!(worst < 2e-7, "{worst}");
+        assert_eq!((tanh_f32(50.0), tanh_f32(-50.0)), (1.0, -1.0));
+        assert!(tanh_f32(0.0).abs() < 1e-7);
     }
 
     /// f32 and f64 nets with the same weights agree to f32's precision, and a forward pass

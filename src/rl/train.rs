@@ -3,6 +3,12 @@
 //! each a clipped gradient step of Adam with a learning rate falling linearly to zero over
 //! the run. Observations are normalised by running statistics updated as they arrive
 //! (`VecNormalize`), which belong to the policy.
+//!
+//! One difference from ppo2, for runs that resume exactly: each update draws from a random
+//! stream of its own (`Rng::stream(seed, update)`) and starts its rollout with a new
+//! episode, so that the learner between updates is all the state there is (no environment
+//! in mid-episode to save). The episode in progress at a rollout's end is cut there and
+//! bootstrapped with the value, as ppo2 does for the one it carries over.
 
 use faer::Par;
 
@@ -18,6 +24,8 @@ pub struct Step {
     pub reward: f64,
     /// The episode ended with this step (the next observation is a reset's).
     pub done: bool,
+    /// At the end of an episode of a task with one, whether it succeeded (the ball was hit).
+    pub success: Option<bool>,
 }
 
 /// An environment PPO learns in: continuous observations and actions.
@@ -75,10 +83,12 @@ pub struct UpdateLog {
     pub update: usize,
     pub steps: usize,
     pub lr: f64,
-    /// Episodes that ended during the rollout, their rewards' mean and spread (NaN without).
+    /// Episodes that ended during the rollout, their rewards' mean and spread (NaN without),
+    /// and the fraction that succeeded (NaN for a task without success).
     pub episodes: usize,
     pub episode_reward_mean: f64,
     pub episode_reward_std: f64,
+    pub success_rate: f64,
     /// The losses averaged over the update's minibatches.
     pub loss: LossParts,
     /// `1 - Var(returns - values) / Var(returns)` of the rollout.
@@ -94,33 +104,23 @@ pub struct Ppo<T> {
     pub obs_rms: RunningMeanStd,
     pub updates: usize,
     pub total_updates: usize,
-    obs: Vec<f64>,
-    episode_reward: f64,
-    pub rng: Rng,
+    pub seed: u64,
     pub par: Par,
 }
 
 impl<T: Real> Ppo<T> {
     /// A learner for `env` that will run `total_updates` updates, seeded.
-    pub fn new<E: Env>(env: &mut E, cfg: PpoConfig, total_updates: usize, seed: u64) -> Ppo<T> {
-        let mut init = Rng::stream(seed, 1);
+    pub fn new<E: Env>(env: &E, cfg: PpoConfig, total_updates: usize, seed: u64) -> Ppo<T> {
+        let mut init = Rng::stream(seed, 0);
         let ac = ActorCritic::new(env.obs_dim(), env.act_dim(), &cfg.hidden, &mut init);
-        let mut rng = Rng::stream(seed, 2);
-        let obs = env.reset(&mut rng);
-        let mut obs_rms = RunningMeanStd::new(env.obs_dim());
-        if cfg.normalize_obs {
-            obs_rms.update(&obs);
-        }
         Ppo {
             adam: Adam::new(ac.n_params(), cfg.adam_eps),
+            obs_rms: RunningMeanStd::new(env.obs_dim()),
             cfg,
             ac,
-            obs_rms,
             updates: 0,
             total_updates,
-            obs,
-            episode_reward: 0.0,
-            rng,
+            seed,
             par: Par::Seq,
         }
     }
@@ -142,11 +142,34 @@ impl<T: Real> Ppo<T> {
         f.output().iter().map(|v| v.f64()).collect()
     }
 
-    /// One update: a rollout of `nsteps` in `env`, then the optimisation epochs.
-    pub fn update<E: Env>(&mut self, env: &mut E) -> UpdateLog {
+    /// One update: a rollout of `nsteps` in `env`, then the optimisation epochs. A
+    /// non-finite observation or reward from the environment, or a non-finite loss, stops it
+    /// before anything of the learner has changed.
+    pub fn update<E: Env>(&mut self, env: &mut E) -> Result<UpdateLog, TrainError> {
+        let before = (self.obs_rms.clone(), self.ac.clone(), self.adam.clone());
+        let out = self.try_update(env);
+        if out.is_err() {
+            (self.obs_rms, self.ac, self.adam) = before;
+        }
+        out
+    }
+
+    fn try_update<E: Env>(&mut self, env: &mut E) -> Result<UpdateLog, TrainError> {
+        let update = self.updates + 1;
+        let bad = |what: &'static str, step: usize| TrainError::NonFinite { update, step, what };
         let (od, ad, n) = (env.obs_dim(), env.act_dim(), self.cfg.nsteps);
         let frac = 1.0 - self.updates as f64 / self.total_updates.max(1) as f64;
         let lr = self.cfg.lr * frac;
+        let mut rng = Rng::stream(self.seed, 1 + self.updates as u64);
+        let mut current = env.reset(&mut rng);
+        if current.iter().any(|x| !x.is_finite()) {
+            return Err(bad("observation", 0));
+        }
+        if self.cfg.normalize_obs {
+            self.obs_rms.update(&current);
+        }
+        let mut episode_reward = 0.0;
+        let mut successes = (0usize, 0usize);
         let mut obs = Vec::with_capacity(n * od);
         let mut actions = Vec::with_capacity(n * ad);
         let mut neglogp = Vec::with_capacity(n);
@@ -154,36 +177,46 @@ impl<T: Real> Ppo<T> {
         let mut rewards = Vec::with_capacity(n);
         let mut dones = Vec::with_capacity(n);
         let mut finished = Vec::new();
-        for _ in 0..n {
-            let x = self.normalized(&self.obs);
+        for k in 0..n {
+            let x = self.normalized(&current);
             let mean = self.ac.pi.forward(&x, 1, Par::Seq).output().to_vec();
             let v = self.ac.vf.forward(&x, 1, Par::Seq).output()[0].f64();
             let a: Vec<T> = mean
                 .iter()
                 .zip(&self.ac.log_std)
-                .map(|(m, ls)| T::of(m.f64() + ls.f64().exp() * self.rng.normal()))
+                .map(|(m, ls)| T::of(m.f64() + ls.f64().exp() * rng.normal()))
                 .collect();
             neglogp.push(T::of(self.ac.neglogp(&mean, &a)));
             let a64: Vec<f64> = a.iter().map(|v| v.f64()).collect();
-            let step = env.step(&a64, &mut self.rng);
+            let step = env.step(&a64, &mut rng);
+            if !step.reward.is_finite() {
+                return Err(bad("reward", k));
+            }
+            if step.obs.iter().any(|x| !x.is_finite()) {
+                return Err(bad("observation", k));
+            }
             obs.extend_from_slice(&x);
             actions.extend_from_slice(&a);
             values.push(v);
             rewards.push(step.reward);
             dones.push(step.done);
-            self.episode_reward += step.reward;
-            self.obs = if step.done {
-                finished.push(self.episode_reward);
-                self.episode_reward = 0.0;
-                env.reset(&mut self.rng)
+            episode_reward += step.reward;
+            if let Some(hit) = step.success {
+                successes.0 += usize::from(hit);
+                successes.1 += 1;
+            }
+            current = if step.done {
+                finished.push(episode_reward);
+                episode_reward = 0.0;
+                env.reset(&mut rng)
             } else {
                 step.obs
             };
             if self.cfg.normalize_obs {
-                self.obs_rms.update(&self.obs);
+                self.obs_rms.update(&current);
             }
         }
-        let x = self.normalized(&self.obs);
+        let x = self.normalized(&current);
         let last_value = self.ac.vf.forward(&x, 1, Par::Seq).output()[0].f64();
         let (adv, returns) = gae(
             &rewards,
@@ -217,7 +250,7 @@ impl<T: Real> Ppo<T> {
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..self.cfg.noptepochs {
             for i in (1..n).rev() {
-                idx.swap(i, self.rng.below(i + 1));
+                idx.swap(i, rng.below(i + 1));
             }
             for chunk in idx.chunks(mb.max(1)) {
                 b_obs.clear();
@@ -248,6 +281,9 @@ impl<T: Real> Ppo<T> {
                 };
                 grad.iter_mut().for_each(|g| *g = T::zero());
                 let parts = self.ac.loss_and_grad(&batch, coef, &mut grad, self.par);
+                if !parts.loss.is_finite() || grad.iter().any(|g| !g.f64().is_finite()) {
+                    return Err(bad("loss", 0));
+                }
                 clip_global_norm(&mut grad, self.cfg.max_grad_norm);
                 let [p_pi, p_vf, p_ls] = self.ac.parts_mut();
                 let (g_pi, rest) = grad.split_at(p_pi.len());
@@ -281,17 +317,29 @@ impl<T: Real> Ppo<T> {
         let ne = finished.len();
         let mean = finished.iter().sum::<f64>() / ne as f64;
         let std = (finished.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / ne as f64).sqrt();
-        UpdateLog {
+        Ok(UpdateLog {
             update: self.updates,
             steps: self.updates * n,
             lr,
             episodes: ne,
             episode_reward_mean: mean,
             episode_reward_std: std,
+            success_rate: successes.0 as f64 / successes.1 as f64,
             loss: sum,
             explained_variance,
-        }
+        })
     }
+}
+
+/// Why an update stopped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrainError {
+    #[error("update {update}: a non-finite {what} (step {step} of the rollout); the learner is as it was before this update")]
+    NonFinite {
+        update: usize,
+        step: usize,
+        what: &'static str,
+    },
 }
 
 #[cfg(test)]
@@ -320,8 +368,61 @@ mod tests {
                 obs: vec![self.target],
                 reward: -(action[0] - self.target).powi(2),
                 done: true,
+                success: None,
             }
         }
+    }
+
+    /// An environment that turns its reward to NaN from the 300th step on.
+    struct Breaks {
+        inner: Target,
+        steps: usize,
+    }
+
+    impl Env for Breaks {
+        fn obs_dim(&self) -> usize {
+            1
+        }
+        fn act_dim(&self) -> usize {
+            1
+        }
+        fn reset(&mut self, rng: &mut Rng) -> Vec<f64> {
+            self.inner.reset(rng)
+        }
+        fn step(&mut self, action: &[f64], rng: &mut Rng) -> Step {
+            self.steps += 1;
+            let mut s = self.inner.step(action, rng);
+            if self.steps >= 300 {
+                s.reward = f64::NAN;
+            }
+            s
+        }
+    }
+
+    /// A non-finite reward stops the update that met it, names it, and leaves the learner
+    /// as the update before left it.
+    #[test]
+    fn a_non_finite_reward_stops_the_update_and_keeps_the_learner() {
+        let mut env = Breaks {
+            inner: Target { target: 0.0 },
+            steps: 0,
+        };
+        let mut ppo: Ppo<f64> = Ppo::new(&env, small(), 10, 3);
+        ppo.update(&mut env).unwrap();
+        let (ac, rms, t) = (ppo.ac.clone(), ppo.obs_rms.clone(), ppo.adam.t);
+        let err = ppo.update(&mut env).unwrap_err();
+        assert_eq!(
+            err,
+            TrainError::NonFinite {
+                update: 2,
+                step: 43,
+                what: "reward"
+            }
+        );
+        assert_eq!(
+            (ppo.ac.clone(), ppo.obs_rms.clone(), ppo.adam.t, ppo.updates),
+            (ac, rms, t, 1)
+        );
     }
 
     fn small() -> PpoConfig {
@@ -347,8 +448,8 @@ mod tests {
     fn ppo_learns_a_one_step_task_and_repeats_itself() {
         let run = |seed: u64| {
             let mut env = Target { target: 0.0 };
-            let mut ppo: Ppo<f64> = Ppo::new(&mut env, small(), 40, seed);
-            let logs: Vec<UpdateLog> = (0..40).map(|_| ppo.update(&mut env)).collect();
+            let mut ppo: Ppo<f64> = Ppo::new(&env, small(), 40, seed);
+            let logs: Vec<UpdateLog> = (0..40).map(|_| ppo.update(&mut env).unwrap()).collect();
             (ppo, logs)
         };
         let (ppo, logs) = run(1);
@@ -363,6 +464,10 @@ mod tests {
         assert!(ppo.ac.log_std[0] < -0.5, "{:?}", ppo.ac.log_std);
         let (again, logs2) = run(1);
         assert_eq!(again.ac.pi.params, ppo.ac.pi.params);
-        assert_eq!(logs2, logs);
+        // NaN (no success rate here) is not equal to itself: compare the printed logs.
+        assert!(
+            format!("{logs2:?}") == format!("{logs:?}"),
+            "the runs differ"
+        );
     }
 }

@@ -235,6 +235,70 @@ pub enum FlightFileError {
     },
     #[error("{path}: {source}")]
     Flight { path: String, source: FlightError },
+    #[error("{path}: no *.json flights in this folder")]
+    NoFlights { path: String },
+    #[error("{path}: {source}")]
+    Table {
+        path: String,
+        source: BallTableError,
+    },
+    #[error(transparent)]
+    File(#[from] crate::data::FileError),
+}
+
+/// The flights of one input, each named: a folder of JSON flights (by file name), a JSON
+/// flight (by its extension, unless `format` names a table format), or a ball table in any
+/// format of `crate::data` (`FILE flight L` for each label).
+pub fn read_flight_set(
+    path: &std::path::Path,
+    format: Option<crate::data::Format>,
+) -> Result<Vec<(String, RecordedFlight)>, FlightFileError> {
+    let name = path.display().to_string();
+    if path.is_dir() {
+        let flights = read_flight_dir(path)?;
+        if flights.is_empty() {
+            return Err(FlightFileError::NoFlights { path: name });
+        }
+        return Ok(flights
+            .into_iter()
+            .map(|(p, f)| (p.display().to_string(), f))
+            .collect());
+    }
+    let is_json = format.is_none()
+        && path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    if is_json {
+        let text = std::fs::read_to_string(path).map_err(|source| FlightFileError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        let f = parse_flight_json(&text).map_err(|source| FlightFileError::Flight {
+            path: name.clone(),
+            source,
+        })?;
+        return Ok(vec![(name, f)]);
+    }
+    let table = crate::data::read_table(Some(path), format)?;
+    let table_error = |source| FlightFileError::Table {
+        path: name.clone(),
+        source,
+    };
+    let flights = flights_from_table(&table).map_err(table_error)?;
+    let mut labels = flight_labels(&table)
+        .map_err(table_error)?
+        .unwrap_or_default();
+    labels.dedup();
+    Ok(flights
+        .into_iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let label = labels
+                .get(i)
+                .map_or(String::new(), |l| format!(" flight {l}"));
+            (format!("{name}{label}"), f)
+        })
+        .collect())
 }
 
 /// Every `*.json` flight in `dir`, in the order of their names, with their paths.

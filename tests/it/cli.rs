@@ -20,10 +20,13 @@ fn help_lists_the_working_subcommands_only() {
         "diagnose",
         "tune-bo",
         "pareto",
+        "track-vrc",
+        "replay-balls",
+        "train-ppo",
     ] {
         assert!(help.contains(&format!("  {c} ")), "{c} in help");
     }
-    for c in ["generate", "train-ppo"] {
+    for c in ["generate", "eval-policy"] {
         assert!(!help.contains(c), "{c} is not working yet / hidden");
     }
 }

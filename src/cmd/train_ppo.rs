@@ -1,0 +1,418 @@
+//! `pam train-ppo`: PPO (ppo2's semantics, Table 4.1's settings) learns the table-tennis
+//! task of thesis 4.3 on the simulated arm with replayed balls (Algorithm 2).
+//!
+//! ```text
+//! pam train-ppo --balls SET.. [--task return|smash] [--steps N] [--seed S] -o policy.json
+//!               [--log LOG.parquet] [--plot CURVE.svg] [--checkpoint-every U] [--resume]
+//!               [--threads N] [PPO flags] [--preset P | --plant FILE]
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{anyhow, bail, Context};
+
+use crate::cmd::args::PlantArgs;
+use crate::cmd::io::{check_outputs, command_line, plot_is_png, write_plot, write_text};
+use pam::data::{ColumnData, Table};
+use pam::report::{Figure, Panel, Series};
+use pam::rl::envs::TableTennis;
+use pam::rl::policy::{LogRow, PolicyFile};
+use pam::rl::train::{Ppo, PpoConfig};
+use pam::world::episode::{EpisodeConfig, Task, ACTION_DIM, STATE_DIM};
+use pam::world::flights::RecordedFlight;
+use pam::world::spread::crossing;
+
+/// Learn to return (or smash) table-tennis balls with PPO on the simulated arm.
+///
+/// Each episode replays a ball drawn uniformly from --balls (folders of JSON flights or
+/// ball tables, as `pam replay-balls` reads them) against the arm until the racket touches
+/// it, then simulates the rebound (Eq. 4.5) and the rest of the flight; the reward comes at
+/// the end (Eq. 4.3 without a hit, Eq. 4.4 with one). The actions are changes of the 8
+/// desired pressures, the state the ball's position and velocity, q, dq and p (Sec. 4.2.2).
+///
+/// The learner is PPO with OpenAI baselines' ppo2 semantics and, by default, the thesis's
+/// Table 4.1: separate 1 x 512 tanh policy and value networks, orthogonal initialisation,
+/// a state-independent log standard deviation, 4096 steps per update, 8 minibatches, 32
+/// epochs, clip range 0.4 for the ratio and the value, vf_coef 0.66023, ent_coef 0.001,
+/// gamma 0.9999, lambda 0.98438, Adam (eps 1e-5) at 1e-3 falling linearly to 0, gradients
+/// clipped to a global norm of 0.05, advantages normalised per minibatch, observations by
+/// running statistics saved with the policy. Each update's rollout starts a new episode
+/// (see `pam::rl::train`).
+///
+/// -o is the policy file and the checkpoint: written every --checkpoint-every updates and
+/// at the end; --resume goes on from it to the same bytes as a run that was never stopped.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:
+  pam train-ppo --balls datasets/ball-flights --task return --seed 1 -o return.json --log return-log.parquet --plot fig-4-3.svg
+  pam train-ppo --balls datasets/ball-flights --steps 40960 --hidden 64 --nsteps 1024 -o quick.json
+  pam train-ppo --balls datasets/ball-flights --seed 1 -o return.json --resume   # after a kill")]
+pub struct Args {
+    /// The ball set: folders of JSON flights, JSON flights or ball tables.
+    #[arg(long, required = true, num_args = 1.., value_name = "SET")]
+    pub balls: Vec<PathBuf>,
+    /// The task of thesis 4.3.
+    #[arg(long, value_enum, default_value_t = TaskArg::Return)]
+    pub task: TaskArg,
+    /// Environment steps of 10 ms to learn for (rounded up to whole updates).
+    #[arg(long, value_name = "N", default_value_t = 1_500_000, value_parser = crate::cmd::args::count)]
+    pub steps: usize,
+    /// Seed of the initial weights, the balls drawn, the actions and the arm's noise: same
+    /// seed (and --threads), same bytes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The policy file (and checkpoint).
+    #[arg(short, long, value_name = "FILE")]
+    pub output: PathBuf,
+    /// The learning log, one row per update (.parquet, .mcap, .csv).
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+    /// The learning curve (Fig. 4.3): the episodes' reward and the hit rate against the
+    /// steps (.svg or .png).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// Write the policy file every U updates.
+    #[arg(long, value_name = "U", default_value_t = 10, value_parser = crate::cmd::args::count)]
+    pub checkpoint_every: usize,
+    /// Go on from the policy file of -o (its settings must be this command's).
+    #[arg(long)]
+    pub resume: bool,
+    /// Stop after U updates of this invocation, with a checkpoint (for batch jobs with a
+    /// time limit: `--resume` goes on).
+    #[arg(long, value_name = "U", value_parser = crate::cmd::args::count)]
+    pub max_updates: Option<usize>,
+    /// Threads for the networks' products (the bytes depend on it).
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = crate::cmd::args::count)]
+    pub threads: usize,
+    #[command(flatten)]
+    pub ppo: PpoArgs,
+    #[command(flatten, next_help_heading = "The arm")]
+    pub plant: PlantArgs,
+}
+
+/// The task of thesis 4.3.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TaskArg {
+    /// Return the ball to b_des (Eq. 4.4).
+    Return,
+    /// Return it there fast: Eq. 4.4 times the ball's largest speed after the hit.
+    Smash,
+}
+
+impl TaskArg {
+    fn name(self) -> &'static str {
+        match self {
+            TaskArg::Return => "return",
+            TaskArg::Smash => "smash",
+        }
+    }
+}
+
+/// PPO's settings (Table 4.1 by default).
+#[derive(Debug, clap::Args)]
+#[command(next_help_heading = "PPO (Table 4.1)")]
+pub struct PpoArgs {
+    /// Hidden layers of each network.
+    #[arg(long, value_name = "N,..", value_delimiter = ',', default_value = "512", value_parser = crate::cmd::args::count)]
+    pub hidden: Vec<usize>,
+    /// Steps per update.
+    #[arg(long, default_value_t = 4096, value_parser = crate::cmd::args::count)]
+    pub nsteps: usize,
+    #[arg(long, default_value_t = 8, value_parser = crate::cmd::args::count)]
+    pub nminibatches: usize,
+    #[arg(long, default_value_t = 32, value_parser = crate::cmd::args::count)]
+    pub noptepochs: usize,
+    /// Clip range of the ratio and of the value.
+    #[arg(long, default_value_t = 0.4, value_parser = crate::cmd::args::positive)]
+    pub cliprange: f64,
+    #[arg(long, default_value_t = 0.66023, value_parser = crate::cmd::args::non_negative)]
+    pub vf_coef: f64,
+    #[arg(long, default_value_t = 0.001, value_parser = crate::cmd::args::non_negative)]
+    pub ent_coef: f64,
+    #[arg(long, default_value_t = 0.9999, value_parser = crate::cmd::args::non_negative)]
+    pub gamma: f64,
+    #[arg(long, default_value_t = 0.98438, value_parser = crate::cmd::args::non_negative)]
+    pub lam: f64,
+    /// Adam's learning rate at the start (it falls linearly to 0).
+    #[arg(long, default_value_t = 1e-3, value_parser = crate::cmd::args::positive)]
+    pub lr: f64,
+    /// The largest global norm of a gradient step.
+    #[arg(long, default_value_t = 0.05, value_parser = crate::cmd::args::positive)]
+    pub max_grad_norm: f64,
+    #[arg(long, default_value_t = 1e-5, value_parser = crate::cmd::args::positive)]
+    pub adam_eps: f64,
+    /// Do not normalise the observations.
+    #[arg(long)]
+    pub no_normalize_obs: bool,
+}
+
+impl PpoArgs {
+    fn config(&self) -> anyhow::Result<PpoConfig> {
+        if self.nminibatches > self.nsteps {
+            bail!(
+                "--nminibatches {} exceeds --nsteps {}",
+                self.nminibatches,
+                self.nsteps
+            );
+        }
+        if self.gamma > 1.0 || self.lam > 1.0 {
+            bail!("--gamma and --lam must be at most 1");
+        }
+        Ok(PpoConfig {
+            hidden: self.hidden.clone(),
+            nsteps: self.nsteps,
+            nminibatches: self.nminibatches,
+            noptepochs: self.noptepochs,
+            cliprange: self.cliprange,
+            vf_coef: self.vf_coef,
+            ent_coef: self.ent_coef,
+            gamma: self.gamma,
+            lam: self.lam,
+            lr: self.lr,
+            max_grad_norm: self.max_grad_norm,
+            adam_eps: self.adam_eps,
+            normalize_obs: !self.no_normalize_obs,
+        })
+    }
+}
+
+/// The learning log as a table, one row per update.
+fn log_table(log: &[LogRow]) -> Table {
+    let mut t = Table::new();
+    t.set(
+        "update",
+        ColumnData::I64(log.iter().map(|r| r.update as i64).collect()),
+    );
+    t.set(
+        "steps",
+        ColumnData::I64(log.iter().map(|r| r.steps as i64).collect()),
+    );
+    type Col = (&'static str, fn(&LogRow) -> f64);
+    let cols: [Col; 12] = [
+        ("lr", |r| r.lr),
+        ("episodes", |r| r.episodes as f64),
+        ("reward_mean", |r| r.reward_mean.unwrap_or(f64::NAN)),
+        ("reward_std", |r| r.reward_std.unwrap_or(f64::NAN)),
+        ("hit_rate", |r| r.hit_rate.unwrap_or(f64::NAN)),
+        ("loss", |r| r.loss),
+        ("pg_loss", |r| r.pg_loss),
+        ("vf_loss", |r| r.vf_loss),
+        ("entropy", |r| r.entropy),
+        ("approx_kl", |r| r.approx_kl),
+        ("clip_frac", |r| r.clip_frac),
+        ("explained_variance", |r| {
+            r.explained_variance.unwrap_or(f64::NAN)
+        }),
+    ];
+    for (name, get) in cols {
+        t.set(name, ColumnData::F64(log.iter().map(get).collect()));
+    }
+    t
+}
+
+/// Fig. 4.3: the mean episode reward with its spread, and the hit rate, against the steps.
+fn curve(log: &[LogRow], task: &str) -> Figure {
+    let mut fig = Figure::new(&format!(
+        "pam train-ppo: learning curve, {task} task (Fig. 4.3)"
+    ));
+    let x: Vec<f64> = log.iter().map(|r| r.steps as f64).collect();
+    let m: Vec<f64> = log
+        .iter()
+        .map(|r| r.reward_mean.unwrap_or(f64::NAN))
+        .collect();
+    let s: Vec<f64> = log
+        .iter()
+        .map(|r| r.reward_std.unwrap_or(f64::NAN))
+        .collect();
+    let mut reward = Panel::new("episode reward: mean +- std per update", "steps", "reward");
+    reward
+        .series
+        .push(Series::new("mean", x.clone(), m.clone()));
+    for (name, sign) in [("mean +- std", 1.0), ("", -1.0)] {
+        let mut b = Series::new(
+            name,
+            x.clone(),
+            m.iter().zip(&s).map(|(a, b)| a + sign * b).collect(),
+        );
+        b.dash = Some(1);
+        b.colour = Some(pam::report::svg::PALETTE[0].to_string());
+        reward.series.push(b);
+    }
+    let mut hits = Panel::new(
+        "hit rate per update",
+        "steps",
+        "fraction of episodes with a hit",
+    );
+    hits.series.push(Series::new(
+        "hit rate",
+        x,
+        log.iter().map(|r| r.hit_rate.unwrap_or(f64::NAN)).collect(),
+    ));
+    fig.panels.push(reward);
+    fig.panels.push(hits);
+    fig
+}
+
+pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
+    let balls: Vec<Option<&std::path::Path>> =
+        args.balls.iter().map(|p| Some(p.as_path())).collect();
+    check_outputs(
+        &balls,
+        &[
+            Some(args.output.as_path()),
+            args.log.as_deref(),
+            args.plot.as_deref(),
+        ],
+    )?;
+    let png = plot_is_png(&args.plot)?;
+    let log_format = match &args.log {
+        Some(p) => Some(pam::data::output_format(Some(p), None)?),
+        None => None,
+    };
+    let cfg = args.ppo.config()?;
+    let plant = args.plant.load()?;
+    let mut flights: Vec<RecordedFlight> = Vec::new();
+    for p in &args.balls {
+        flights.extend(
+            pam::world::flights::read_flight_set(p, None)?
+                .into_iter()
+                .map(|(_, f)| f),
+        );
+    }
+    let episode = EpisodeConfig::recorded(match args.task {
+        TaskArg::Return => Task::Return,
+        TaskArg::Smash => Task::Smash,
+    });
+    let plane = episode.arm.base[1];
+    if !flights.iter().any(|f| crossing(&f.states, plane).is_some()) {
+        bail!(
+            "{}: no flight reaches the robot (none crosses y = {plane} m, the arm's base, towards -y)",
+            args.balls[0].display()
+        );
+    }
+    let total_updates = args.steps.div_ceil(cfg.nsteps);
+    let task = args.task.name();
+    let name = args.output.display().to_string();
+
+    let mut env = TableTennis::new(&episode, plant.clone(), &flights);
+    let (mut ppo, mut log, meta) = if args.resume {
+        let text = std::fs::read_to_string(&args.output)
+            .with_context(|| format!("--resume: {name}: cannot read"))?;
+        let file = PolicyFile::parse(&text).map_err(|e| anyhow!("{name}: {e}"))?;
+        file.check_space(STATE_DIM, ACTION_DIM)
+            .map_err(|e| anyhow!("{name}: {e}"))?;
+        if file.task != task {
+            bail!("{name}: a {} policy, not {task}", file.task);
+        }
+        let threads = file.meta.get("threads").map(String::as_str);
+        if file.config != cfg
+            || file.seed != args.seed
+            || file.total_updates != total_updates
+            || threads != Some(args.threads.to_string().as_str())
+        {
+            bail!(
+                "{name}: --resume needs the settings of its run (PPO flags, --seed {}, --steps for {} updates, --threads {})",
+                file.seed,
+                file.total_updates,
+                threads.unwrap_or("?")
+            );
+        }
+        (file.learner(), file.log.clone(), file.meta.clone())
+    } else {
+        let mut meta = BTreeMap::new();
+        meta.insert("command".to_string(), command_line());
+        meta.insert(
+            "balls".to_string(),
+            args.balls
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+        meta.insert("flights".to_string(), flights.len().to_string());
+        meta.insert("plant".to_string(), plant.to_toml());
+        meta.insert(
+            "pam_version".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        );
+        meta.insert("threads".to_string(), args.threads.to_string());
+        (
+            Ppo::new(&env, cfg, total_updates, args.seed),
+            Vec::new(),
+            meta,
+        )
+    };
+    ppo.par = if args.threads > 1 {
+        faer::Par::rayon(args.threads)
+    } else {
+        faer::Par::Seq
+    };
+
+    let bar = crate::progress::bar(total_updates as u64, quiet, "train-ppo");
+    bar.set_position(ppo.updates as u64);
+    let save = |ppo: &Ppo<f32>, log: &[LogRow]| -> anyhow::Result<()> {
+        write_text(
+            &Some(args.output.clone()),
+            &PolicyFile::of(ppo, task, log, &meta).to_json(),
+        )
+    };
+    let mut last_saved = ppo.updates;
+    let stop = args
+        .max_updates
+        .map_or(total_updates, |u| (ppo.updates + u).min(total_updates));
+    while ppo.updates < stop {
+        match ppo.update(&mut env) {
+            Ok(u) => {
+                log.push(LogRow::from(&u));
+                bar.set_position(ppo.updates as u64);
+                bar.set_message(format!(
+                    "train-ppo: reward {:.3}, hits {:.2}",
+                    u.episode_reward_mean, u.success_rate
+                ));
+            }
+            Err(e) => {
+                bar.finish_and_clear();
+                let kept = if last_saved > 0 || args.resume {
+                    format!("{name} holds update {last_saved}")
+                } else {
+                    format!("nothing was written to {name}")
+                };
+                bail!("{e}; {kept}");
+            }
+        }
+        if ppo.updates % args.checkpoint_every == 0 || ppo.updates == stop {
+            save(&ppo, &log)?;
+            last_saved = ppo.updates;
+        }
+    }
+    bar.finish_and_clear();
+    if let (Some(p), Some(format)) = (&args.log, log_format) {
+        let mut t = log_table(&log);
+        t.meta.insert(
+            pam::data::table::meta_keys::SEED.into(),
+            args.seed.to_string(),
+        );
+        // The run's first command line: a resumed run writes the bytes of an unbroken one.
+        t.push_provenance(meta.get("command").map_or("", String::as_str));
+        pam::data::write_table(&t, Some(p), Some(format))?;
+    }
+    if let Some(p) = &args.plot {
+        write_plot(p, &curve(&log, task), png)?;
+    }
+    if !quiet {
+        let tail = &log[log.len().saturating_sub(5)..];
+        let mean = |f: fn(&LogRow) -> Option<f64>| {
+            let v: Vec<f64> = tail.iter().filter_map(f).collect();
+            v.iter().sum::<f64>() / v.len() as f64
+        };
+        eprintln!(
+            "pam: {} updates ({} steps) of the {task} task on {} flights; the last 5 updates: reward {:.3}, hit rate {:.2}; policy in {name}",
+            ppo.updates,
+            ppo.updates * ppo.cfg.nsteps,
+            flights.len(),
+            mean(|r| r.reward_mean),
+            mean(|r| r.hit_rate)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,184 @@
+//! `pam train-ppo` through the binary (issue 17): same seed, same bytes; a run stopped and
+//! resumed ends where an unbroken one does; the learning log and curve; bad input.
+
+use crate::common::Dir;
+
+fn flights_dir() -> String {
+    concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/ball-flights").to_string()
+}
+
+/// A small run of the real task: 6 updates of 512 steps with 32-unit networks.
+fn small(out: &str, extra: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = [
+        "train-ppo",
+        "--balls",
+        &flights_dir(),
+        "--steps",
+        "3072",
+        "--hidden",
+        "32",
+        "--nsteps",
+        "512",
+        "--noptepochs",
+        "4",
+        "--seed",
+        "2",
+        "--checkpoint-every",
+        "2",
+        "-q",
+        "-o",
+        out,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a
+}
+
+fn ok(d: &Dir, a: &[String]) {
+    d.ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+}
+
+fn without_command(path: &std::path::Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["meta"].as_object_mut().unwrap().remove("command");
+    v
+}
+
+/// Same seed, same bytes; a run stopped after 3 updates (`--max-updates`, as a batch job's
+/// time limit would) and resumed writes the policy and the log of the unbroken run (the
+/// policy's first command line aside); the log has a row per update with the losses, and
+/// the curve is drawn.
+#[test]
+fn a_resumed_run_ends_where_an_unbroken_one_does() {
+    let (a, b) = (Dir::new(), Dir::new());
+    ok(
+        &a,
+        &small("p.json", &["--log", "log.csv", "--plot", "curve.svg"]),
+    );
+    let first = std::fs::read(a.path("p.json")).unwrap();
+    ok(
+        &a,
+        &small("p.json", &["--log", "log.csv", "--plot", "curve.svg"]),
+    );
+    assert!(
+        first == std::fs::read(a.path("p.json")).unwrap(),
+        "same seed, same bytes"
+    );
+
+    ok(
+        &b,
+        &small("p.json", &["--log", "log.csv", "--max-updates", "3"]),
+    );
+    let part = without_command(&b.path("p.json"));
+    assert_eq!(part["updates"], 3);
+    ok(&b, &small("p.json", &["--log", "log.csv", "--resume"]));
+    assert_eq!(
+        without_command(&b.path("p.json")),
+        without_command(&a.path("p.json"))
+    );
+    let (la, lb) = (
+        std::fs::read(a.path("log.csv")).unwrap(),
+        std::fs::read(b.path("log.csv")).unwrap(),
+    );
+    assert!(la == lb, "the logs differ");
+
+    let log = a.read("log.csv");
+    assert_eq!(log.nrows(), 6);
+    for c in [
+        "reward_mean",
+        "hit_rate",
+        "pg_loss",
+        "vf_loss",
+        "entropy",
+        "approx_kl",
+        "clip_frac",
+        "lr",
+    ] {
+        assert!(log.f64(c).is_some(), "no column {c}");
+    }
+    let lr = log.f64("lr").unwrap();
+    assert!(
+        lr[0] == 1e-3 && lr.windows(2).all(|w| w[1] < w[0]),
+        "{lr:?}"
+    );
+    let svg = std::fs::read_to_string(a.path("curve.svg")).unwrap();
+    assert!(svg.contains("hit rate") && svg.contains("Fig. 4.3"));
+}
+
+/// Resuming with other settings, or from a policy of another observation space, is refused
+/// naming the file; a ball set that does not reach the robot is refused before anything is
+/// written.
+#[test]
+fn train_ppo_refuses_what_it_cannot_go_on_with() {
+    let d = Dir::new();
+    ok(&d, &small("p.json", &["--max-updates", "1"]));
+    let before = std::fs::read(d.path("p.json")).unwrap();
+    let mut other = small("p.json", &["--resume"]);
+    other[12] = "3".into(); // --seed 3
+    let r = d.run(&other.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("p.json") && r.stderr.contains("--resume needs the settings"),
+        "{}",
+        r.stderr
+    );
+    assert!(before == std::fs::read(d.path("p.json")).unwrap());
+
+    // A Pendulum policy (3 observations, 1 action) where a table-tennis one is expected.
+    use pam::rl::{
+        envs::Pendulum,
+        policy::PolicyFile,
+        train::{Ppo, PpoConfig},
+    };
+    let env = Pendulum::default();
+    let ppo: Ppo<f32> = Ppo::new(
+        &env,
+        PpoConfig {
+            hidden: vec![32],
+            nsteps: 512,
+            noptepochs: 4,
+            ..PpoConfig::default()
+        },
+        6,
+        2,
+    );
+    let file = PolicyFile::of(&ppo, "return", &[], &Default::default());
+    d.write("pendulum.json", file.to_json().as_bytes());
+    let r = d.run(
+        &small("pendulum.json", &["--resume"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(r.code, 1);
+    assert!(
+        r.stderr.contains("pendulum.json") && r.stderr.contains("observations: 3, but 22 here"),
+        "{}",
+        r.stderr
+    );
+
+    // Flights that end 1.4 m before the robot.
+    std::fs::create_dir(d.path("far")).unwrap();
+    let rows: Vec<String> = (0..40)
+        .map(|k| format!("[1.0, {}, 0.2, 0.1, -4.0, 0.5]", 3.0 - 0.04 * k as f64))
+        .collect();
+    d.write(
+        "far/a.json",
+        format!("{{\"ob\": [{}]}}", rows.join(", ")).as_bytes(),
+    );
+    let files = d.files();
+    let mut far = small("q.json", &["--log", "q.csv"]);
+    far[2] = "far".into();
+    let r = d.run(&far.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(r.code, 1);
+    assert_eq!(r.stderr.lines().count(), 1, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("far") && r.stderr.contains("no flight reaches the robot"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(d.files(), files);
+}
