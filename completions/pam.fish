@@ -592,7 +592,7 @@ quantization\t''
 pressure_noise\t''"
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l resume -d 'Go on from the policy file of -o (its settings must be this command\'s)'
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l resume -d 'Go on from the policy file of -o (its settings, ball set and arm must be this command\'s)'
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l no-normalize-obs -d 'Do not normalise the observations'
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s h -l help -d 'Print help (see more with \'--help\')'

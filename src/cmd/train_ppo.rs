@@ -74,7 +74,8 @@ pub struct Args {
     /// Write the policy file every U updates.
     #[arg(long, value_name = "U", default_value_t = 10, value_parser = crate::cmd::args::count)]
     pub checkpoint_every: usize,
-    /// Go on from the policy file of -o (its settings must be this command's).
+    /// Go on from the policy file of -o (its settings, ball set and arm must be this
+    /// command's).
     #[arg(long)]
     pub resume: bool,
     /// Stop after U updates of this invocation, with a checkpoint (for batch jobs with a
@@ -292,6 +293,17 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     }
     let total_updates = args.steps.div_ceil(cfg.nsteps);
     let task = args.task.name();
+    // What a resumed run must see again: the balls, bit for bit, and the arm.
+    let mut crc = crc32fast::Hasher::new();
+    for f in &flights {
+        for s in &f.states {
+            for x in s.p.iter().chain(&s.v) {
+                crc.update(&x.to_le_bytes());
+            }
+        }
+        crc.update(b"|");
+    }
+    let balls_crc = format!("{:08x}", crc.finalize());
     let name = args.output.display().to_string();
 
     let mut env = TableTennis::new(&episode, plant.clone(), &flights);
@@ -305,6 +317,14 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             bail!("{name}: a {} policy, not {task}", file.task);
         }
         let threads = file.meta.get("threads").map(String::as_str);
+        if file.meta.get("balls_crc32") != Some(&balls_crc)
+            || file.meta.get("plant") != Some(&plant.to_toml())
+        {
+            bail!(
+                "{name}: --resume needs the ball set and the arm of its run ({})",
+                file.meta.get("balls").map_or("?", String::as_str)
+            );
+        }
         if file.config != cfg
             || file.seed != args.seed
             || file.total_updates != total_updates
@@ -330,6 +350,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 .join(" "),
         );
         meta.insert("flights".to_string(), flights.len().to_string());
+        meta.insert("balls_crc32".to_string(), balls_crc.clone());
         meta.insert("plant".to_string(), plant.to_toml());
         meta.insert(
             "pam_version".to_string(),

@@ -127,6 +127,40 @@ fn train_ppo_refuses_what_it_cannot_go_on_with() {
     );
     assert!(before == std::fs::read(d.path("p.json")).unwrap());
 
+    // Another ball set (half the flights) or another arm.
+    std::fs::create_dir(d.path("half")).unwrap();
+    let mut names: Vec<_> = std::fs::read_dir(flights_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    names.sort();
+    for p in names.iter().step_by(2) {
+        std::fs::copy(p, d.path("half").join(p.file_name().unwrap())).unwrap();
+    }
+    let mut half = small("p.json", &["--resume"]);
+    half[2] = "half".into();
+    let r = d.run(&half.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(r.code, 1);
+    assert!(
+        r.stderr.contains("the ball set and the arm of its run"),
+        "{}",
+        r.stderr
+    );
+    let r = d.run(
+        &small("p.json", &["--resume", "--preset", "ideal"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(r.code, 1);
+    assert!(
+        r.stderr.contains("the ball set and the arm of its run"),
+        "{}",
+        r.stderr
+    );
+    assert!(before == std::fs::read(d.path("p.json")).unwrap());
+
     // A Pendulum policy (3 observations, 1 action) where a table-tennis one is expected.
     use pam::rl::{
         envs::Pendulum,
