@@ -36,6 +36,31 @@ pub enum ReportFormat {
     Json,
 }
 
+/// The task of thesis 4.3.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TaskArg {
+    /// Return the ball to b_des (Eq. 4.4).
+    Return,
+    /// Return it there fast: Eq. 4.4 times the ball's largest speed after the hit.
+    Smash,
+}
+
+impl TaskArg {
+    pub fn name(self) -> &'static str {
+        match self {
+            TaskArg::Return => "return",
+            TaskArg::Smash => "smash",
+        }
+    }
+
+    pub fn task(self) -> pam::world::episode::Task {
+        match self {
+            TaskArg::Return => pam::world::episode::Task::Return,
+            TaskArg::Smash => pam::world::episode::Task::Smash,
+        }
+    }
+}
+
 /// A built-in plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Preset {

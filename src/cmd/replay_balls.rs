@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, bail};
 use serde::Serialize;
 
-use crate::cmd::args::{PlantArgs, ReportFormat, TableFormat};
+use crate::cmd::args::{PlantArgs, ReportFormat, TableFormat, TaskArg};
 use crate::cmd::io::{check_outputs, command_line, plot_is_png, write_plot};
 use pam::data::ColumnData;
 use pam::plant::{Plant, SimArm};
@@ -21,7 +21,7 @@ use pam::report::svg::PALETTE;
 use pam::report::{Figure, Marker, Panel, Points, Series};
 use pam::rng::Rng;
 use pam::world::ball::{BallState, Flight, World, RECORDED_DRAG_COEFFICIENT};
-use pam::world::episode::{Episode, EpisodeConfig, Task};
+use pam::world::episode::{Episode, EpisodeConfig};
 use pam::world::fit::{fit_bounce, fit_flights, fit_start, START_SAMPLE};
 use pam::world::flights::{flights_to_table, RecordedFlight, FLIGHT_PERIOD};
 use pam::world::kinematics::Arm;
@@ -128,15 +128,6 @@ pub struct Args {
     pub task: TaskArg,
     #[command(flatten, next_help_heading = "Episodes: the arm")]
     pub plant: PlantArgs,
-}
-
-/// The task of thesis 4.3.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum TaskArg {
-    /// Return the ball to b_des (Eq. 4.4).
-    Return,
-    /// Return it there fast: Eq. 4.4 times the ball's largest speed after the hit.
-    Smash,
 }
 
 /// A set of flights in a figure: its label, the flights and their launches.
@@ -494,6 +485,20 @@ fn episode_figure(
     fig
 }
 
+/// Writes a table of this command with the drag coefficient in force and its provenance.
+fn write_stamped(
+    table: &mut pam::data::Table,
+    path: &Path,
+    format: pam::data::Format,
+    cd: f64,
+) -> anyhow::Result<()> {
+    table
+        .meta
+        .insert("drag_coefficient".into(), format!("{cd}"));
+    table.push_provenance(&command_line());
+    Ok(pam::data::write_table(table, Some(path), Some(format))?)
+}
+
 pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let inputs: Vec<Option<&Path>> = args.inputs.iter().map(|p| Some(p.as_path())).collect();
     check_outputs(
@@ -646,10 +651,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             let Some(b) = fit_bounce(f, &world.table) else {
                 continue;
             };
-            let h = |v: &[f64; 3]| v[0].hypot(v[1]);
             extras[0].1.push(*k);
-            extras[1].1.push(-b.v_out[2] / b.v_in[2]);
-            extras[2].1.push(h(&b.v_out) / h(&b.v_in));
+            extras[1].1.push(b.restitution());
+            extras[2].1.push(b.tangential());
         }
         launch_states.push(l.state);
     }
@@ -750,17 +754,13 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         };
         let mut table = flights_to_table(&set);
         table.meta.insert("flights".into(), what.into());
-        table
-            .meta
-            .insert("drag_coefficient".into(), format!("{cd}"));
         if simulated.is_some() {
             table.meta.insert(
                 pam::data::table::meta_keys::SEED.into(),
                 args.seed.to_string(),
             );
         }
-        table.push_provenance(&command_line());
-        pam::data::write_table(&table, Some(path), Some(out_format))?;
+        write_stamped(&mut table, path, out_format, cd)?;
         if !quiet {
             eprintln!(
                 "pam: wrote {} {what} flights ({} rows) to {}",
@@ -776,10 +776,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             None => &flights,
         };
         let cfg = arm_cfg.as_ref().expect("loaded with --episodes");
-        let mut episode = EpisodeConfig::recorded(match args.task {
-            TaskArg::Return => Task::Return,
-            TaskArg::Smash => Task::Smash,
-        });
+        let mut episode = EpisodeConfig::recorded(args.task.task());
         episode.world = world;
         let mut trace = Trace::new();
         let mut paths = Vec::new();
@@ -795,11 +792,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         let mut table = trace.to_table();
         let dt = SimArm::new(cfg, 0).control_period();
         crate::cmd::io::stamp_plant_run(&mut table, cfg, dt, args.seed);
-        table
-            .meta
-            .insert("drag_coefficient".into(), format!("{cd}"));
-        table.push_provenance(&command_line());
-        pam::data::write_table(&table, Some(path), Some(format))?;
+        write_stamped(&mut table, path, format, cd)?;
         if !quiet {
             eprintln!(
                 "pam: wrote {} episodes ({} rows, {hits} with a hit) of the arm at rest to {}",

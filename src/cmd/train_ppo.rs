@@ -12,14 +12,14 @@ use std::path::PathBuf;
 
 use anyhow::{anyhow, bail, Context};
 
-use crate::cmd::args::PlantArgs;
+use crate::cmd::args::{PlantArgs, TaskArg};
 use crate::cmd::io::{check_outputs, command_line, plot_is_png, write_plot, write_text};
 use pam::data::{ColumnData, Table};
 use pam::report::{Figure, Panel, Series};
 use pam::rl::envs::TableTennis;
 use pam::rl::policy::{LogRow, PolicyFile};
 use pam::rl::train::{Ppo, PpoConfig};
-use pam::world::episode::{EpisodeConfig, Task, ACTION_DIM, STATE_DIM};
+use pam::world::episode::{EpisodeConfig, ACTION_DIM, STATE_DIM};
 use pam::world::flights::RecordedFlight;
 use pam::world::spread::crossing;
 
@@ -89,24 +89,6 @@ pub struct Args {
     pub ppo: PpoArgs,
     #[command(flatten, next_help_heading = "The arm")]
     pub plant: PlantArgs,
-}
-
-/// The task of thesis 4.3.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum TaskArg {
-    /// Return the ball to b_des (Eq. 4.4).
-    Return,
-    /// Return it there fast: Eq. 4.4 times the ball's largest speed after the hit.
-    Smash,
-}
-
-impl TaskArg {
-    fn name(self) -> &'static str {
-        match self {
-            TaskArg::Return => "return",
-            TaskArg::Smash => "smash",
-        }
-    }
 }
 
 /// PPO's settings (Table 4.1 by default).
@@ -280,10 +262,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
                 .map(|(_, f)| f),
         );
     }
-    let episode = EpisodeConfig::recorded(match args.task {
-        TaskArg::Return => Task::Return,
-        TaskArg::Smash => Task::Smash,
-    });
+    let episode = EpisodeConfig::recorded(args.task.task());
     let plane = episode.arm.base[1];
     if !flights.iter().any(|f| crossing(&f.states, plane).is_some()) {
         bail!(

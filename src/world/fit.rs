@@ -295,6 +295,19 @@ pub struct BounceFit {
     pub v_out: [f64; 3],
 }
 
+impl BounceFit {
+    /// The normal restitution: the vertical velocity out over the one in, reversed.
+    pub fn restitution(&self) -> f64 {
+        -self.v_out[2] / self.v_in[2]
+    }
+
+    /// The tangential factor: the horizontal speed out over the one in.
+    pub fn tangential(&self) -> f64 {
+        let h = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1]).sqrt();
+        h(&self.v_out) / h(&self.v_in)
+    }
+}
+
 /// Samples after a bounce fitted for its outgoing velocity (at most; fewer where tracking
 /// ends), from the second after the bounce's lowest.
 const AFTER: usize = 20;
@@ -393,9 +406,8 @@ pub fn fit_table_bounce(
         let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
         (m, (var / n).sqrt())
     };
-    let h = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1]).sqrt();
-    let e: Vec<f64> = bounces.iter().map(|b| -b.v_out[2] / b.v_in[2]).collect();
-    let mu: Vec<f64> = bounces.iter().map(|b| h(&b.v_out) / h(&b.v_in)).collect();
+    let e: Vec<f64> = bounces.iter().map(BounceFit::restitution).collect();
+    let mu: Vec<f64> = bounces.iter().map(BounceFit::tangential).collect();
     let (restitution, tangential) = (mean_se(&e), mean_se(&mu));
     let err2 = bounces
         .iter()
