@@ -31,6 +31,9 @@ _pam() {
             pam,eval-nrmse)
                 cmd="pam__subcmd__eval__subcmd__nrmse"
                 ;;
+            pam,eval-policy)
+                cmd="pam__subcmd__eval__subcmd__policy"
+                ;;
             pam,filter)
                 cmd="pam__subcmd__filter"
                 ;;
@@ -79,6 +82,9 @@ _pam() {
             pam__subcmd__help,eval-nrmse)
                 cmd="pam__subcmd__help__subcmd__eval__subcmd__nrmse"
                 ;;
+            pam__subcmd__help,eval-policy)
+                cmd="pam__subcmd__help__subcmd__eval__subcmd__policy"
+                ;;
             pam__subcmd__help,filter)
                 cmd="pam__subcmd__help__subcmd__filter"
                 ;;
@@ -119,7 +125,7 @@ _pam() {
 
     case "${cmd}" in
         pam)
-            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help"
+            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo eval-policy check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -466,6 +472,76 @@ _pam() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
+        pam__subcmd__eval__subcmd__policy)
+            opts="-o -q -h -V --balls --episodes --sampled --seed --report-format --plot --output --format --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --balls)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --episodes)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --seed)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --report-format)
+                    COMPREPLY=($(compgen -W "text json" -- "${cur}"))
+                    return 0
+                    ;;
+                --plot)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --output)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                -o)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --format)
+                    COMPREPLY=($(compgen -W "parquet mcap csv" -- "${cur}"))
+                    return 0
+                    ;;
+                --plant)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --preset)
+                    COMPREPLY=($(compgen -W "ideal realistic" -- "${cur}"))
+                    return 0
+                    ;;
+                --with)
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
+                    return 0
+                    ;;
+                --without)
+                    COMPREPLY=($(compgen -W "delay pressure_lag air mckibben force_velocity hysteresis slack viscous drag friction gravity two_link thermal crosstalk encoder_delay quantization pressure_noise" -- "${cur}"))
+                    return 0
+                    ;;
+                --perturb-arm)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --arm-seed)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
         pam__subcmd__filter)
             opts="-o -q -h -V --output --format --input-format --pressure-range --max-angle --max-gap --columns --order --cutoff --suffix --derivatives --derivatives-only --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
@@ -599,7 +675,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help)
-            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo check help"
+            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo eval-policy check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -669,6 +745,20 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help__subcmd__eval__subcmd__nrmse)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        pam__subcmd__help__subcmd__eval__subcmd__policy)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )

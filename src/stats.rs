@@ -312,6 +312,26 @@ pub fn random_effects_mean(x: &[f64], se: &[f64]) -> Option<(f64, f64, f64)> {
     Some((mean, (1.0 / sw).sqrt(), tau2))
 }
 
+/// The Wilson score interval of a proportion (Wilson 1927): `k` successes in `n` trials at
+/// the normal quantile `z` (1.96 for 95 %), `(p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) /
+/// (1 + z^2/n)` with `p = k / n`. Unlike `p +- z sqrt(p(1-p)/n)` it stays inside [0, 1] and
+/// is not empty at 0 or n successes. `(0, 1)` for no trials.
+pub fn wilson_interval(k: usize, n: usize, z: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (k, n) = (k as f64, n as f64);
+    let p = k / n;
+    let z2 = z * z;
+    let centre = p + z2 / (2.0 * n);
+    let half = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    let d = 1.0 + z2 / n;
+    (
+        ((centre - half) / d).max(0.0),
+        ((centre + half) / d).min(1.0),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -479,5 +499,26 @@ mod tests {
         let (m, e, t) = random_effects_mean(&[1.0, 1.1, 0.9], &[1.0; 3]).unwrap();
         assert!((m - 1.0).abs() < 1e-14 && t == 0.0 && (e - 3f64.powf(-0.5)).abs() < 1e-14);
         assert!(random_effects_mean(&[1.0], &[0.0]).is_none());
+    }
+    /// Wilson's interval against the formula written out and values computed apart: 75 of
+    /// 107 at z = 1.96 is 0.6084..0.7795; 0 of 10
+    /// is 0..0.2775 (not empty), 10 of 10 is 0.7225..1; the bounds of k and n - k mirror.
+    #[test]
+    fn wilson_interval_by_hand() {
+        let (lo, hi) = wilson_interval(75, 107, 1.96);
+        let (p, n, z2) = (75.0 / 107.0, 107.0, 1.96f64 * 1.96);
+        let c = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+        let h = 1.96 * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / (1.0 + z2 / n);
+        assert!((lo - (c - h)).abs() < 1e-15 && (hi - (c + h)).abs() < 1e-15);
+        assert!(
+            (lo - 0.6084).abs() < 1e-4 && (hi - 0.7795).abs() < 1e-4,
+            "{lo} {hi}"
+        );
+        let (lo0, hi0) = wilson_interval(0, 10, 1.96);
+        assert_eq!(lo0, 0.0);
+        assert!((hi0 - 0.2775).abs() < 1e-4, "{hi0}");
+        let (lo1, hi1) = wilson_interval(10, 10, 1.96);
+        assert!((lo1 - (1.0 - hi0)).abs() < 1e-12 && hi1 == 1.0);
+        assert_eq!(wilson_interval(0, 0, 1.96), (0.0, 1.0));
     }
 }

@@ -333,6 +333,15 @@ impl OutArgs {
 }
 
 impl PlantArgs {
+    /// No flag of the group was given.
+    pub fn unset(&self) -> bool {
+        self.plant.is_none()
+            && self.preset.is_none()
+            && self.with.is_empty()
+            && self.without.is_empty()
+            && self.perturb_arm == 0.0
+    }
+
     /// The plant configuration these flags describe (default: the `realistic` preset).
     pub fn load(&self) -> anyhow::Result<PlantConfig> {
         let mut cfg = match (&self.plant, self.preset) {

@@ -96,6 +96,44 @@ pub fn command_line() -> String {
         .join(" ")
 }
 
+/// The ball set of `--balls` (folders of JSON flights, JSON flights or ball tables, as
+/// `pam replay-balls` reads them), refused when no flight crosses y = `plane` (the arm's
+/// base) towards the robot; with its CRC-32 over every state, bit for bit (what a resumed
+/// run must see again).
+pub fn read_ball_set(
+    paths: &[PathBuf],
+    plane: f64,
+) -> anyhow::Result<(Vec<pam::world::flights::RecordedFlight>, String)> {
+    let mut flights = Vec::new();
+    for p in paths {
+        flights.extend(
+            pam::world::flights::read_flight_set(p, None)?
+                .into_iter()
+                .map(|(_, f)| f),
+        );
+    }
+    if !flights
+        .iter()
+        .any(|f| pam::world::spread::crossing(&f.states, plane).is_some())
+    {
+        let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+        bail!(
+            "{}: no flight reaches the robot (none crosses y = {plane} m, the arm's base, towards -y)",
+            names.join(" ")
+        );
+    }
+    let mut crc = crc32fast::Hasher::new();
+    for f in &flights {
+        for s in &f.states {
+            for x in s.p.iter().chain(&s.v) {
+                crc.update(&x.to_le_bytes());
+            }
+        }
+        crc.update(b"|");
+    }
+    Ok((flights, format!("{:08x}", crc.finalize())))
+}
+
 /// Four per-joint values and their mean, as the reports print them.
 /// What a table made on the simulated arm records of its making: the control period, the
 /// plant configuration and the seed (`pam record`, `pam track-vrc`).

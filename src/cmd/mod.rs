@@ -11,6 +11,7 @@ pub mod check;
 pub mod convert;
 pub mod diagnose;
 pub mod eval_nrmse;
+pub mod eval_policy;
 pub mod filter;
 pub mod fit_gp;
 pub mod generate;
@@ -57,6 +58,7 @@ pub enum Command {
     TrackVrc(track_vrc::Args),
     ReplayBalls(replay_balls::Args),
     TrainPpo(train_ppo::Args),
+    EvalPolicy(eval_policy::Args),
     Check(check::Args),
 }
 
@@ -77,6 +79,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::TrackVrc(a) => track_vrc::run(a, quiet),
         Command::ReplayBalls(a) => replay_balls::run(a, quiet),
         Command::TrainPpo(a) => train_ppo::run(a, quiet),
+        Command::EvalPolicy(a) => eval_policy::run(a, quiet),
         Command::Check(a) => check::run(a),
     }
 }

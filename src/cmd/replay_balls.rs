@@ -304,27 +304,6 @@ fn text_report(r: &Report, profile: &pam::world::spread::TimeProfile) -> String 
     out
 }
 
-/// The table's outline in the top view (y, x), its surface and net in the side view (y, z).
-fn table_lines(world: &World) -> (Series, Series, Series) {
-    let t = &world.table;
-    let grey = Some("#888888".to_string());
-    let mut top = Series::new(
-        "table",
-        vec![t.y[0], t.y[1], t.y[1], t.y[0], t.y[0]],
-        vec![t.x[0], t.x[0], t.x[1], t.x[1], t.x[0]],
-    );
-    top.colour = grey.clone();
-    let mut side = Series::new("table", vec![t.y[0], t.y[1]], vec![t.surface, t.surface]);
-    side.colour = grey.clone();
-    let mut net = Series::new(
-        "",
-        vec![t.net_y(), t.net_y()],
-        vec![t.surface, t.surface + t.net_height],
-    );
-    net.colour = grey;
-    (top, side, net)
-}
-
 fn figure(
     world: &World,
     plane: f64,
@@ -332,7 +311,7 @@ fn figure(
     profile: &pam::world::spread::TimeProfile,
 ) -> Figure {
     let mut fig = Figure::new("pam replay-balls: ball flights (Fig. 4.2)");
-    let (table_top, table_side, net) = table_lines(world);
+    let (table_top, table_side, net, _) = pam::report::table_lines(world);
     let mut top = Panel::new("top view", "y (m)", "x (m)");
     let mut side = Panel::new("side view", "y (m)", "z (m)");
     top.series.push(table_top);
@@ -424,7 +403,7 @@ fn episode_figure(
     episodes: &[std::ops::Range<usize>],
 ) -> Figure {
     let mut fig = Figure::new("pam replay-balls: episodes, the ball and the racket");
-    let (table_top, table_side, net) = table_lines(&cfg.world);
+    let (table_top, table_side, net, _) = pam::report::table_lines(&cfg.world);
     let mut top = Panel::new("top view", "y (m)", "x (m)");
     let mut side = Panel::new("side view", "y (m)", "z (m)");
     top.series.push(table_top);

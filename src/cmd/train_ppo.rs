@@ -13,15 +13,15 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail, Context};
 
 use crate::cmd::args::{PlantArgs, TaskArg};
-use crate::cmd::io::{check_outputs, command_line, plot_is_png, write_plot, write_text};
+use crate::cmd::io::{
+    check_outputs, command_line, plot_is_png, read_ball_set, write_plot, write_text,
+};
 use pam::data::{ColumnData, Table};
 use pam::report::{Figure, Panel, Series};
 use pam::rl::envs::TableTennis;
 use pam::rl::policy::{LogRow, PolicyFile};
 use pam::rl::train::{Ppo, PpoConfig};
 use pam::world::episode::{EpisodeConfig, ACTION_DIM, STATE_DIM};
-use pam::world::flights::RecordedFlight;
-use pam::world::spread::crossing;
 
 /// Learn to return (or smash) table-tennis balls with PPO on the simulated arm.
 ///
@@ -254,35 +254,10 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     };
     let cfg = args.ppo.config()?;
     let plant = args.plant.load()?;
-    let mut flights: Vec<RecordedFlight> = Vec::new();
-    for p in &args.balls {
-        flights.extend(
-            pam::world::flights::read_flight_set(p, None)?
-                .into_iter()
-                .map(|(_, f)| f),
-        );
-    }
     let episode = EpisodeConfig::recorded(args.task.task());
-    let plane = episode.arm.base[1];
-    if !flights.iter().any(|f| crossing(&f.states, plane).is_some()) {
-        bail!(
-            "{}: no flight reaches the robot (none crosses y = {plane} m, the arm's base, towards -y)",
-            args.balls[0].display()
-        );
-    }
+    let (flights, balls_crc) = read_ball_set(&args.balls, episode.arm.base[1])?;
     let total_updates = args.steps.div_ceil(cfg.nsteps);
     let task = args.task.name();
-    // What a resumed run must see again: the balls, bit for bit, and the arm.
-    let mut crc = crc32fast::Hasher::new();
-    for f in &flights {
-        for s in &f.states {
-            for x in s.p.iter().chain(&s.v) {
-                crc.update(&x.to_le_bytes());
-            }
-        }
-        crc.update(b"|");
-    }
-    let balls_crc = format!("{:08x}", crc.finalize());
     let name = args.output.display().to_string();
 
     let mut env = TableTennis::new(&episode, plant.clone(), &flights);

@@ -28,6 +28,37 @@ use resvg::usvg;
 
 pub use svg::{Band, Bar, Figure, Marker, Panel, Points, Series};
 
+/// The table of a table-tennis world in grey: its outline in the top view (y, x), and its
+/// surface and net in the side view (y, z); the net's line across the top view comes fourth.
+pub fn table_lines(world: &crate::world::ball::World) -> (Series, Series, Series, Series) {
+    let t = &world.table;
+    let grey = |mut s: Series| {
+        s.colour = Some("#888888".to_string());
+        s
+    };
+    let top = grey(Series::new(
+        "table",
+        vec![t.y[0], t.y[1], t.y[1], t.y[0], t.y[0]],
+        vec![t.x[0], t.x[0], t.x[1], t.x[1], t.x[0]],
+    ));
+    let side = grey(Series::new(
+        "table",
+        vec![t.y[0], t.y[1]],
+        vec![t.surface, t.surface],
+    ));
+    let net = grey(Series::new(
+        "",
+        vec![t.net_y(), t.net_y()],
+        vec![t.surface, t.surface + t.net_height],
+    ));
+    let net_top = grey(Series::new(
+        "",
+        vec![t.net_y(), t.net_y()],
+        vec![t.x[0] - t.net_overhang, t.x[1] + t.net_overhang],
+    ));
+    (top, side, net, net_top)
+}
+
 /// The family name inside the embedded font files.
 const FONT_FAMILY: &str = "DejaVu Sans";
 static FONT_REGULAR: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");

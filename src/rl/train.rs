@@ -142,6 +142,16 @@ impl<T: Real> Ppo<T> {
         f.output().iter().map(|v| v.f64()).collect()
     }
 
+    /// An action drawn from the policy's Gaussian (sampled evaluation): the mean plus
+    /// `exp(log_std)` times a standard normal, entry by entry, as in the rollouts.
+    pub fn sampled_action(&self, obs: &[f64], rng: &mut Rng) -> Vec<f64> {
+        let mean = self.mean_action(obs);
+        mean.iter()
+            .zip(&self.ac.log_std)
+            .map(|(m, ls)| m + ls.f64().exp() * rng.normal())
+            .collect()
+    }
+
     /// One update: a rollout of `nsteps` in `env`, then the optimisation epochs. A
     /// non-finite observation or reward from the environment, or a non-finite loss, stops it
     /// before anything of the learner has changed.

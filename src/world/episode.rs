@@ -221,6 +221,11 @@ impl<'a, P: Plant> Episode<'a, P> {
     pub fn hit(&self) -> Option<&Hit> {
         self.hit.as_ref()
     }
+    /// The ball's largest speed since the hit (m/s; the smash's bonus in Eq. 4.4, Fig.
+    /// 4.6), once there was one.
+    pub fn max_speed_after_hit(&self) -> Option<f64> {
+        self.hit.map(|_| self.max_speed_after)
+    }
     /// Where the ball reached the table's plane after the hit, once it has.
     pub fn landing(&self) -> Option<[f64; 3]> {
         self.landing
@@ -231,6 +236,10 @@ impl<'a, P: Plant> Episode<'a, P> {
     }
     pub fn plant(&self) -> &P {
         &self.plant
+    }
+    /// Control steps taken.
+    pub fn steps(&self) -> usize {
+        self.steps
     }
     /// Seconds since the start.
     pub fn time(&self) -> f64 {

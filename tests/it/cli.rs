@@ -23,12 +23,11 @@ fn help_lists_the_working_subcommands_only() {
         "track-vrc",
         "replay-balls",
         "train-ppo",
+        "eval-policy",
     ] {
         assert!(help.contains(&format!("  {c} ")), "{c} in help");
     }
-    for c in ["generate", "eval-policy"] {
-        assert!(!help.contains(c), "{c} is not working yet / hidden");
-    }
+    assert!(!help.contains("generate"), "generate is hidden");
 }
 
 #[test]

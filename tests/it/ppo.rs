@@ -1,5 +1,6 @@
-//! `pam train-ppo` through the binary (issue 17): same seed, same bytes; a run stopped and
-//! resumed ends where an unbroken one does; the learning log and curve; bad input.
+//! `pam train-ppo` and `pam eval-policy` through the binary (issue 17): same seed, same
+//! bytes; a run stopped and resumed ends where an unbroken one does; the learning log and
+//! curve; an evaluation's report against its episodes' time series; bad input.
 
 use crate::common::Dir;
 
@@ -215,4 +216,182 @@ fn train_ppo_refuses_what_it_cannot_go_on_with() {
         r.stderr
     );
     assert_eq!(d.files(), files);
+}
+
+/// `pam eval-policy` on two small policies (return and smash) over the shipped flights: the
+/// report's counts are what its episodes did, and the time series of -o says the same
+/// independently (each episode's last row holds its reward and whether the ball was hit);
+/// same seed, same bytes; sampled actions differ from the mean's; the figure is drawn.
+#[test]
+fn eval_policy_reports_what_its_episodes_did() {
+    let d = Dir::new();
+    ok(&d, &small("r.json", &[]));
+    ok(&d, &small("s.json", &["--task", "smash"]));
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "eval-policy",
+            "r.json",
+            "s.json",
+            "--balls",
+            &flights_dir(),
+            "--episodes",
+            "25",
+            "--seed",
+            "4",
+            "--report-format",
+            "json",
+            "-q",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let a = args(extra);
+        let r = d.ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        serde_json::from_slice(&r.stdout).unwrap()
+    };
+    let v = run(&["-o", "ep.parquet", "--plot", "fig.svg"]);
+    let ep1 = std::fs::read(d.path("ep.parquet")).unwrap();
+    let again = run(&["-o", "ep.parquet", "--plot", "fig.svg"]);
+    assert_eq!(v["policies"], again["policies"]);
+    assert!(
+        ep1 == std::fs::read(d.path("ep.parquet")).unwrap(),
+        "same seed, same bytes"
+    );
+    let pols = v["policies"].as_array().unwrap();
+    assert_eq!(pols.len(), 2);
+    assert_eq!(
+        (pols[0]["task"].as_str(), pols[1]["task"].as_str()),
+        (Some("return"), Some("smash"))
+    );
+    let t = d.read("ep.parquet");
+    t.validate_contract().unwrap();
+    let ep_col = t.column("episode").unwrap().data.clone();
+    let pam::data::ColumnData::U32(ep_col) = ep_col else {
+        panic!("episode is u32")
+    };
+    let Some(pam::data::ColumnData::Bool(hit_col)) = t.column("hit").map(|c| c.data.clone()) else {
+        panic!("no hit column")
+    };
+    let Some(pam::data::ColumnData::U32(pol_col)) = t.column("policy").map(|c| c.data.clone())
+    else {
+        panic!("no policy column")
+    };
+    let reward = t.f64("reward").unwrap();
+    let mut rows = 0;
+    for (k, p) in pols.iter().enumerate() {
+        let eps = p["episodes"].as_array().unwrap();
+        assert_eq!(eps.len(), 25);
+        let s = &p["summary"];
+        let hits = eps.iter().filter(|e| e["hit"] == true).count();
+        let returns = eps.iter().filter(|e| e["returned"] == true).count();
+        assert_eq!(s["hits"].as_u64(), Some(hits as u64));
+        assert_eq!(s["returns"].as_u64(), Some(returns as u64));
+        assert!((s["hit_rate"].as_f64().unwrap() - hits as f64 / 25.0).abs() < 1e-12);
+        for (i, e) in eps.iter().enumerate() {
+            // The 20 shipped flights in order, every one as often.
+            assert_eq!(e["flight"].as_u64(), Some((i % 20) as u64));
+            let n = e["steps"].as_u64().unwrap() as usize + 1;
+            let last = rows + n - 1;
+            assert!(ep_col[rows..=last].iter().all(|&x| x == ep_col[rows]));
+            assert!(pol_col[rows..=last].iter().all(|&x| x == k as u32));
+            assert_eq!(hit_col[last], e["hit"] == true, "policy {k} episode {i}");
+            assert!((reward[last] - e["reward"].as_f64().unwrap()).abs() < 1e-12);
+            if e["returned"] == true {
+                assert!(e["hit"] == true && e["landing"].is_array());
+            }
+            rows += n;
+        }
+    }
+    assert_eq!(rows, t.nrows());
+    let svg = std::fs::read_to_string(d.path("fig.svg")).unwrap();
+    assert!(svg.contains("Fig. 4.7") && svg.contains("b_des"));
+
+    let sampled = run(&["--sampled"]);
+    assert_ne!(sampled["policies"], v["policies"]);
+    let text = d.ok(&[
+        "eval-policy",
+        "r.json",
+        "--balls",
+        &flights_dir(),
+        "--episodes",
+        "5",
+        "-q",
+    ]);
+    let text = String::from_utf8(text.stdout).unwrap();
+    assert!(
+        text.contains("hitting rate") && text.contains("thesis 0.96"),
+        "{text}"
+    );
+}
+
+/// A policy of another space or task, a damaged policy file and a ball set that does not
+/// reach the robot: one line naming the file, exit 1, nothing written.
+#[test]
+fn eval_policy_refuses_bad_input() {
+    use pam::rl::{
+        envs::Pendulum,
+        policy::PolicyFile,
+        train::{Ppo, PpoConfig},
+    };
+    let d = Dir::new();
+    ok(&d, &small("r.json", &["--max-updates", "1"]));
+    let env = Pendulum::default();
+    let cfg = PpoConfig {
+        hidden: vec![8],
+        ..PpoConfig::default()
+    };
+    let ppo: Ppo<f32> = Ppo::new(&env, cfg, 1, 2);
+    d.write(
+        "pendulum.json",
+        PolicyFile::of(&ppo, "pendulum", &[], &Default::default())
+            .to_json()
+            .as_bytes(),
+    );
+    let good = std::fs::read_to_string(d.path("r.json")).unwrap();
+    d.write("cut.json", &good.as_bytes()[..good.len() / 2]);
+    d.write(
+        "other-task.json",
+        good.replacen("\"task\":\"return\"", "\"task\":\"serve\"", 1)
+            .as_bytes(),
+    );
+    std::fs::create_dir(d.path("far")).unwrap();
+    let rows: Vec<String> = (0..40)
+        .map(|k| format!("[1.0, {}, 0.2, 0.1, -4.0, 0.5]", 3.0 - 0.04 * k as f64))
+        .collect();
+    d.write(
+        "far/a.json",
+        format!("{{\"ob\": [{}]}}", rows.join(", ")).as_bytes(),
+    );
+    let files = d.files();
+    let flights = flights_dir();
+    for (policy, balls, says) in [
+        ("pendulum.json", flights.as_str(), "observations: 3, but 22"),
+        ("cut.json", flights.as_str(), "not a pam-ppo-policy"),
+        ("other-task.json", flights.as_str(), "a policy for `serve`"),
+        ("r.json", "far", "no flight reaches the robot"),
+    ] {
+        let r = d.run(&[
+            "eval-policy",
+            policy,
+            "--balls",
+            balls,
+            "-o",
+            "ep.mcap",
+            "--plot",
+            "f.svg",
+        ]);
+        assert_eq!(r.code, 1, "{policy}: {}", r.stderr);
+        assert_eq!(r.stderr.lines().count(), 1, "{}", r.stderr);
+        let named = if balls == "far" { "far" } else { policy };
+        assert!(
+            r.stderr.contains(named) && r.stderr.contains(says),
+            "{policy}: {}",
+            r.stderr
+        );
+        assert_eq!(d.files(), files, "{policy}: nothing is written");
+    }
 }
