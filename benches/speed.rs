@@ -1226,6 +1226,7 @@ fn bench_ppo() {
         }
         start.elapsed().as_secs_f64() / (updates * steps) as f64
     }
+    let mut ours = 0.0;
     for (name, par) in [
         ("1 thread", faer::Par::Seq),
         ("all cores", faer::Par::rayon(cores)),
@@ -1239,8 +1240,48 @@ fn bench_ppo() {
                 1.0 / per_step,
                 1.5e6 * per_step / 60.0
             );
+            if ty == "f32" && name == "all cores" {
+                ours = 1.0 / per_step;
+            }
         }
     }
+    // stable-baselines3 on the same environment and settings (benches/ppo_sb3.py), with
+    // the interpreter of PAM_SB3_PYTHON (default python3) when it has SB3.
+    let python = std::env::var("PAM_SB3_PYTHON").unwrap_or_else(|_| "python3".into());
+    let have = std::process::Command::new(&python)
+        .args(["-c", "import stable_baselines3, gymnasium"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        println!("ppo_sb3: skipped (PAM_SB3_PYTHON=a python with stable-baselines3 and gymnasium)");
+        return;
+    }
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/ppo_sb3.py");
+    let out = std::process::Command::new(&python)
+        .arg(script)
+        .args(["speed", &updates.to_string(), &cores.to_string()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let Some(sb3) = text
+        .lines()
+        .find_map(|l| l.strip_prefix("steps_per_s "))
+        .and_then(|v| v.trim().parse::<f64>().ok())
+    else {
+        println!(
+            "ppo_sb3: failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        );
+        return;
+    };
+    println!(
+        "ppo_sb3: stable-baselines3, Table 4.1 on the same free 36/8 environment, torch on {cores} threads: {sb3:.0} steps/s including updates; 1.5 million steps in {:.1} min; pam (f32, {cores} cores) is {:.2}x its speed",
+        1.5e6 / sb3 / 60.0,
+        ours / sb3
+    );
 }
 
 fn main() {

@@ -1327,7 +1327,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__train__subcmd__ppo)
-            opts="-o -q -h -V --balls --task --steps --seed --output --log --plot --checkpoint-every --resume --max-updates --threads --hidden --nsteps --nminibatches --noptepochs --cliprange --vf-coef --ent-coef --gamma --lam --lr --max-grad-norm --adam-eps --no-normalize-obs --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
+            opts="-o -q -h -V --balls --pendulum --task --steps --seed --output --log --plot --checkpoint-every --resume --max-updates --threads --ppo-defaults --hidden --nsteps --nminibatches --noptepochs --cliprange --no-clip-value --vf-coef --ent-coef --gamma --lam --lr --constant-lr --max-grad-norm --adam-eps --no-normalize-obs --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1375,6 +1375,10 @@ _pam() {
                     ;;
                 --threads)
                     COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --ppo-defaults)
+                    COMPREPLY=($(compgen -W "table-4.1 sb3" -- "${cur}"))
                     return 0
                     ;;
                 --hidden)

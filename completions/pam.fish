@@ -542,18 +542,20 @@ complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l plot -d 'The learn
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l checkpoint-every -d 'Write the policy file every U updates' -r
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l max-updates -d 'Stop after U updates of this invocation, with a checkpoint (for batch jobs with a time limit: `--resume` goes on)' -r
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l threads -d 'Threads for the networks\' products (the bytes depend on it)' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l hidden -d 'Hidden layers of each network' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l nsteps -d 'Steps per update' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l nminibatches -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l noptepochs -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l cliprange -d 'Clip range of the ratio and of the value' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l vf-coef -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l ent-coef -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l gamma -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l lam -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l lr -d 'Adam\'s learning rate at the start (it falls linearly to 0)' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l max-grad-norm -d 'The largest global norm of a gradient step' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l adam-eps -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l ppo-defaults -d 'The defaults of the flags below: table-4.1 (the values shown) or sb3 (2 x 64 units, 2048 steps, 32 minibatches, 10 epochs, clip 0.2 without the value\'s, vf-coef 1, ent-coef 0, gamma 0.99, lam 0.95, a constant lr 3e-4, max-grad-norm 0.5, no observation normalisation, time limits bootstrapped)' -r -f -a "table-4.1\t'The thesis\'s Table 4.1 (ppo2)'
+sb3\t'stable-baselines3 2.9\'s PPO defaults, in ppo2\'s terms (`pam::rl::train::PpoConfig::sb3`)'"
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l hidden -d 'Hidden layers of each network [default: 512]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l nsteps -d 'Steps per update [default: 4096]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l nminibatches -d '[default: 8]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l noptepochs -d '[default: 32]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l cliprange -d 'Clip range of the ratio and of the value [default: 0.4]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l vf-coef -d 'The value loss\'s weight; ppo2\'s value loss is half the mean squared error [default: 0.66023]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l ent-coef -d '[default: 0.001]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l gamma -d '[default: 0.9999]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l lam -d '[default: 0.98438]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l lr -d 'Adam\'s learning rate at the start; it falls linearly to 0 [default: 1e-3]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l max-grad-norm -d 'The largest global norm of a gradient step [default: 0.05]' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l adam-eps -d '[default: 1e-5]' -r
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l plant -d 'Plant file (TOML; see `pam plant --format toml` for every field)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l preset -d 'Built-in plant (without --plant or --preset: realistic)' -r -f -a "ideal\t'No unobserved effect'
 realistic\t'Every effect of the arm'"
@@ -593,7 +595,10 @@ quantization\t''
 pressure_noise\t''"
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l perturb-arm -d 'Another robot of the same design: multiply each arm parameter a lab cannot read off a datasheet (inertia, lever arms, rest contraction, valve time constants and flow limit, the force law\'s epsilon and rubber stiffness, force-velocity, damping, gravity: what `pam calibrate` learns by default, but the force law\'s refinements, which stay at their defaults) by its own factor drawn in [1 - F, 1 + F], e.g. 0.3 for +-30 %' -r
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l arm-seed -d 'Seed of the --perturb-arm draw (one robot per seed)' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l pendulum -d 'Learn gymnasium\'s Pendulum-v1 instead (its dynamics in Rust): the learner checked against stable-baselines3 on a task both know (`scripts/ppo-vs-sb3.sh`)'
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l resume -d 'Go on from the policy file of -o (its settings, ball set and arm must be this command\'s)'
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l no-clip-value -d 'Do not clip the value (stable-baselines3\'s default)'
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l constant-lr -d 'Keep the learning rate constant'
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l no-normalize-obs -d 'Do not normalise the observations'
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s q -l quiet -d 'Print nothing on stderr but errors (no progress bars, no summaries)'
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s h -l help -d 'Print help (see more with \'--help\')'

@@ -18,10 +18,10 @@ use crate::cmd::io::{
 };
 use pam::data::{ColumnData, Table};
 use pam::report::{Figure, Panel, Series};
-use pam::rl::envs::TableTennis;
+use pam::rl::envs::{Pendulum, TableTennis};
 use pam::rl::policy::{LogRow, PolicyFile};
-use pam::rl::train::{Ppo, PpoConfig};
-use pam::world::episode::{EpisodeConfig, ACTION_DIM, STATE_DIM};
+use pam::rl::train::{Env, Ppo, PpoConfig};
+use pam::world::episode::EpisodeConfig;
 
 /// Learn to return (or smash) table-tennis balls with PPO on the simulated arm.
 ///
@@ -49,8 +49,12 @@ use pam::world::episode::{EpisodeConfig, ACTION_DIM, STATE_DIM};
   pam train-ppo --balls datasets/ball-flights --seed 1 -o return.json --resume   # after a kill")]
 pub struct Args {
     /// The ball set: folders of JSON flights, JSON flights or ball tables.
-    #[arg(long, required = true, num_args = 1.., value_name = "SET")]
+    #[arg(long, required_unless_present = "pendulum", num_args = 1.., value_name = "SET")]
     pub balls: Vec<PathBuf>,
+    /// Learn gymnasium's Pendulum-v1 instead (its dynamics in Rust): the learner checked
+    /// against stable-baselines3 on a task both know (`scripts/ppo-vs-sb3.sh`).
+    #[arg(long, conflicts_with_all = ["balls", "task"])]
+    pub pendulum: bool,
     /// The task of thesis 4.3.
     #[arg(long, value_enum, default_value_t = TaskArg::Return)]
     pub task: TaskArg,
@@ -91,39 +95,69 @@ pub struct Args {
     pub plant: PlantArgs,
 }
 
-/// PPO's settings (Table 4.1 by default).
+/// Whose defaults the PPO flags start from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Defaults {
+    /// The thesis's Table 4.1 (ppo2).
+    #[value(name = "table-4.1")]
+    Table41,
+    /// stable-baselines3 2.9's PPO defaults, in ppo2's terms (`pam::rl::train::PpoConfig::sb3`).
+    Sb3,
+}
+
+/// PPO's settings: Table 4.1's unless --ppo-defaults says otherwise; each flag overrides.
 #[derive(Debug, clap::Args)]
 #[command(next_help_heading = "PPO (Table 4.1)")]
 pub struct PpoArgs {
-    /// Hidden layers of each network.
-    #[arg(long, value_name = "N,..", value_delimiter = ',', default_value = "512", value_parser = crate::cmd::args::count)]
-    pub hidden: Vec<usize>,
-    /// Steps per update.
-    #[arg(long, default_value_t = 4096, value_parser = crate::cmd::args::count)]
-    pub nsteps: usize,
-    #[arg(long, default_value_t = 8, value_parser = crate::cmd::args::count)]
-    pub nminibatches: usize,
-    #[arg(long, default_value_t = 32, value_parser = crate::cmd::args::count)]
-    pub noptepochs: usize,
-    /// Clip range of the ratio and of the value.
-    #[arg(long, default_value_t = 0.4, value_parser = crate::cmd::args::positive)]
-    pub cliprange: f64,
-    #[arg(long, default_value_t = 0.66023, value_parser = crate::cmd::args::non_negative)]
-    pub vf_coef: f64,
-    #[arg(long, default_value_t = 0.001, value_parser = crate::cmd::args::non_negative)]
-    pub ent_coef: f64,
-    #[arg(long, default_value_t = 0.9999, value_parser = crate::cmd::args::non_negative)]
-    pub gamma: f64,
-    #[arg(long, default_value_t = 0.98438, value_parser = crate::cmd::args::non_negative)]
-    pub lam: f64,
-    /// Adam's learning rate at the start (it falls linearly to 0).
-    #[arg(long, default_value_t = 1e-3, value_parser = crate::cmd::args::positive)]
-    pub lr: f64,
-    /// The largest global norm of a gradient step.
-    #[arg(long, default_value_t = 0.05, value_parser = crate::cmd::args::positive)]
-    pub max_grad_norm: f64,
-    #[arg(long, default_value_t = 1e-5, value_parser = crate::cmd::args::positive)]
-    pub adam_eps: f64,
+    /// The defaults of the flags below: table-4.1 (the values shown) or sb3 (2 x 64 units,
+    /// 2048 steps, 32 minibatches, 10 epochs, clip 0.2 without the value's, vf-coef 1,
+    /// ent-coef 0, gamma 0.99, lam 0.95, a constant lr 3e-4, max-grad-norm 0.5, no
+    /// observation normalisation, time limits bootstrapped).
+    #[arg(long, value_enum, default_value_t = Defaults::Table41)]
+    pub ppo_defaults: Defaults,
+    /// Hidden layers of each network [default: 512].
+    #[arg(long, value_name = "N,..", value_delimiter = ',', value_parser = crate::cmd::args::count)]
+    pub hidden: Option<Vec<usize>>,
+    /// Steps per update [default: 4096].
+    #[arg(long, value_parser = crate::cmd::args::count)]
+    pub nsteps: Option<usize>,
+    /// [default: 8]
+    #[arg(long, value_parser = crate::cmd::args::count)]
+    pub nminibatches: Option<usize>,
+    /// [default: 32]
+    #[arg(long, value_parser = crate::cmd::args::count)]
+    pub noptepochs: Option<usize>,
+    /// Clip range of the ratio and of the value [default: 0.4].
+    #[arg(long, value_parser = crate::cmd::args::positive)]
+    pub cliprange: Option<f64>,
+    /// Do not clip the value (stable-baselines3's default).
+    #[arg(long)]
+    pub no_clip_value: bool,
+    /// The value loss's weight; ppo2's value loss is half the mean squared error
+    /// [default: 0.66023].
+    #[arg(long, value_parser = crate::cmd::args::non_negative)]
+    pub vf_coef: Option<f64>,
+    /// [default: 0.001]
+    #[arg(long, value_parser = crate::cmd::args::non_negative)]
+    pub ent_coef: Option<f64>,
+    /// [default: 0.9999]
+    #[arg(long, value_parser = crate::cmd::args::non_negative)]
+    pub gamma: Option<f64>,
+    /// [default: 0.98438]
+    #[arg(long, value_parser = crate::cmd::args::non_negative)]
+    pub lam: Option<f64>,
+    /// Adam's learning rate at the start; it falls linearly to 0 [default: 1e-3].
+    #[arg(long, value_parser = crate::cmd::args::positive)]
+    pub lr: Option<f64>,
+    /// Keep the learning rate constant.
+    #[arg(long)]
+    pub constant_lr: bool,
+    /// The largest global norm of a gradient step [default: 0.05].
+    #[arg(long, value_parser = crate::cmd::args::positive)]
+    pub max_grad_norm: Option<f64>,
+    /// [default: 1e-5]
+    #[arg(long, value_parser = crate::cmd::args::positive)]
+    pub adam_eps: Option<f64>,
     /// Do not normalise the observations.
     #[arg(long)]
     pub no_normalize_obs: bool,
@@ -131,31 +165,41 @@ pub struct PpoArgs {
 
 impl PpoArgs {
     fn config(&self) -> anyhow::Result<PpoConfig> {
-        if self.nminibatches > self.nsteps {
+        let mut c = match self.ppo_defaults {
+            Defaults::Table41 => PpoConfig::default(),
+            Defaults::Sb3 => PpoConfig::sb3(),
+        };
+        fn set<T: Clone>(to: &mut T, from: &Option<T>) {
+            if let Some(v) = from {
+                *to = v.clone();
+            }
+        }
+        set(&mut c.hidden, &self.hidden);
+        set(&mut c.nsteps, &self.nsteps);
+        set(&mut c.nminibatches, &self.nminibatches);
+        set(&mut c.noptepochs, &self.noptepochs);
+        set(&mut c.cliprange, &self.cliprange);
+        set(&mut c.vf_coef, &self.vf_coef);
+        set(&mut c.ent_coef, &self.ent_coef);
+        set(&mut c.gamma, &self.gamma);
+        set(&mut c.lam, &self.lam);
+        set(&mut c.lr, &self.lr);
+        set(&mut c.max_grad_norm, &self.max_grad_norm);
+        set(&mut c.adam_eps, &self.adam_eps);
+        c.clip_value &= !self.no_clip_value;
+        c.lr_decay &= !self.constant_lr;
+        c.normalize_obs &= !self.no_normalize_obs;
+        if c.nminibatches > c.nsteps {
             bail!(
                 "--nminibatches {} exceeds --nsteps {}",
-                self.nminibatches,
-                self.nsteps
+                c.nminibatches,
+                c.nsteps
             );
         }
-        if self.gamma > 1.0 || self.lam > 1.0 {
+        if c.gamma > 1.0 || c.lam > 1.0 {
             bail!("--gamma and --lam must be at most 1");
         }
-        Ok(PpoConfig {
-            hidden: self.hidden.clone(),
-            nsteps: self.nsteps,
-            nminibatches: self.nminibatches,
-            noptepochs: self.noptepochs,
-            cliprange: self.cliprange,
-            vf_coef: self.vf_coef,
-            ent_coef: self.ent_coef,
-            gamma: self.gamma,
-            lam: self.lam,
-            lr: self.lr,
-            max_grad_norm: self.max_grad_norm,
-            adam_eps: self.adam_eps,
-            normalize_obs: !self.no_normalize_obs,
-        })
+        Ok(c)
     }
 }
 
@@ -247,32 +291,67 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             args.plot.as_deref(),
         ],
     )?;
+    let mut meta = BTreeMap::new();
+    meta.insert("command".to_string(), command_line());
+    meta.insert(
+        "pam_version".to_string(),
+        env!("CARGO_PKG_VERSION").to_string(),
+    );
+    meta.insert("threads".to_string(), args.threads.to_string());
+    if args.pendulum {
+        let mut env = Pendulum::default();
+        return learn(&args, &mut env, "pendulum", meta, "Pendulum-v1", quiet);
+    }
+    let plant = args.plant.load()?;
+    let episode = EpisodeConfig::recorded(args.task.task());
+    let (flights, balls_crc) = read_ball_set(&args.balls, episode.arm.base[1])?;
+    meta.insert(
+        "balls".to_string(),
+        args.balls
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" "),
+    );
+    meta.insert("flights".to_string(), flights.len().to_string());
+    meta.insert("balls_crc32".to_string(), balls_crc);
+    meta.insert("plant".to_string(), plant.to_toml());
+    let mut env = TableTennis::new(&episode, plant, &flights);
+    let what = format!("{} flights", flights.len());
+    learn(&args, &mut env, args.task.name(), meta, &what, quiet)
+}
+
+/// Trains (or resumes) in `env`; `meta` is the new run's provenance, whose ball set and arm
+/// a resumed run must match; `what` names the environment in the summary.
+fn learn<E: Env>(
+    args: &Args,
+    env: &mut E,
+    task: &str,
+    new_meta: BTreeMap<String, String>,
+    what: &str,
+    quiet: bool,
+) -> anyhow::Result<()> {
     let png = plot_is_png(&args.plot)?;
     let log_format = match &args.log {
         Some(p) => Some(pam::data::output_format(Some(p), None)?),
         None => None,
     };
     let cfg = args.ppo.config()?;
-    let plant = args.plant.load()?;
-    let episode = EpisodeConfig::recorded(args.task.task());
-    let (flights, balls_crc) = read_ball_set(&args.balls, episode.arm.base[1])?;
     let total_updates = args.steps.div_ceil(cfg.nsteps);
-    let task = args.task.name();
     let name = args.output.display().to_string();
-
-    let mut env = TableTennis::new(&episode, plant.clone(), &flights);
     let (mut ppo, mut log, meta) = if args.resume {
         let text = std::fs::read_to_string(&args.output)
             .with_context(|| format!("--resume: {name}: cannot read"))?;
         let file = PolicyFile::parse(&text).map_err(|e| anyhow!("{name}: {e}"))?;
-        file.check_space(STATE_DIM, ACTION_DIM)
+        file.check_space(env.obs_dim(), env.act_dim())
             .map_err(|e| anyhow!("{name}: {e}"))?;
         if file.task != task {
             bail!("{name}: a {} policy, not {task}", file.task);
         }
         let threads = file.meta.get("threads").map(String::as_str);
-        if file.meta.get("balls_crc32") != Some(&balls_crc)
-            || file.meta.get("plant") != Some(&plant.to_toml())
+        if ["balls_crc32", "plant"]
+            .iter()
+            .any(|k| file.meta.get(*k) != new_meta.get(*k))
         {
             bail!(
                 "{name}: --resume needs the ball set and the arm of its run ({})",
@@ -293,28 +372,10 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         }
         (file.learner(), file.log.clone(), file.meta.clone())
     } else {
-        let mut meta = BTreeMap::new();
-        meta.insert("command".to_string(), command_line());
-        meta.insert(
-            "balls".to_string(),
-            args.balls
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(" "),
-        );
-        meta.insert("flights".to_string(), flights.len().to_string());
-        meta.insert("balls_crc32".to_string(), balls_crc.clone());
-        meta.insert("plant".to_string(), plant.to_toml());
-        meta.insert(
-            "pam_version".to_string(),
-            env!("CARGO_PKG_VERSION").to_string(),
-        );
-        meta.insert("threads".to_string(), args.threads.to_string());
         (
-            Ppo::new(&env, cfg, total_updates, args.seed),
+            Ppo::new(env, cfg, total_updates, args.seed),
             Vec::new(),
-            meta,
+            new_meta,
         )
     };
     ppo.par = if args.threads > 1 {
@@ -336,7 +397,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .max_updates
         .map_or(total_updates, |u| (ppo.updates + u).min(total_updates));
     while ppo.updates < stop {
-        match ppo.update(&mut env) {
+        match ppo.update(env) {
             Ok(u) => {
                 log.push(LogRow::from(&u));
                 bar.set_position(ppo.updates as u64);
@@ -381,10 +442,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
             v.iter().sum::<f64>() / v.len() as f64
         };
         eprintln!(
-            "pam: {} updates ({} steps) of the {task} task on {} flights; the last 5 updates: reward {:.3}, hit rate {:.2}; policy in {name}",
+            "pam: {} updates ({} steps) of the {task} task on {what}; the last 5 updates: reward {:.3}, hit rate {:.2}; policy in {name}",
             ppo.updates,
             ppo.updates * ppo.cfg.nsteps,
-            flights.len(),
             mean(|r| r.reward_mean),
             mean(|r| r.hit_rate)
         );

@@ -6,7 +6,7 @@
 use super::train::{Env, Step};
 use crate::plant::{PlantConfig, SimArm};
 use crate::rng::Rng;
-use crate::world::episode::{Episode, EpisodeConfig, ACTION_DIM, STATE_DIM};
+use crate::world::episode::{End, Episode, EpisodeConfig, ACTION_DIM, STATE_DIM};
 use crate::world::flights::RecordedFlight;
 
 /// gymnasium's Pendulum-v1 (classic_control/pendulum.py): g = 10, m = l = 1, dt = 0.05,
@@ -57,6 +57,7 @@ impl Env for Pendulum {
             obs: self.obs(),
             reward: -cost,
             done: self.steps >= 200,
+            truncated: self.steps >= 200,
             success: None,
         }
     }
@@ -95,6 +96,7 @@ impl Env for FreeStep {
             obs: vec![0.5; self.obs],
             reward: -action.iter().map(|a| a * a).sum::<f64>(),
             done: self.steps >= 100,
+            truncated: self.steps >= 100,
             success: None,
         }
     }
@@ -151,6 +153,7 @@ impl Env for TableTennis<'_> {
             obs: ep.state().to_vec(),
             reward: out.reward,
             done,
+            truncated: out.done == Some(End::Timeout),
             success: done.then(|| ep.hit().is_some()),
         }
     }

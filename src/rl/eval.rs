@@ -124,7 +124,10 @@ impl Moments {
         if values.is_empty() {
             return None;
         }
-        let (mean, std) = crate::stats::mean_std(values.iter().copied());
+        // Not `stats::mean_std`, which gives constants a spread of 1 for standardising.
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let std = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
         let mut v = values.to_vec();
         v.sort_by(f64::total_cmp);
         let n = v.len();
@@ -339,5 +342,10 @@ mod tests {
         assert_eq!((m.mean, m.median, m.max), (4.0, 2.5, 10.0));
         assert!((m.std - 3.5355339059327378).abs() < 1e-15);
         assert_eq!(Moments::of(&[]), None);
+        let one = Moments::of(&[0.7]).unwrap();
+        assert_eq!(
+            (one.mean, one.std, one.median, one.max),
+            (0.7, 0.0, 0.7, 0.7)
+        );
     }
 }

@@ -79,8 +79,10 @@ pub struct LossParts {
 /// The coefficients of the loss.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LossCoefficients {
-    /// The clip range of the ratio and of the value.
+    /// The clip range of the ratio.
     pub clip: f64,
+    /// The clip range of the value around the old one (ppo2: `clip`; infinite: no clipping).
+    pub vf_clip: f64,
     pub vf_coef: f64,
     pub ent_coef: f64,
 }
@@ -174,12 +176,12 @@ impl<T: Real> ActorCritic<T> {
             }
             // The value, clipped around the old one.
             let (vi, old_v, ret) = (v[i].f64(), b.old_values[i].f64(), b.returns[i].f64());
-            let vc = old_v + (vi - old_v).clamp(-c.clip, c.clip);
+            let vc = old_v + (vi - old_v).clamp(-c.vf_clip, c.vf_clip);
             let (l1, l2) = ((vi - ret).powi(2), (vc - ret).powi(2));
             parts.vf_loss += 0.5 * l1.max(l2) / nf;
             let dv = if l1 >= l2 {
                 (vi - ret) / nf
-            } else if (vi - old_v).abs() < c.clip {
+            } else if (vi - old_v).abs() < c.vf_clip {
                 (vc - ret) / nf
             } else {
                 0.0
@@ -273,6 +275,7 @@ mod tests {
         let (ac, d) = setup(5);
         let c = LossCoefficients {
             clip: 0.2,
+            vf_clip: 0.2,
             vf_coef: 0.66,
             ent_coef: 0.01,
         };
@@ -330,6 +333,7 @@ mod tests {
         };
         let c = LossCoefficients {
             clip: 0.2,
+            vf_clip: 0.2,
             vf_coef: 0.5,
             ent_coef: 0.0,
         };
@@ -341,5 +345,32 @@ mod tests {
         assert!((p.vf_loss - 0.5).abs() < 1e-12);
         assert!((p.entropy - HALF_LN_2PI_E).abs() < 1e-15);
         assert!((p.approx_kl - 0.125).abs() < 1e-12);
+
+        // The value 2 against a return of 2.1 from an old value of 1: clipped to 1.2, the
+        // loss is max(0.01, 0.81) / 2 = 0.405 with no gradient (the clipped term does not
+        // move); unclipped (stable-baselines3), 0.005 with d/dv = 2 - 2.1 times vf_coef.
+        let (ret, oldv) = ([2.1], [1.0]);
+        let b = Minibatch {
+            returns: &ret,
+            old_values: &oldv,
+            ..b
+        };
+        let mut g = vec![0.0; ac.n_params()];
+        let p = ac.loss_and_grad(&b, c, &mut g, Par::Seq);
+        assert!((p.vf_loss - 0.405).abs() < 1e-12, "{}", p.vf_loss);
+        let bias_v = ac.pi.params.len() + 1;
+        assert_eq!(g[bias_v], 0.0);
+        let free = LossCoefficients {
+            vf_clip: f64::INFINITY,
+            ..c
+        };
+        let mut g = vec![0.0; ac.n_params()];
+        let p = ac.loss_and_grad(&b, free, &mut g, Par::Seq);
+        assert!((p.vf_loss - 0.005).abs() < 1e-12, "{}", p.vf_loss);
+        assert!(
+            (g[bias_v] - 0.5 * (2.0 - 2.1)).abs() < 1e-12,
+            "{}",
+            g[bias_v]
+        );
     }
 }

@@ -24,6 +24,9 @@ pub struct Step {
     pub reward: f64,
     /// The episode ended with this step (the next observation is a reset's).
     pub done: bool,
+    /// It ended by a time limit, not by the task (gymnasium's `truncated`): `obs` is where
+    /// it would have gone on.
+    pub truncated: bool,
     /// At the end of an episode of a task with one, whether it succeeded (the ball was hit).
     pub success: Option<bool>,
 }
@@ -54,6 +57,22 @@ pub struct PpoConfig {
     pub max_grad_norm: f64,
     pub adam_eps: f64,
     pub normalize_obs: bool,
+    /// Clip the value around the old one as ppo2 does (stable-baselines3 by default does
+    /// not).
+    #[serde(default = "yes")]
+    pub clip_value: bool,
+    /// The learning rate falls linearly to 0 over the run (ppo2's `lambda f: lr * f`); else it
+    /// stays (stable-baselines3's default).
+    #[serde(default = "yes")]
+    pub lr_decay: bool,
+    /// An episode cut by a time limit gets `gamma V(s_T)` added to its last reward
+    /// (stable-baselines3's handling of `truncated`); ppo2 treats it as an end.
+    #[serde(default)]
+    pub bootstrap_truncated: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for PpoConfig {
@@ -73,6 +92,37 @@ impl Default for PpoConfig {
             max_grad_norm: 0.05,
             adam_eps: 1e-5,
             normalize_obs: true,
+            clip_value: true,
+            lr_decay: true,
+            bootstrap_truncated: false,
+        }
+    }
+}
+
+impl PpoConfig {
+    /// stable-baselines3 2.9's PPO defaults in ppo2's terms: separate 2 x 64 tanh networks,
+    /// 2048 steps, minibatches of 64 (32), 10 epochs, clip 0.2 for the ratio only, its value
+    /// loss `0.5 MSE` (ppo2's is `0.5 MSE` times vf_coef: 1), no entropy bonus, gamma 0.99,
+    /// lambda 0.95, a constant 3e-4, gradients clipped at 0.5, no observation
+    /// normalisation, time limits bootstrapped.
+    pub fn sb3() -> PpoConfig {
+        PpoConfig {
+            hidden: vec![64, 64],
+            nsteps: 2048,
+            nminibatches: 32,
+            noptepochs: 10,
+            cliprange: 0.2,
+            vf_coef: 1.0,
+            ent_coef: 0.0,
+            gamma: 0.99,
+            lam: 0.95,
+            lr: 3e-4,
+            max_grad_norm: 0.5,
+            adam_eps: 1e-5,
+            normalize_obs: false,
+            clip_value: false,
+            lr_decay: false,
+            bootstrap_truncated: true,
         }
     }
 }
@@ -169,7 +219,11 @@ impl<T: Real> Ppo<T> {
         let bad = |what: &'static str, step: usize| TrainError::NonFinite { update, step, what };
         let (od, ad, n) = (env.obs_dim(), env.act_dim(), self.cfg.nsteps);
         let frac = 1.0 - self.updates as f64 / self.total_updates.max(1) as f64;
-        let lr = self.cfg.lr * frac;
+        let lr = if self.cfg.lr_decay {
+            self.cfg.lr * frac
+        } else {
+            self.cfg.lr
+        };
         let mut rng = Rng::stream(self.seed, 1 + self.updates as u64);
         let mut current = env.reset(&mut rng);
         if current.iter().any(|x| !x.is_finite()) {
@@ -208,7 +262,12 @@ impl<T: Real> Ppo<T> {
             obs.extend_from_slice(&x);
             actions.extend_from_slice(&a);
             values.push(v);
-            rewards.push(step.reward);
+            let mut r = step.reward;
+            if step.done && step.truncated && self.cfg.bootstrap_truncated {
+                let x_end = self.normalized(&step.obs);
+                r += self.cfg.gamma * self.ac.vf.forward(&x_end, 1, Par::Seq).output()[0].f64();
+            }
+            rewards.push(r);
             dones.push(step.done);
             episode_reward += step.reward;
             if let Some(hit) = step.success {
@@ -247,6 +306,11 @@ impl<T: Real> Ppo<T> {
 
         let coef = LossCoefficients {
             clip: self.cfg.cliprange,
+            vf_clip: if self.cfg.clip_value {
+                self.cfg.cliprange
+            } else {
+                f64::INFINITY
+            },
             vf_coef: self.cfg.vf_coef,
             ent_coef: self.cfg.ent_coef,
         };
@@ -378,6 +442,7 @@ mod tests {
                 obs: vec![self.target],
                 reward: -(action[0] - self.target).powi(2),
                 done: true,
+                truncated: false,
                 success: None,
             }
         }

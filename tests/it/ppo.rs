@@ -395,3 +395,51 @@ fn eval_policy_refuses_bad_input() {
         assert_eq!(d.files(), files, "{policy}: nothing is written");
     }
 }
+
+/// `--pendulum --ppo-defaults sb3`: stable-baselines3's settings reach the policy file
+/// (a flag still overrides one), the learning rate stays constant, and the log says so.
+#[test]
+fn train_ppo_takes_sb3_defaults_on_the_pendulum() {
+    let d = Dir::new();
+    d.ok(&[
+        "train-ppo",
+        "--pendulum",
+        "--ppo-defaults",
+        "sb3",
+        "--steps",
+        "4096",
+        "--noptepochs",
+        "2",
+        "--seed",
+        "1",
+        "-o",
+        "p.json",
+        "--log",
+        "log.csv",
+        "-q",
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path("p.json")).unwrap()).unwrap();
+    let c = &v["config"];
+    assert_eq!(v["task"], "pendulum");
+    assert_eq!(
+        (v["obs_dim"].as_u64(), v["act_dim"].as_u64()),
+        (Some(3), Some(1))
+    );
+    assert_eq!(c["hidden"], serde_json::json!([64, 64]));
+    assert_eq!(
+        (c["nsteps"].as_u64(), c["nminibatches"].as_u64()),
+        (Some(2048), Some(32))
+    );
+    assert_eq!(c["noptepochs"].as_u64(), Some(2), "the flag overrides");
+    assert_eq!(c["clip_value"], false);
+    assert_eq!(c["bootstrap_truncated"], true);
+    assert_eq!(c["normalize_obs"], false);
+    let lr = d.read("log.csv");
+    assert_eq!(lr.f64("lr").unwrap(), &[3e-4, 3e-4]);
+    // Pendulum's episodes are 200 steps: 10 end in each rollout of 2048.
+    let eps = lr.f64("episodes").unwrap();
+    assert_eq!(eps, &[10.0, 10.0]);
+    let r = d.run(&["train-ppo", "--pendulum", "--balls", "x", "-o", "q.json"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
