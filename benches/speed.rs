@@ -1203,8 +1203,9 @@ fn bench_flights() {
 /// PPO with Table 4.1's settings (1 x 512 tanh networks, 4096 steps per update, 8
 /// minibatches, 32 epochs) on a free environment of 36 observations and 8 actions: one
 /// update's wall time (`PAM_PPO_BENCH_UPDATES`, default 2, after one untimed), in f32 and
-/// f64, sequential and on the machine's cores, the steps per second and the time 1.5 million
-/// steps would take.
+/// f64, on one thread and with the two networks side by side on two, the steps per second and
+/// the time 1.5 million steps would take; then stable-baselines3 on the same environment and
+/// settings, and the ratio.
 fn bench_ppo() {
     use pam::rl::envs::FreeStep;
     use pam::rl::train::{Ppo, PpoConfig};

@@ -1327,7 +1327,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__train__subcmd__ppo)
-            opts="-o -q -h -V --balls --pendulum --task --steps --seed --output --log --plot --checkpoint-every --resume --max-updates --threads --ppo-defaults --hidden --nsteps --nminibatches --noptepochs --cliprange --no-clip-value --vf-coef --ent-coef --gamma --lam --lr --constant-lr --max-grad-norm --adam-eps --no-normalize-obs --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
+            opts="-o -q -h -V --balls --pendulum --task --steps --seed --output --log --plot --checkpoint-every --resume --action-scale --max-updates --threads --ppo-defaults --hidden --nsteps --nminibatches --noptepochs --cliprange --no-clip-value --vf-coef --ent-coef --gamma --lam --lr --constant-lr --max-grad-norm --adam-eps --no-normalize-obs --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -1366,6 +1366,10 @@ _pam() {
                     return 0
                     ;;
                 --checkpoint-every)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --action-scale)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -535,13 +535,14 @@ complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l balls -d 'The ball
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l task -d 'The task of thesis 4.3' -r -f -a "return\t'Return the ball to b_des (Eq. 4.4)'
 smash\t'Return it there fast: Eq. 4.4 times the ball\'s largest speed after the hit'"
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l steps -d 'Environment steps of 10 ms to learn for (rounded up to whole updates)' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l seed -d 'Seed of the initial weights, the balls drawn, the actions and the arm\'s noise: same seed (and --threads), same bytes' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l seed -d 'Seed of the initial weights, the balls drawn, the actions and the arm\'s noise: same seed, same bytes (whatever --threads)' -r
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -s o -l output -d 'The policy file (and checkpoint)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l log -d 'The learning log, one row per update (.parquet, .mcap, .csv)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l plot -d 'The learning curve (Fig. 4.3): the episodes\' reward and the hit rate against the steps (.svg or .png)' -r -F
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l checkpoint-every -d 'Write the policy file every U updates' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l action-scale -d 'Bar per unit of action: the policy\'s action times S is the change of a desired pressure (then clipped to 0.3 bar). 1 is the thesis\'s action in bar; 0.3 makes the clip the unit, so the first policy\'s noise (a standard deviation of 1) is the largest step rather than three times it. Kept in the policy file for `pam eval-policy`' -r
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l max-updates -d 'Stop after U updates of this invocation, with a checkpoint (for batch jobs with a time limit: `--resume` goes on)' -r
-complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l threads -d 'Threads for the networks\' products (the bytes depend on it)' -r
+complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l threads -d 'Threads: with 2 or more the policy\'s and the value\'s network learn side by side (so 2 is all it uses); the bytes are those of 1' -r
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l ppo-defaults -d 'The defaults of the flags below: table-4.1 (the values shown) or sb3 (2 x 64 units, 2048 steps, 32 minibatches, 10 epochs, clip 0.2 without the value\'s, vf-coef 1, ent-coef 0, gamma 0.99, lam 0.95, a constant lr 3e-4, max-grad-norm 0.5, no observation normalisation, time limits bootstrapped)' -r -f -a "table-4.1\t'The thesis\'s Table 4.1 (ppo2)'
 sb3\t'stable-baselines3 2.9\'s PPO defaults, in ppo2\'s terms (`pam::rl::train::PpoConfig::sb3`)'"
 complete -c pam -n "__fish_pam_using_subcommand train-ppo" -l hidden -d 'Hidden layers of each network [default: 512]' -r

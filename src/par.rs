@@ -2,10 +2,32 @@
 //! rollouts at once (the calibration's starts and finishes, its Jacobian's columns, the
 //! diagnosis's candidate refits). Each item is taken in turn by the next free worker, so a
 //! slow item does not hold back the others' queue, and the results come back in the items'
-//! order: the outcome never depends on the schedule, only the wall time does.
+//! order: the outcome never depends on the schedule, only the wall time does. And the one
+//! fix-up faer's wide kernels need before scalar code runs on (`clear_upper_simd_state`).
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+
+/// Clear the upper halves of the vector registers after faer's AVX-512 kernels
+/// (`vzeroupper`): some of them return with the upper state dirty, and then every SSE
+/// instruction of the (baseline x86-64) code that follows pays a state-transition penalty.
+#[inline]
+pub fn clear_upper_simd_state() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU supports AVX (checked above); vzeroupper only clears the
+            // upper register halves, which no live Rust value occupies between calls.
+            unsafe { zeroupper() }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn zeroupper() {
+    std::arch::x86_64::_mm256_zeroupper();
+}
 
 /// The machine's cores (1 where it cannot be told).
 pub fn cores() -> usize {

@@ -103,14 +103,32 @@ fn task_of(file: &PolicyFile, name: &str) -> anyhow::Result<Task> {
     }
 }
 
-fn read_policy(path: &Path) -> anyhow::Result<(PolicyFile, Task)> {
+/// The `--action-scale` the policy was trained with (1 when its file names none).
+fn action_scale(file: &PolicyFile, path: &Path) -> anyhow::Result<f64> {
+    match file.meta.get("action_scale") {
+        None => Ok(1.0),
+        Some(v) => v
+            .parse::<f64>()
+            .ok()
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .ok_or_else(|| {
+                anyhow!(
+                    "{}: action_scale `{v}` is not a positive number",
+                    path.display()
+                )
+            }),
+    }
+}
+
+fn read_policy(path: &Path) -> anyhow::Result<(PolicyFile, Task, f64)> {
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path).with_context(|| format!("{name}: cannot read"))?;
     let file = PolicyFile::parse(&text).map_err(|e| anyhow!("{name}: {e}"))?;
     file.check_space(STATE_DIM, ACTION_DIM)
         .map_err(|e| anyhow!("{name}: {e} (the table-tennis task's)"))?;
     let task = task_of(&file, &name)?;
-    Ok((file, task))
+    let scale = action_scale(&file, path)?;
+    Ok((file, task, scale))
 }
 
 fn rate_line(what: &str, k: usize, n: usize, rate: f64, ci: (f64, f64), thesis: f64) -> String {
@@ -359,7 +377,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         .iter()
         .zip(&args.policies)
         .map(
-            |((file, _), path)| match (&flag_plant, file.meta.get("plant")) {
+            |((file, _, _), path)| match (&flag_plant, file.meta.get("plant")) {
                 (Some(c), _) => Ok((c.clone(), "as the flags say")),
                 (None, Some(toml)) => PlantConfig::from_toml(toml)
                     .map(|c| (c, "the policy's own"))
@@ -389,8 +407,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     let mut policy_col: Vec<u32> = Vec::new();
     let mut evals = Vec::new();
     let bar = crate::progress::bar(policies.len() as u64, quiet, "eval-policy");
-    for (k, ((file, task), (arm, arm_name))) in policies.into_iter().zip(arms).enumerate() {
-        let cfg = EpisodeConfig::recorded(task);
+    for (k, ((file, task, scale), (arm, arm_name))) in policies.into_iter().zip(arms).enumerate() {
+        let mut cfg = EpisodeConfig::recorded(task);
+        cfg.action_scale = scale;
         let learner = file.learner();
         let rows_before = trace.nrows();
         let results = evaluate(

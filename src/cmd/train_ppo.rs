@@ -62,7 +62,7 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 1_500_000, value_parser = crate::cmd::args::count)]
     pub steps: usize,
     /// Seed of the initial weights, the balls drawn, the actions and the arm's noise: same
-    /// seed (and --threads), same bytes.
+    /// seed, same bytes (whatever --threads).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The policy file (and checkpoint).
@@ -82,11 +82,18 @@ pub struct Args {
     /// command's).
     #[arg(long)]
     pub resume: bool,
+    /// Bar per unit of action: the policy's action times S is the change of a desired
+    /// pressure (then clipped to 0.3 bar). 1 is the thesis's action in bar; 0.3 makes the
+    /// clip the unit, so the first policy's noise (a standard deviation of 1) is the largest
+    /// step rather than three times it. Kept in the policy file for `pam eval-policy`.
+    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = crate::cmd::args::positive)]
+    pub action_scale: f64,
     /// Stop after U updates of this invocation, with a checkpoint (for batch jobs with a
     /// time limit: `--resume` goes on).
     #[arg(long, value_name = "U", value_parser = crate::cmd::args::count)]
     pub max_updates: Option<usize>,
-    /// Threads for the networks' products (the bytes depend on it).
+    /// Threads: with 2 or more the policy's and the value's network learn side by side (so 2
+    /// is all it uses); the bytes are those of 1.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = crate::cmd::args::count)]
     pub threads: usize,
     #[command(flatten)]
@@ -297,14 +304,17 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
         "pam_version".to_string(),
         env!("CARGO_PKG_VERSION").to_string(),
     );
-    meta.insert("threads".to_string(), args.threads.to_string());
     if args.pendulum {
         let mut env = Pendulum::default();
         return learn(&args, &mut env, "pendulum", meta, "Pendulum-v1", quiet);
     }
     let plant = args.plant.load()?;
-    let episode = EpisodeConfig::recorded(args.task.task());
+    let mut episode = EpisodeConfig::recorded(args.task.task());
+    episode.action_scale = args.action_scale;
     let (flights, balls_crc) = read_ball_set(&args.balls, episode.arm.base[1])?;
+    if args.action_scale != 1.0 {
+        meta.insert("action_scale".to_string(), args.action_scale.to_string());
+    }
     meta.insert(
         "balls".to_string(),
         args.balls
@@ -348,26 +358,20 @@ fn learn<E: Env>(
         if file.task != task {
             bail!("{name}: a {} policy, not {task}", file.task);
         }
-        let threads = file.meta.get("threads").map(String::as_str);
-        if ["balls_crc32", "plant"]
+        if ["balls_crc32", "plant", "action_scale"]
             .iter()
             .any(|k| file.meta.get(*k) != new_meta.get(*k))
         {
             bail!(
-                "{name}: --resume needs the ball set and the arm of its run ({})",
+                "{name}: --resume needs the ball set, the arm and the --action-scale of its run ({})",
                 file.meta.get("balls").map_or("?", String::as_str)
             );
         }
-        if file.config != cfg
-            || file.seed != args.seed
-            || file.total_updates != total_updates
-            || threads != Some(args.threads.to_string().as_str())
-        {
+        if file.config != cfg || file.seed != args.seed || file.total_updates != total_updates {
             bail!(
-                "{name}: --resume needs the settings of its run (PPO flags, --seed {}, --steps for {} updates, --threads {})",
+                "{name}: --resume needs the settings of its run (PPO flags, --seed {}, --steps for {} updates)",
                 file.seed,
-                file.total_updates,
-                threads.unwrap_or("?")
+                file.total_updates
             );
         }
         (file.learner(), file.log.clone(), file.meta.clone())

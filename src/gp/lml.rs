@@ -28,6 +28,7 @@ use faer::{MatMut, MatRef, Par};
 use super::fpenv::{self, Flushed};
 use super::kernel::{fill_lower_columns, gradient_columns, scaled_dim_major, Kernel};
 use super::{GpError, Hyper};
+pub(crate) use crate::par::clear_upper_simd_state;
 
 /// Below this many points an evaluation runs on one thread: measured on 2 cores, two
 /// threads were slower at n = 300 and 500 and faster from about 700 on (1.5x at 1000,
@@ -115,27 +116,6 @@ where
         }
     });
     results.into_iter().map(|r| r.unwrap()).collect()
-}
-
-/// Clear the upper halves of the vector registers after faer's AVX-512 kernels
-/// (`vzeroupper`): some of them return with the upper state dirty, and then every SSE
-/// instruction of the (baseline x86-64) code that follows pays a state-transition penalty.
-#[inline]
-pub(crate) fn clear_upper_simd_state() {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU supports AVX (checked above); vzeroupper only clears the
-            // upper register halves, which no live Rust value occupies between calls.
-            unsafe { zeroupper() }
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn zeroupper() {
-    std::arch::x86_64::_mm256_zeroupper();
 }
 
 /// Reusable n x n buffers for repeated likelihood evaluations during a fit.

@@ -35,14 +35,18 @@ pub fn tanh_f32(x: f32) -> f32 {
     // 1.5 * 2^23: adding and subtracting it rounds to the nearest integer.
     const ROUND: f32 = 12_582_912.0;
     let y = (2.0 * x).clamp(-40.0, 40.0);
-    let k = (y * LOG2E + ROUND) - ROUND;
+    let shifted = y * LOG2E + ROUND;
+    let k = shifted - ROUND;
     let r = y - k * LN2;
     let p = 1.0
         + r * (1.0
             + r * (0.5
                 + r * (1.0 / 6.0
                     + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r / 5040.0))))));
-    let two_k = f32::from_bits(((k as i32 + 127) as u32) << 23);
+    // 2^k from k's bits in the shifted sum (its last mantissa bits hold k + 2^22), with
+    // integer operations only: `k as i32` is a saturating conversion that does not vectorise.
+    let k_bits = shifted.to_bits().wrapping_sub(ROUND.to_bits());
+    let two_k = f32::from_bits(k_bits.wrapping_add(127) << 23);
     1.0 - 2.0 / (p * two_k + 1.0)
 }
 
@@ -173,6 +177,7 @@ impl<T: Real> Mlp<T> {
                 let zm = MatMut::from_row_major_slice_mut(&mut z, n, o);
                 matmul(zm, Accum::Replace, a, wm.transpose(), T::one(), par);
             }
+            crate::par::clear_upper_simd_state();
             let bias = &self.params[b..b + o];
             for row in z.chunks_exact_mut(o) {
                 for (v, bb) in row.iter_mut().zip(bias) {
@@ -205,6 +210,7 @@ impl<T: Real> Mlp<T> {
                 let am = MatRef::from_row_major_slice(a, n, i);
                 let gwm = MatMut::from_row_major_slice_mut(gw, o, i);
                 matmul(gwm, Accum::Add, dzm.transpose(), am, T::one(), par);
+                crate::par::clear_upper_simd_state();
                 for row in dz.chunks_exact(o) {
                     for (g, d) in gb.iter_mut().zip(row) {
                         *g += *d;
@@ -221,6 +227,7 @@ impl<T: Real> Mlp<T> {
                 let dam = MatMut::from_row_major_slice_mut(&mut da, n, i);
                 matmul(dam, Accum::Replace, dzm, wm, T::one(), par);
             }
+            crate::par::clear_upper_simd_state();
             // Through tanh: d tanh = 1 - tanh^2.
             for (d, &y) in da.iter_mut().zip(a) {
                 *d *= T::one() - y * y;
@@ -296,7 +303,8 @@ mod tests {
             .all(|(g, o)| (g - 2.0 * o).abs() < 1e-12));
     }
 
-    /// The f32 tanh is within 2e-7 of the exact one from -20 to 20, odd, and saturates.
+    /// The f32 tanh is within 2e-7 of the exact one from -20 to 20, odd, and saturates; its
+    /// power of two is the one of the rounded exponent.
     #[test]
     fn the_f32_tanh_is_within_2e_7() {
         let mut worst = 0.0f64;
@@ -308,6 +316,22 @@ mod tests {
         assert!(worst < 2e-7, "{worst}");
         assert_eq!((tanh_f32(50.0), tanh_f32(-50.0)), (1.0, -1.0));
         assert!(tanh_f32(0.0).abs() < 1e-7);
+        // 2^k from the shifted sum's bits is 2^k from the rounded k, bit for bit, over the
+        // whole clamped range.
+        for i in -45_000..=45_000 {
+            let y = (2.0 * (i as f32 * 1e-3)).clamp(-40.0, 40.0);
+            let k = (y * std::f32::consts::LOG2_E + 12_582_912.0) - 12_582_912.0;
+            let from_k = f32::from_bits(((k as i32 + 127) as u32) << 23);
+            let shifted = y * std::f32::consts::LOG2_E + 12_582_912.0;
+            let from_bits = f32::from_bits(
+                shifted
+                    .to_bits()
+                    .wrapping_sub(12_582_912.0f32.to_bits())
+                    .wrapping_add(127)
+                    << 23,
+            );
+            assert_eq!(from_k.to_bits(), from_bits.to_bits(), "y = {y}");
+        }
     }
 
     /// f32 and f64 nets with the same weights agree to f32's precision, and a forward pass

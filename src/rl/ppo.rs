@@ -143,8 +143,20 @@ impl<T: Real> ActorCritic<T> {
         let na = self.log_std.len();
         let n = b.adv.len();
         let nf = n as f64;
-        let pi: Forward<T> = self.pi.forward(b.obs, n, par);
-        let vf: Forward<T> = self.vf.forward(b.obs, n, par);
+        // With threads, the two networks side by side, each on one: at these sizes that is
+        // faster than splitting each product, and the bytes do not depend on the threads.
+        let both = matches!(par, Par::Rayon(_));
+        let (pi, vf): (Forward<T>, Forward<T>) = if both {
+            rayon::join(
+                || self.pi.forward(b.obs, n, Par::Seq),
+                || self.vf.forward(b.obs, n, Par::Seq),
+            )
+        } else {
+            (
+                self.pi.forward(b.obs, n, Par::Seq),
+                self.vf.forward(b.obs, n, Par::Seq),
+            )
+        };
         let mean = pi.output();
         let v = vf.output();
         let std: Vec<f64> = self.log_std.iter().map(|l| l.f64().exp()).collect();
@@ -197,8 +209,15 @@ impl<T: Real> ActorCritic<T> {
         let (np, nv) = (self.pi.params.len(), self.vf.params.len());
         let (g_pi, rest) = grad.split_at_mut(np);
         let (g_vf, g_ls) = rest.split_at_mut(nv);
-        self.pi.backward(&pi, &d_mean, g_pi, par);
-        self.vf.backward(&vf, &d_v, g_vf, par);
+        if both {
+            rayon::join(
+                || self.pi.backward(&pi, &d_mean, g_pi, Par::Seq),
+                || self.vf.backward(&vf, &d_v, g_vf, Par::Seq),
+            );
+        } else {
+            self.pi.backward(&pi, &d_mean, g_pi, Par::Seq);
+            self.vf.backward(&vf, &d_v, g_vf, Par::Seq);
+        }
         for j in 0..na {
             g_ls[j] += T::of(d_log_std[j] - c.ent_coef);
         }

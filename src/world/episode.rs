@@ -7,8 +7,8 @@
 //! State (Sec. 4.2.2): `[ball position (3), ball velocity (3), q (4), dq (4), p (8)]`; before
 //! the contact the ball's are the recording's (its velocity the vision system's estimate),
 //! after it the simulation's; `dq` is the backward difference of the measured angles.
-//! Action: the change of each desired pressure (bar), clipped to `max_pressure_step`, the
-//! desired pressures clipped to the plant's ranges.
+//! Action: the change of each desired pressure (bar, times `action_scale`), clipped to
+//! `max_pressure_step`, the desired pressures clipped to the plant's ranges.
 //!
 //! The episode ends when the ball, after a hit, lands on the table's plane (on the table or
 //! beside it) or is stopped (net, floor); when, without a hit, it has passed the robot
@@ -47,6 +47,9 @@ pub struct EpisodeConfig {
     pub task: Task,
     /// The largest change of a desired pressure per step (bar).
     pub max_pressure_step: f64,
+    /// Bar per unit of action: a step changes a desired pressure by `action_scale * action`,
+    /// clipped to `max_pressure_step` (1: the action is in bar).
+    pub action_scale: f64,
     pub max_steps: usize,
     /// Without a hit the episode ends once the ball is this far behind the base (m, in y).
     pub passed_margin: f64,
@@ -66,6 +69,7 @@ impl EpisodeConfig {
             target: [0.45, 2.7],
             task,
             max_pressure_step: 0.3,
+            action_scale: 1.0,
             max_steps: 300,
             passed_margin: 0.5,
         }
@@ -259,7 +263,7 @@ impl<'a, P: Plant> Episode<'a, P> {
         let cap = self.cfg.max_pressure_step;
         for m in 0..N_MUSCLES {
             let change = if action[m].is_finite() {
-                action[m].clamp(-cap, cap)
+                (self.cfg.action_scale * action[m]).clamp(-cap, cap)
             } else {
                 0.0
             };
@@ -537,5 +541,24 @@ mod tests {
         };
         assert_eq!(run(7), run(7));
         assert_ne!(run(7), run(8));
+    }
+
+    /// `action_scale` is bar per unit of action: 0.1 at a scale of 0.5 moves a desired
+    /// pressure by 0.05 bar, 1.0 by the clip's 0.3 (the pressures start mid-range).
+    #[test]
+    fn the_action_scale_is_bar_per_unit() {
+        let mut cfg = EpisodeConfig::recorded(Task::Return);
+        cfg.action_scale = 0.5;
+        let racket0 = cfg.arm.racket(&arm().observe().q, &[0.0; 4]).p;
+        let f = flight_at(racket0, 0.0);
+        let mut ep = Episode::with_flight(&cfg, arm(), &f);
+        let p0 = *ep.p_des();
+        let mut a = [0.0; 8];
+        a[0] = 0.1;
+        a[1] = -1.0;
+        ep.step(&a);
+        assert!((ep.p_des()[0] - p0[0] - 0.05).abs() < 1e-12);
+        assert!((ep.p_des()[1] - p0[1] + 0.3).abs() < 1e-12);
+        assert_eq!(ep.p_des()[2], p0[2]);
     }
 }

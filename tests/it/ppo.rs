@@ -48,7 +48,7 @@ fn without_command(path: &std::path::Path) -> serde_json::Value {
     v
 }
 
-/// Same seed, same bytes; a run stopped after 3 updates (`--max-updates`, as a batch job's
+/// Same seed, same bytes, on one thread or two; a run stopped after 3 updates (`--max-updates`, as a batch job's
 /// time limit would) and resumed writes the policy and the log of the unbroken run (the
 /// policy's first command line aside); the log has a row per update with the losses, and
 /// the curve is drawn.
@@ -67,6 +67,14 @@ fn a_resumed_run_ends_where_an_unbroken_one_does() {
     assert!(
         first == std::fs::read(a.path("p.json")).unwrap(),
         "same seed, same bytes"
+    );
+
+    // Two threads (the networks side by side) give one thread's bytes.
+    let c = Dir::new();
+    ok(&c, &small("p.json", &["--threads", "2"]));
+    assert_eq!(
+        without_command(&c.path("p.json")),
+        without_command(&a.path("p.json"))
     );
 
     ok(
@@ -144,7 +152,8 @@ fn train_ppo_refuses_what_it_cannot_go_on_with() {
     let r = d.run(&half.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(r.code, 1);
     assert!(
-        r.stderr.contains("the ball set and the arm of its run"),
+        r.stderr
+            .contains("the ball set, the arm and the --action-scale of its run"),
         "{}",
         r.stderr
     );
@@ -156,7 +165,8 @@ fn train_ppo_refuses_what_it_cannot_go_on_with() {
     );
     assert_eq!(r.code, 1);
     assert!(
-        r.stderr.contains("the ball set and the arm of its run"),
+        r.stderr
+            .contains("the ball set, the arm and the --action-scale of its run"),
         "{}",
         r.stderr
     );
