@@ -53,7 +53,7 @@ pub struct Args {
     pub balls: Vec<PathBuf>,
     /// Learn gymnasium's Pendulum-v1 instead (its dynamics in Rust): the learner checked
     /// against stable-baselines3 on a task both know (`scripts/ppo-vs-sb3.sh`).
-    #[arg(long, conflicts_with_all = ["balls", "task"])]
+    #[arg(long, conflicts_with_all = ["balls", "task", "action_scale"])]
     pub pendulum: bool,
     /// The task of thesis 4.3.
     #[arg(long, value_enum, default_value_t = TaskArg::Return)]

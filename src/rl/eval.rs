@@ -38,7 +38,7 @@ pub struct EpisodeResult {
     /// Where the ball reached the table's plane after the hit (or where the net or the floor
     /// stopped it).
     pub landing: Option<[f64; 3]>,
-    /// The landing is on the opponent's half of the table.
+    /// The ball reached the table's plane on the opponent's half (not stopped by the net).
     pub returned: bool,
     /// The ball's largest speed after the hit (m/s; Fig. 4.6 and the smash's bonus).
     pub speed_after: Option<f64>,
@@ -102,7 +102,8 @@ pub fn evaluate(
                 steps: ep.steps(),
                 hit: ep.hit().copied(),
                 landing,
-                returned: landing.is_some_and(|p| on_opponents_half(&cfg.world.table, &p)),
+                returned: !ep.stopped()
+                    && landing.is_some_and(|p| on_opponents_half(&cfg.world.table, &p)),
                 speed_after: ep.max_speed_after_hit(),
             }
         })

@@ -156,6 +156,8 @@ pub struct Episode<'a, P: Plant> {
     hit: Option<Hit>,
     max_speed_after: f64,
     landing: Option<[f64; 3]>,
+    /// The landing is where the net or the floor stopped the ball.
+    stopped: bool,
     steps: usize,
     done: Option<End>,
 }
@@ -192,6 +194,7 @@ impl<'a, P: Plant> Episode<'a, P> {
             hit: None,
             max_speed_after: 0.0,
             landing: None,
+            stopped: false,
             steps: 0,
             done: None,
         }
@@ -233,6 +236,11 @@ impl<'a, P: Plant> Episode<'a, P> {
     /// Where the ball reached the table's plane after the hit, once it has.
     pub fn landing(&self) -> Option<[f64; 3]> {
         self.landing
+    }
+    /// Whether the landing is where the net or the floor stopped the ball (not the table's
+    /// plane).
+    pub fn stopped(&self) -> bool {
+        self.stopped
     }
     /// The desired pressures in force.
     pub fn p_des(&self) -> &[f64; N_MUSCLES] {
@@ -366,6 +374,7 @@ impl<'a, P: Plant> Episode<'a, P> {
             }));
         } else if events.stop.is_some() {
             self.landing = Some(self.ball.p);
+            self.stopped = true;
         }
         if self.landing.is_some() {
             self.done = Some(End::Landed);

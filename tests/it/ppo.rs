@@ -37,6 +37,18 @@ fn small(out: &str, extra: &[&str]) -> Vec<String> {
     a
 }
 
+/// A folder `far` of one flight that ends 1.4 m before the robot.
+fn far_flights(d: &Dir) {
+    std::fs::create_dir(d.path("far")).unwrap();
+    let rows: Vec<String> = (0..40)
+        .map(|k| format!("[1.0, {}, 0.2, 0.1, -4.0, 0.5]", 3.0 - 0.04 * k as f64))
+        .collect();
+    d.write(
+        "far/a.json",
+        format!("{{\"ob\": [{}]}}", rows.join(", ")).as_bytes(),
+    );
+}
+
 fn ok(d: &Dir, a: &[String]) {
     d.ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
 }
@@ -206,14 +218,7 @@ fn train_ppo_refuses_what_it_cannot_go_on_with() {
     );
 
     // Flights that end 1.4 m before the robot.
-    std::fs::create_dir(d.path("far")).unwrap();
-    let rows: Vec<String> = (0..40)
-        .map(|k| format!("[1.0, {}, 0.2, 0.1, -4.0, 0.5]", 3.0 - 0.04 * k as f64))
-        .collect();
-    d.write(
-        "far/a.json",
-        format!("{{\"ob\": [{}]}}", rows.join(", ")).as_bytes(),
-    );
+    far_flights(&d);
     let files = d.files();
     let mut far = small("q.json", &["--log", "q.csv"]);
     far[2] = "far".into();
@@ -368,14 +373,7 @@ fn eval_policy_refuses_bad_input() {
         good.replacen("\"task\":\"return\"", "\"task\":\"serve\"", 1)
             .as_bytes(),
     );
-    std::fs::create_dir(d.path("far")).unwrap();
-    let rows: Vec<String> = (0..40)
-        .map(|k| format!("[1.0, {}, 0.2, 0.1, -4.0, 0.5]", 3.0 - 0.04 * k as f64))
-        .collect();
-    d.write(
-        "far/a.json",
-        format!("{{\"ob\": [{}]}}", rows.join(", ")).as_bytes(),
-    );
+    far_flights(&d);
     let files = d.files();
     let flights = flights_dir();
     for (policy, balls, says) in [
