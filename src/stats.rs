@@ -501,8 +501,8 @@ mod tests {
         assert!(random_effects_mean(&[1.0], &[0.0]).is_none());
     }
     /// Wilson's interval against the formula written out and values computed apart: 75 of
-    /// 107 at z = 1.96 is 0.6084..0.7795; 0 of 10
-    /// is 0..0.2775 (not empty), 10 of 10 is 0.7225..1; the bounds of k and n - k mirror.
+    /// 107 at z = 1.96 is 0.6084..0.7795; 0 of 10 is 0..0.2775 (not empty), 10 of 10 is
+    /// 0.7225..1; the bounds of k and n - k mirror.
     #[test]
     fn wilson_interval_by_hand() {
         let (lo, hi) = wilson_interval(75, 107, 1.96);

@@ -28,7 +28,6 @@ use faer::{MatMut, MatRef, Par};
 use super::fpenv::{self, Flushed};
 use super::kernel::{fill_lower_columns, gradient_columns, scaled_dim_major, Kernel};
 use super::{GpError, Hyper};
-pub(crate) use crate::par::clear_upper_simd_state;
 
 /// Below this many points an evaluation runs on one thread: measured on 2 cores, two
 /// threads were slower at n = 300 and 500 and faster from about 700 on (1.5x at 1000,
@@ -187,7 +186,7 @@ fn factor(
         Default::default(),
     )
     .map_err(|_| ())?;
-    clear_upper_simd_state();
+    crate::par::clear_upper_simd_state();
     // A factor that "succeeded" on a matrix with non-finite entries is useless too.
     if (0..n).any(|i| !ws.a[i * n + i].is_finite()) {
         return Err(());
@@ -203,7 +202,7 @@ pub(crate) fn solve(a: &[f64], n: usize, y: &[f64], par: Par) -> Vec<f64> {
     solve_lower_triangular_in_place(l, rhs, par);
     let rhs = MatMut::from_column_major_slice_mut(&mut v, n, 1);
     solve_upper_triangular_in_place(l.transpose(), rhs, par);
-    clear_upper_simd_state();
+    crate::par::clear_upper_simd_state();
     v
 }
 
@@ -265,7 +264,7 @@ fn evaluate_flushed(
         let out = MatMut::from_column_major_slice_mut(&mut ws.b, n, n);
         inverse(out, l, par, MemStack::new(mem));
     }
-    clear_upper_simd_state();
+    crate::par::clear_upper_simd_state();
     let sf2 = hyper.log_signal_var.exp();
     let sn2 = hyper.log_noise_var.exp();
     let alpha_ref = &alpha;

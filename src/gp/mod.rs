@@ -681,7 +681,7 @@ impl Gp {
             );
             (q, contract(&b).into_iter().map(|g| 2.0 * g).collect())
         };
-        lml::clear_upper_simd_state();
+        crate::par::clear_upper_simd_state();
         let y2 = self.y_std * self.y_std;
         let latent = sf2 - q;
         let (var, dvar) = if latent > 0.0 {
@@ -752,7 +752,7 @@ impl Gp {
                         rhs,
                         faer::Par::Seq,
                     );
-                    lml::clear_upper_simd_state();
+                    crate::par::clear_upper_simd_state();
                     for (t, out) in vp.iter_mut().enumerate() {
                         let v = &ks[t * n..(t + 1) * n];
                         let q: f64 = v.iter().map(|a| a * a).sum();
