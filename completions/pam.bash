@@ -43,6 +43,9 @@ _pam() {
             pam,help)
                 cmd="pam__subcmd__help"
                 ;;
+            pam,merge)
+                cmd="pam__subcmd__merge"
+                ;;
             pam,pareto)
                 cmd="pam__subcmd__pareto"
                 ;;
@@ -57,6 +60,9 @@ _pam() {
                 ;;
             pam,subsample)
                 cmd="pam__subcmd__subsample"
+                ;;
+            pam,sweep)
+                cmd="pam__subcmd__sweep"
                 ;;
             pam,track-vrc)
                 cmd="pam__subcmd__track__subcmd__vrc"
@@ -94,6 +100,9 @@ _pam() {
             pam__subcmd__help,help)
                 cmd="pam__subcmd__help__subcmd__help"
                 ;;
+            pam__subcmd__help,merge)
+                cmd="pam__subcmd__help__subcmd__merge"
+                ;;
             pam__subcmd__help,pareto)
                 cmd="pam__subcmd__help__subcmd__pareto"
                 ;;
@@ -108,6 +117,9 @@ _pam() {
                 ;;
             pam__subcmd__help,subsample)
                 cmd="pam__subcmd__help__subcmd__subsample"
+                ;;
+            pam__subcmd__help,sweep)
+                cmd="pam__subcmd__help__subcmd__sweep"
                 ;;
             pam__subcmd__help,track-vrc)
                 cmd="pam__subcmd__help__subcmd__track__subcmd__vrc"
@@ -125,7 +137,7 @@ _pam() {
 
     case "${cmd}" in
         pam)
-            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo eval-policy check help"
+            opts="-q -h -V --quiet --help --version record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo eval-policy sweep merge check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -675,7 +687,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__help)
-            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo eval-policy check help"
+            opts="record filter subsample plant convert fit-gp eval-nrmse calibrate diagnose tune-bo pareto track-vrc replay-balls train-ppo eval-policy sweep merge check help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -814,6 +826,20 @@ _pam() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
+        pam__subcmd__help__subcmd__merge)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
         pam__subcmd__help__subcmd__pareto)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
@@ -884,6 +910,20 @@ _pam() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
+        pam__subcmd__help__subcmd__sweep)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
         pam__subcmd__help__subcmd__track__subcmd__vrc)
             opts=""
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
@@ -919,6 +959,32 @@ _pam() {
                 return 0
             fi
             case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        pam__subcmd__merge)
+            opts="-o -q -h -V --output --timings --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --output)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                -o)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --timings)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 *)
                     COMPREPLY=()
                     ;;
@@ -1240,6 +1306,44 @@ _pam() {
             COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
             return 0
             ;;
+        pam__subcmd__sweep)
+            opts="-o -q -h -V --name --shard --jobs --header --output --quiet --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --name)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --shard)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --jobs)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --header)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --output)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                -o)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
         pam__subcmd__track__subcmd__vrc)
             opts="-o -q -h -V --model --reference --plant --preset --with --without --perturb-arm --arm-seed --q-weights --no-variance --horizon --max-iter --duration --seed --output --format --plot --compare --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
@@ -1327,7 +1431,7 @@ _pam() {
             return 0
             ;;
         pam__subcmd__train__subcmd__ppo)
-            opts="-o -q -h -V --balls --pendulum --task --steps --seed --output --log --plot --checkpoint-every --resume --action-scale --max-updates --threads --ppo-defaults --hidden --nsteps --nminibatches --noptepochs --cliprange --no-clip-value --vf-coef --ent-coef --gamma --lam --lr --constant-lr --max-grad-norm --adam-eps --no-normalize-obs --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
+            opts="-o -q -h -V --balls --pendulum --task --steps --seed --output --log --plot --checkpoint-every --resume --action-scale --hold-after-hit --max-updates --threads --ppo-defaults --hidden --nsteps --nminibatches --noptepochs --cliprange --no-clip-value --vf-coef --ent-coef --gamma --lam --lr --constant-lr --max-grad-norm --adam-eps --no-normalize-obs --plant --preset --with --without --perturb-arm --arm-seed --quiet --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0

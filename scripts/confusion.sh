@@ -8,9 +8,14 @@
 # For a flagged case it runs the printed `add it:` command and measures the held-out
 # horizon NRMSE before and after; a pair runs `pam diagnose --ladder`.
 #
-#   scripts/confusion.sh [OUT.md]
-#   SIM=sim2 scripts/confusion.sh results/confusion-sim2.md
-#   SIM=sim2 RATE=50 CONTROLS=6 PAIRS= scripts/confusion.sh results/confusion-sim2-50hz.md
+#   scripts/confusion.sh                     (OUT=results/confusion-perturbed.md)
+#   SIM=sim2 OUT=results/confusion-sim2.md scripts/confusion.sh
+#   SIM=sim2 RATE=50 CONTROLS=6 PAIRS= OUT=results/confusion-sim2-50hz.md scripts/confusion.sh
+#
+# A sweep (scripts/lib/sweep.sh), one job per case: `part I/N` runs a shard, `merge` the
+# matrix from every shard's part; `scripts/slurm-sweep.sh scripts/confusion.sh N` on Slurm
+# (the same variables set for it). The cases' rows go to OUT without .md plus -runs.jsonl
+# (the same bytes however the cases were split), their seconds to -runs.timings.csv.
 #
 # SIM: `perturbed` (default: pam's plant with its arm drawn anew per seed, `--perturb-arm
 # 0.3 --arm-seed s`, the same robot for training and test), `pam` (pam's nominal arm) or
@@ -29,12 +34,14 @@
 # model is calibrated with besides `ideal`'s: `two_link,air` on sim2, whose shoulder and
 # elbow are coupled as on any serial arm and whose valves and muscles move compressible air;
 # none on pam's plant, whose joints are independent unless two_link is hidden and whose
-# pressure loop is linear), JOBS (2 in parallel), WORK (a
+# pressure loop is linear), JOBS (cases at once within a shard, default 2), WORK (a
 # directory that keeps every case's files; cases with a result there are not rerun). Needs
 # python3 (for the JSON).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-out="$(realpath -m "${1:-$root/results/confusion-perturbed.md}")"
+. "$root/scripts/lib/sweep.sh"
+out="$(realpath -m "${OUT:-$root/results/confusion-perturbed.md}")"
+mkdir -p "$(dirname "$out")"
 sim="${SIM:-perturbed}"
 rate="${RATE:-100}"
 strengths="${STRENGTHS:-1 2}"
@@ -50,30 +57,29 @@ else
   effects="${EFFECTS:-delay hysteresis friction viscous drag slack thermal two_link}"
   base="${BASE-}"
 fi
-jobs="${JOBS:-2}"
+export JOBS="${JOBS:-2}"
 # ALPHA: the diagnosis's --alpha (default pam's: 0.05 for the refit check; the matrices made
 # before 2026-12-21's last change used 0.01).
 alpha_arg=""
 [ -n "${ALPHA:-}" ] && alpha_arg="--alpha $ALPHA"
-cargo build --release --quiet --manifest-path "$root/Cargo.toml"
-pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}" # PAM=path: another binary
-sim2="${SIM2:-${CARGO_TARGET_DIR:-$root/target}/release/pam-sim2}" # SIM2=path: another binary
-if [ -n "${WORK:-}" ]; then
-  # WORK=dir keeps every case's files there; a case with a row already there is not rerun
-  # (resume a stopped run, or rerun only failed cases after deleting their rows).
-  work="$(realpath -m "$WORK")"
-  mkdir -p "$work"
-else
-  work="$(mktemp -d)"
-  trap 'rm -rf "$work"' EXIT
-fi
-started=$(date +%s)
+sim2="${SIM2:-$(dirname "${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}")/pam-sim2}" # SIM2=path: another binary
+sweep_name="confusion $(basename "$out" .md)"
+sweep_header=""
+sweep_runs="${out%.md}-runs.jsonl"
+sweep_parts="$root/results/parts/$(basename "$out" .md)"
 
-# One case: KIND EFFECTS STRENGTH SEED -> a JSON line in $work/KIND-EFFECTS-STRENGTH-SEED.row.
-case_run() {
+sweep_prepare() {
+  if [ "$sim" = sim2 ] && [ ! -x "$sim2" ]; then
+    cargo build --release --quiet --manifest-path "$root/Cargo.toml" --bin pam-sim2
+  fi
+}
+
+# One case: KIND EFFECTS STRENGTH SEED -> its JSON line (kept in $SWEEP_WORK/KIND-EFFECTS-
+# STRENGTH-SEED.row: with WORK, a case with its row there prints it and is not rerun).
+sweep_job() {
   local kind=$1 e=$2 k=$3 s=$4
-  local t="$work/$kind-$e-$k-$s" with="quantization,pressure_noise" model=(--preset ideal)
-  [ -s "$t.row" ] && return 0
+  local t="$SWEEP_WORK/$kind-$e-$k-$s" with="quantization,pressure_noise" model=(--preset ideal)
+  [ -s "$t.row" ] && { cat "$t.row"; return 0; }
   [ -n "$base" ] && model+=(--with "$base")
   local hidden=() list
   IFS=+ read -ra list <<< "$e"
@@ -94,38 +100,34 @@ case_run() {
   if [ "$sim" = sim2 ]; then
     "$sim2" --seed "$s" --duration "$train_s" --rate "$rate" "${hidden[@]}" -o "$t-train.csv"
     "$sim2" --seed $((s + 100)) --arm-seed "$s" --duration "$test_s" --rate "$rate" "${hidden[@]}" -o "$t-test.csv"
-    "$pam" -q convert "$t-train.csv" -o "$t-train.parquet"
-    "$pam" -q convert "$t-test.csv" -o "$t-test.parquet"
+    "$PAM" -q convert "$t-train.csv" -o "$t-train.parquet"
+    "$PAM" -q convert "$t-test.csv" -o "$t-test.parquet"
   else
     local arm=()
     [ "$sim" = perturbed ] && arm=(--perturb-arm 0.3 --arm-seed "$s")
-    "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration "$train_s" --seed "$s" -o "$t-train.parquet"
-    "$pam" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration "$test_s" --seed $((s + 100)) -o "$t-test.parquet"
+    "$PAM" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration "$train_s" --seed "$s" -o "$t-train.parquet"
+    "$PAM" -q record --preset ideal --with "$with" "${arm[@]}" --excite random --duration "$test_s" --seed $((s + 100)) -o "$t-test.parquet"
   fi
-  local t0 t1 t2
-  t0=$(date +%s)
-  "$pam" -q calibrate "$t-train.parquet" "${model[@]}" -o "$t-model.json"
-  t1=$(date +%s)
+  "$PAM" -q calibrate "$t-train.parquet" "${model[@]}" -o "$t-model.json"
   if [ "$kind" = pair ]; then
     # shellcheck disable=SC2086 # empty or two words
-    "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" --ladder $alpha_arg --format json > "$t-diag.json"
+    "$PAM" -q diagnose "$t-test.parquet" --model "$t-model.json" --ladder $alpha_arg --format json > "$t-diag.json"
   else
     # shellcheck disable=SC2086
-    "$pam" -q diagnose "$t-test.parquet" --model "$t-model.json" $alpha_arg --format json > "$t-diag.json"
+    "$PAM" -q diagnose "$t-test.parquet" --model "$t-model.json" $alpha_arg --format json > "$t-diag.json"
   fi
-  t2=$(date +%s)
   # The printed command of the first flagged effect, run, and the new model diagnosed.
   local cmd
   cmd="$(python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); f=[x for x in d["effects"] if x["significant"]]; print(f[0]["command"] if f and f[0].get("command") else "")' "$t-diag.json")"
   if [ -n "$cmd" ] && [ "$kind" = single ]; then
     # shellcheck disable=SC2086 # the printed command is plain words
-    "$pam" -q ${cmd#pam } 2> /dev/null || true
+    "$PAM" -q ${cmd#pam } 2> /dev/null || true
     local added="${cmd##* -o }"
-    [ -f "$added" ] && "$pam" -q diagnose "$t-test.parquet" --model "$added" --no-refit --format json > "$t-after.json" || true
+    [ -f "$added" ] && "$PAM" -q diagnose "$t-test.parquet" --model "$added" --no-refit --format json > "$t-after.json" || true
   fi
-  python3 - "$t" "$kind" "$e" "$k" "$s" $((t1 - t0)) $((t2 - t1)) > "$t.row" <<'PY'
+  python3 - "$t" "$kind" "$e" "$k" "$s" > "$t.row.tmp" <<'PY'
 import json, os, sys
-t, kind, e, k, s, tcal, tdiag = sys.argv[1:]
+t, kind, e, k, s = sys.argv[1:]
 d = json.load(open(t + "-diag.json"))
 mean = lambda v: sum(v) / len(v)
 r = d.get("refit") or {"candidates": []}
@@ -134,7 +136,7 @@ r = d.get("refit") or {"candidates": []}
 named = [x["name"] for x in d["effects"] if x["significant"]]
 flagged = named + [x["effect"] for x in r["candidates"] if x["significant"] and x["effect"] not in named]
 row = dict(kind=kind, effect=e, strength=float(k), seed=int(s), flagged=flagged,
-           first=flagged[0] if flagged else "none", calibrate_s=int(tcal), diagnose_s=int(tdiag),
+           first=flagged[0] if flagged else "none",
            alpha=r.get("alpha"),
            before=mean(d["nrmse_horizon"]), misfit=d.get("base_misfit"),
            p_raw={x["effect"]: x["test"]["p"] for x in r["candidates"]},
@@ -156,11 +158,13 @@ if kind == "pair":
     row["ladder"] = [st["mean_nrmse"] for st in d["ladder"]]
 print(json.dumps(row))
 PY
+  mv "$t.row.tmp" "$t.row"
+  cat "$t.row"
 }
-export -f case_run
-export pam sim2 work sim rate train_s test_s base alpha_arg
 
-{
+sweep_list() {
+  # The settings the cases depend on beyond their lines: parts of other settings do not merge.
+  echo "# SIM=$sim RATE=$rate TRAIN=$train_s TEST=$test_s BASE=$base ALPHA=${ALPHA:-}"
   for s in $(seq 1 "$controls"); do echo "control none 0 $s"; done
   for item in $effects; do
     e="${item%%=*}" ks="$strengths"
@@ -172,19 +176,18 @@ export pam sim2 work sim rate train_s test_s base alpha_arg
   for p in $pairs; do
     for s in 1 2; do echo "pair $p 1 $s"; done
   done
-} | xargs -P "$jobs" -L 1 bash -c 'case_run "$0" "$1" "$2" "$3"'
+}
 
-failed=()
-for f in "$work"/*.row; do [ -s "$f" ] || failed+=("$(basename "$f" .row)"); done
-if [ "${#failed[@]}" -gt 0 ]; then
-  echo "confusion.sh: cases without a result (see the messages above): ${failed[*]}" >&2
-  exit 1
-fi
-cat "$work"/*.row > "$work/all.rows"
-python3 - "$out" "$work/all.rows" "$sim" "$rate" "$strengths" "$seeds" "$controls" "$train_s" "$test_s" $(( $(date +%s) - started )) "$base" "$effects" <<'PY'
-import json, math, os, sys, collections
-out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, wall, base, effects = sys.argv[1:]
+sweep_summarise() {
+python3 - "$out" "$sweep_runs" "$sim" "$rate" "$strengths" "$seeds" "$controls" "$train_s" "$test_s" "$sweep_timings" "$base" "$effects" <<'PY'
+import csv, json, math, os, sys, collections
+out, rows_f, sim, rate, strengths, seeds, controls, train_s, test_s, timings, base, effects = sys.argv[1:]
 rows = [json.loads(l) for l in open(rows_f)]
+# Each case's seconds (recording, calibration, diagnosis and the printed command), from the
+# merge's timings: the n-th job is the n-th row.
+secs = [float(r["seconds"]) for r in csv.DictReader(open(timings))]
+for r, t in zip(rows, secs):
+    r["seconds"] = t
 labels = ["delay", "hysteresis", "friction", "viscous", "drag", "slack", "thermal", "two_link"]
 # Any other effect hidden or flagged (e.g. EFFECTS=encoder_delay) gets a column too.
 labels += sorted({e for r in rows for e in r["effect"].split("+") + r["flagged"]}
@@ -209,8 +212,8 @@ L = [f"# Confusion matrix of `pam diagnose` on {title}",
      "",
      f"Made by `{env} scripts/confusion.sh` (effects `{' '.join(effects.split())}` at strengths "
      f"`{strengths}` unless named with their own, seeds `{seeds}`, "
-     f"{controls} controls; {sum(r['calibrate_s'] + r['diagnose_s'] for r in rows) // 60} min of "
-     "calibration and diagnosis summed over the cases, run "
+     f"{controls} controls; {int(sum(r['seconds'] for r in rows)) // 60} min of "
+     "cases summed, run "
      f"{os.environ.get('JOBS', '2')} at a time on this machine). Data: {what}. Each case records "
      f"{train_s} s of training and {test_s} s of test data (seed s + 100), calibrates a model "
      "without the hidden effect from the `ideal` preset's nominal arm (`pam calibrate "
@@ -292,7 +295,7 @@ L += ["## Every case", "",
       "validation gain and Holm p (for a control: the candidate with the smallest raw p), "
       "the held-out horizon NRMSE before and after the printed command, how much higher the "
       "error before is than on the control of the same seed (`+x %`: what the effect leaves "
-      "after the base is calibrated), and the seconds spent calibrating and diagnosing.",
+      "after the base is calibrated), and the case's seconds (recording, calibration, diagnosis).",
       "", "```"]
 for r in sorted(single + ctrl, key=lambda r: (order.index(r["effect"]), r["strength"], r["seed"])):
     name = r["effect"] if r["effect"] != "none" else (min(r["p_raw"], key=r["p_raw"].get) if r["p_raw"] else "-")
@@ -301,9 +304,12 @@ for r in sorted(single + ctrl, key=lambda r: (order.index(r["effect"]), r["stren
              f"{name:10} gain {r['gain'].get(name, float('nan')):7.3f} p {r['p_holm'].get(name, float('nan')):8.1e} "
              f"NRMSE {r['before']:.2e} -> {after:8} "
              + (f"{100 * r['excess']:+5.0f} %" if r.get("excess") is not None else "      -")
-             + f"  {r['calibrate_s']:3d}+{r['diagnose_s']:3d} s")
+             + f"  {r['seconds']:5.0f} s")
 L.append("```")
 open(out, "w").write("\n".join(L) + "\n")
 print("\n".join(L[:30]))
 PY
-echo "wrote $out"
+  echo "wrote $out"
+}
+
+sweep_main "$@"

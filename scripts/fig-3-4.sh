@@ -27,7 +27,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$root/results/fig-3-4}")"
-cargo build --release --quiet --manifest-path "$root/Cargo.toml"
+[ -n "${PAM:-}" ] || cargo build --release --quiet --manifest-path "$root/Cargo.toml"
 pam="$(realpath "${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}")"
 gains="$root/results/tune-bo/tuned-gains.toml"
 seeds="${SEEDS:-1 2 3}"

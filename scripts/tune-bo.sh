@@ -9,8 +9,8 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$root/results/tune-bo"
 mkdir -p "$out"
-cargo build --release --quiet --manifest-path "$root/Cargo.toml"
-pam="${CARGO_TARGET_DIR:-$root/target}/release/pam"
+[ -n "${PAM:-}" ] || cargo build --release --quiet --manifest-path "$root/Cargo.toml"
+pam="${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}"
 cd "$out"
 start=$(date +%s)
 "$pam" tune-bo --trials 200 --seed 1 -o trials.parquet --gains-out tuned-gains.toml \

@@ -21,5 +21,6 @@ pub mod report;
 pub mod rl;
 pub mod rng;
 pub mod stats;
+pub mod sweep;
 pub mod tune;
 pub mod world;

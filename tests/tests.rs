@@ -35,6 +35,8 @@ mod record;
 mod sim2;
 #[path = "it/subsample.rs"]
 mod subsample;
+#[path = "it/sweep.rs"]
+mod sweep;
 #[path = "it/tune.rs"]
 mod tune;
 #[path = "it/vrc.rs"]

@@ -15,11 +15,13 @@ pub mod eval_policy;
 pub mod filter;
 pub mod fit_gp;
 pub mod generate;
+pub mod merge;
 pub mod pareto;
 pub mod plant;
 pub mod record;
 pub mod replay_balls;
 pub mod subsample;
+pub mod sweep;
 pub mod track_vrc;
 pub mod train_ppo;
 pub mod tune_bo;
@@ -59,6 +61,8 @@ pub enum Command {
     ReplayBalls(replay_balls::Args),
     TrainPpo(train_ppo::Args),
     EvalPolicy(eval_policy::Args),
+    Sweep(sweep::Args),
+    Merge(merge::Args),
     Check(check::Args),
 }
 
@@ -80,6 +84,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::ReplayBalls(a) => replay_balls::run(a, quiet),
         Command::TrainPpo(a) => train_ppo::run(a, quiet),
         Command::EvalPolicy(a) => eval_policy::run(a, quiet),
+        Command::Sweep(a) => sweep::run(a, quiet),
+        Command::Merge(a) => merge::run(a, quiet),
         Command::Check(a) => check::run(a),
     }
 }

@@ -88,6 +88,11 @@ pub struct Args {
     /// step rather than three times it. Kept in the policy file for `pam eval-policy`.
     #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = crate::cmd::args::positive)]
     pub action_scale: f64,
+    /// After the racket touched the ball, the arm holds its pressures to the episode's end
+    /// in one step of the agent (the steps that change neither the ball nor the reward are
+    /// not the agent's, as in the group's later code). By default the policy acts to the end.
+    #[arg(long, conflicts_with = "pendulum")]
+    pub hold_after_hit: bool,
     /// Stop after U updates of this invocation, with a checkpoint (for batch jobs with a
     /// time limit: `--resume` goes on).
     #[arg(long, value_name = "U", value_parser = crate::cmd::args::count)]
@@ -315,6 +320,9 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     if args.action_scale != 1.0 {
         meta.insert("action_scale".to_string(), args.action_scale.to_string());
     }
+    if args.hold_after_hit {
+        meta.insert("after_hit".to_string(), "hold".to_string());
+    }
     meta.insert(
         "balls".to_string(),
         args.balls
@@ -326,7 +334,7 @@ pub fn run(args: Args, quiet: bool) -> anyhow::Result<()> {
     meta.insert("flights".to_string(), flights.len().to_string());
     meta.insert("balls_crc32".to_string(), balls_crc);
     meta.insert("plant".to_string(), plant.to_toml());
-    let mut env = TableTennis::new(&episode, plant, &flights);
+    let mut env = TableTennis::new(&episode, plant, &flights).hold_after_hit(args.hold_after_hit);
     let what = format!("{} flights", flights.len());
     learn(&args, &mut env, args.task.name(), meta, &what, quiet)
 }
@@ -358,12 +366,12 @@ fn learn<E: Env>(
         if file.task != task {
             bail!("{name}: a {} policy, not {task}", file.task);
         }
-        if ["balls_crc32", "plant", "action_scale"]
+        if ["balls_crc32", "plant", "action_scale", "after_hit"]
             .iter()
             .any(|k| file.meta.get(*k) != new_meta.get(*k))
         {
             bail!(
-                "{name}: --resume needs the ball set, the arm and the --action-scale of its run ({})",
+                "{name}: --resume needs the ball set, the arm, --action-scale and --hold-after-hit of its run ({})",
                 file.meta.get("balls").map_or("?", String::as_str)
             );
         }

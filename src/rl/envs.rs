@@ -105,11 +105,20 @@ impl Env for FreeStep {
 /// The table-tennis task: each episode a flight drawn uniformly from the set, replayed
 /// against the simulated arm (a fresh plant per episode, its noise seeded from the
 /// environment's generator) until the racket touches it (Algorithm 2).
+///
+/// After the contact nothing the arm does changes the ball or the reward.
+/// [`TableTennis::hold_after_hit`] takes the steps from there to the episode's end away from
+/// the agent: the arm holds its desired pressures and one step returns the end, as the
+/// group's environment skips them (intelligent-soft-robots/learning_table_tennis_from_scratch,
+/// `hysr_one_ball_env.py`: "Ignore steps after hitting the ball"), so that they do not carry
+/// the stroke's advantage to actions that had no part in it. That may be how the thesis's
+/// 1.5 million steps of 10 ms made 183 updates of 4096 steps: the agent saw half of them.
 pub struct TableTennis<'a> {
     cfg: &'a EpisodeConfig,
     plant: PlantConfig,
     flights: &'a [RecordedFlight],
     episode: Option<Episode<'a, SimArm>>,
+    hold_after_hit: bool,
 }
 
 impl<'a> TableTennis<'a> {
@@ -121,7 +130,14 @@ impl<'a> TableTennis<'a> {
             plant,
             flights,
             episode: None,
+            hold_after_hit: false,
         }
+    }
+
+    /// After the contact the arm holds its pressures to the end, in one step of the agent.
+    pub fn hold_after_hit(mut self, yes: bool) -> Self {
+        self.hold_after_hit = yes;
+        self
     }
 
     /// The episode in progress.
@@ -147,7 +163,10 @@ impl Env for TableTennis<'_> {
     fn step(&mut self, action: &[f64], _: &mut Rng) -> Step {
         let ep = self.episode.as_mut().expect("reset before step");
         let a: [f64; ACTION_DIM] = std::array::from_fn(|i| action[i]);
-        let out = ep.step(&a);
+        let mut out = ep.step(&a);
+        while self.hold_after_hit && out.done.is_none() && ep.hit().is_some() {
+            out = ep.step(&[0.0; ACTION_DIM]);
+        }
         let done = out.done.is_some();
         Step {
             obs: ep.state().to_vec(),
@@ -162,6 +181,55 @@ impl Env for TableTennis<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A ball flown straight at the resting racket is hit; holding after the hit ends the
+    /// agent's episode on the step of the contact, with the reward of the whole episode
+    /// (the held arm is the one a zero action leaves alone).
+    #[test]
+    fn holding_after_the_hit_ends_the_agents_episode_at_the_contact() {
+        use crate::world::ball::BallState;
+        let cfg = EpisodeConfig::recorded(crate::world::episode::Task::Return);
+        let plant = PlantConfig::preset("ideal").unwrap();
+        let arm = SimArm::new(&plant, 0);
+        let r0 = cfg
+            .arm
+            .racket(&crate::plant::Plant::observe(&arm).q, &[0.0; 4])
+            .p;
+        let flights = vec![RecordedFlight {
+            states: (0..80)
+                .map(|k| BallState {
+                    p: [r0[0], r0[1] + 1.0 - 0.04 * k as f64, r0[2]],
+                    v: [0.0, -4.0, 0.0],
+                })
+                .collect(),
+            dropped: 0,
+            skipped: 0,
+        }];
+        let run = |hold: bool| {
+            let mut env = TableTennis::new(&cfg, plant.clone(), &flights).hold_after_hit(hold);
+            let mut rng = Rng::new(7);
+            env.reset(&mut rng);
+            let mut n = 0;
+            let mut hit_at = None;
+            loop {
+                let s = env.step(&[0.0; ACTION_DIM], &mut rng);
+                n += 1;
+                if hit_at.is_none() && env.episode().unwrap().hit().is_some() {
+                    hit_at = Some(n);
+                }
+                if s.done {
+                    return (n, hit_at, s.reward, s.success);
+                }
+            }
+        };
+        let (n_act, hit_act, r_act, ok_act) = run(false);
+        let (n_hold, hit_hold, r_hold, ok_hold) = run(true);
+        assert_eq!((ok_act, ok_hold), (Some(true), Some(true)));
+        assert_eq!(hit_hold, Some(n_hold));
+        assert_eq!(hit_act, hit_hold);
+        assert!(n_act > n_hold + 10, "{n_act} {n_hold}");
+        assert_eq!(r_act, r_hold);
+    }
 
     /// Pendulum-v1 by hand from theta = 0.5, thetadot = -0.2 with u = 1.5: the cost of the
     /// state before the step, the semi-implicit Euler step after it.

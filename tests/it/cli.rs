@@ -24,6 +24,8 @@ fn help_lists_the_working_subcommands_only() {
         "replay-balls",
         "train-ppo",
         "eval-policy",
+        "sweep",
+        "merge",
     ] {
         assert!(help.contains(&format!("  {c} ")), "{c} in help");
     }

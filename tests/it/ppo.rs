@@ -165,7 +165,7 @@ fn train_ppo_refuses_what_it_cannot_go_on_with() {
     assert_eq!(r.code, 1);
     assert!(
         r.stderr
-            .contains("the ball set, the arm and the --action-scale of its run"),
+            .contains("the ball set, the arm, --action-scale and --hold-after-hit of its run"),
         "{}",
         r.stderr
     );
@@ -178,7 +178,20 @@ fn train_ppo_refuses_what_it_cannot_go_on_with() {
     assert_eq!(r.code, 1);
     assert!(
         r.stderr
-            .contains("the ball set, the arm and the --action-scale of its run"),
+            .contains("the ball set, the arm, --action-scale and --hold-after-hit of its run"),
+        "{}",
+        r.stderr
+    );
+    // Nor with the arm holding after the hit where the run's policy acted.
+    let r = d.run(
+        &small("p.json", &["--resume", "--hold-after-hit"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("--hold-after-hit of its run"),
         "{}",
         r.stderr
     );
