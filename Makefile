@@ -13,7 +13,7 @@
 #
 # PAM is the binary every script runs (built here by cargo, the target directory from
 # CARGO_TARGET_DIR). A sweep (Table 3.1, Fig. 3.3, BO against its design, the confusion
-# matrices, Table 4.2) runs as SHARDS parts (default 1) that `pam merge` combines; on a Slurm
+# matrices, Fig. 3.4, Table 4.2) runs as SHARDS parts (default 1) that `pam merge` combines; on a Slurm
 # cluster use scripts/slurm-sweep.sh SCRIPT N instead (README.md, "Reproducing the thesis").
 
 TARGET_DIR ?= $(or $(CARGO_TARGET_DIR),target)
@@ -59,13 +59,9 @@ table-3-1: results/table-3-1.md
 $(eval $(call sweep,f33,scripts/fig-3-3.sh,$(P)/fig-3-3,results/fig-3-3/fig-3-3.md results/fig-3-3/fig-3-3.svg results/fig-3-3/runs.csv))
 fig-3-3: results/fig-3-3/fig-3-3.md
 
-# Fig. 3.4: VRC against the PIDs, with the BO-tuned gains of Table 2.2 (about 12 min).
-FIG_3_4 := results/fig-3-4/table.md results/fig-3-4/runs.csv results/fig-3-4/fig-3-4-ideal.svg \
-	results/fig-3-4/fig-3-4-nodelay.svg
-$(FIG_3_4) &: scripts/fig-3-4.sh $(PAM) results/tune-bo/tuned-gains.toml
-	@mkdir -p results/times
-	t=$$(date +%s); scripts/fig-3-4.sh > /dev/null; echo $$(( $$(date +%s) - t )) > results/times/fig-3-4.s
-fig-3-4: $(FIG_3_4)
+# Fig. 3.4: VRC against the PIDs, with the BO-tuned gains of Table 2.2 (6 jobs, about 12 min).
+$(eval $(call sweep,f34,scripts/fig-3-4.sh,$(P)/fig-3-4,results/fig-3-4/table.md results/fig-3-4/runs.csv,,results/tune-bo/tuned-gains.toml))
+fig-3-4: results/fig-3-4/table.md
 
 # BO against its own space-filling design, seeds 1-10 (issue 14, about 5 min).
 $(eval $(call sweep,bvd,scripts/bo-vs-design.sh,$(P)/bo-vs-design,results/bo-vs-design.md results/bo-vs-design-runs.csv))

@@ -23,23 +23,30 @@
 # thesis, VRC with a 6-step horizon (`--horizon 6`) on both references. About 12 minutes on 2
 # cores (the horizon's runs are most of it). Needs python3.
 #
-#   scripts/fig-3-4.sh [OUT]          (default results/fig-3-4; SEEDS="1 2 3" to change seeds)
+#   scripts/fig-3-4.sh                (OUT=results/fig-3-4 by default; SEEDS="1 2 3" to change seeds)
+#
+# A sweep, one job per arm and seed (scripts/lib/sweep.sh): `part I/N` runs a shard, `merge`
+# the table from every shard's part; `scripts/slurm-sweep.sh scripts/fig-3-4.sh 6` on Slurm.
+# JOBS (default 2) runs that many at once.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-out="$(realpath -m "${1:-$root/results/fig-3-4}")"
-[ -n "${PAM:-}" ] || cargo build --release --quiet --manifest-path "$root/Cargo.toml"
-pam="$(realpath "${PAM:-${CARGO_TARGET_DIR:-$root/target}/release/pam}")"
+. "$root/scripts/lib/sweep.sh"
+out="$(realpath -m "${OUT:-$root/results/fig-3-4}")"
 gains="$root/results/tune-bo/tuned-gains.toml"
 seeds="${SEEDS:-1 2 3}"
-work="$(mktemp -d)"
-trap 'rm -rf "$work"' EXIT
+export JOBS="${JOBS:-2}"
 mkdir -p "$out"
-start=$(date +%s)
-cd "$work"
+sweep_name=fig-3-4
+sweep_header="arm,seed,run,reference,joint,rmse_deg,within_1deg,longest_outside_s"
+sweep_runs="$out/runs.csv"
+sweep_parts="$root/results/parts/fig-3-4"
+
 # The triangle from rest: 160 s of the named triangle as q_ref_*, from t = 2.5 s on, t - 2.5.
-"$pam" -q record --preset ideal --excite pid:triangle --duration 160 --seed 0 -o tri.parquet
-"$pam" convert tri.parquet --format csv -o tri.csv
-python3 - <<'PY'
+sweep_prepare() {
+  cd "$SWEEP_WORK"
+  "$PAM" -q record --preset ideal --excite pid:triangle --duration 160 --seed 0 -o tri.parquet
+  "$PAM" convert tri.parquet --format csv -o tri.csv
+  python3 - <<'PY'
 import csv
 with open("triangle-from-rest.csv", "w") as f:
     f.write("t,q_ref_0,q_ref_1,q_ref_2,q_ref_3\n")
@@ -48,64 +55,95 @@ with open("triangle-from-rest.csv", "w") as f:
             f.write("%.2f,%s,%s,%s,%s\n" % ((k - 250) / 100,
                     *(r["q_ref_%d" % j] for j in range(4))))
 PY
-ref="${TRAIN_REF:-triangle-from-rest.csv}"
+  cd - > /dev/null
+}
 
-run_arm() {
-  local arm="$1"; shift
-  local s d
-  for s in $seeds; do
-    d="$work/$arm-$s"
-    mkdir -p "$d"
-    "$pam" -q record "$@" --excite "pid:$ref" --duration 120 --seed "$s" -o "$d/data.parquet"
-    "$pam" -q filter "$d/data.parquet" --suffix _f -o "$d/data-f.parquet"
-    "$pam" -q fit-gp "$d/data-f.parquet" --features s4 --select kmeans -n 300 --target-suffix _f \
-      --seed "$s" -o "$d/gp.json"
-    local plant_seed=$((100 + s))
-    "$pam" -q record "$@" --excite "pid:$ref" --duration 30 --seed "$plant_seed" \
-      -o "$d/pid-triangle.parquet"
-    "$pam" -q record "$@" --excite "pid:$ref" --gains "$gains" --duration 30 \
-      --seed "$plant_seed" -o "$d/bo-pid-triangle.parquet"
-    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --no-variance \
-      --duration 30 --seed "$plant_seed" -o "$d/ablation-triangle.parquet"
-    # Beyond the thesis: a horizon of 6 steps (60 ms) with the rolled-out model.
-    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
-      --horizon 6 --seed "$plant_seed" -o "$d/vrc6-triangle.parquet"
-    # The figure: the first seed on the triangle.
-    local plot=()
-    if [ "$s" = "${seeds%% *}" ]; then
-      plot=(--plot "$out/fig-3-4-$arm.svg"
-        --compare "VRC, horizon 6=$d/vrc6-triangle.parquet"
-        --compare "data's PID=$d/pid-triangle.parquet"
-        --compare "BO-tuned PID=$d/bo-pid-triangle.parquet"
-        --compare "without variance=$d/ablation-triangle.parquet")
-    fi
-    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
-      --seed "$plant_seed" -o "$d/vrc-triangle.parquet" "${plot[@]}"
-    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
-      --seed "$plant_seed" -o "$d/vrc-sine0.1.parquet"
-    "$pam" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
-      --horizon 6 --seed "$plant_seed" -o "$d/vrc6-sine0.1.parquet"
-    "$pam" -q record "$@" --excite pid:sine0.1 --duration 30 --seed "$plant_seed" \
-      -o "$d/pid-sine0.1.parquet"
+sweep_list() {
+  local arm s
+  echo "# TRAIN_REF=${TRAIN_REF:-}"
+  for arm in nodelay ideal; do
+    for s in $seeds; do echo "$arm $s"; done
   done
 }
 
-# The two arms side by side (one core each); a failure of either fails the script.
-run_arm nodelay --without delay &
-nodelay=$!
-run_arm ideal --preset ideal &
-ideal=$!
-wait "$nodelay"
-wait "$ideal"
-for f in "$work"/*/*.parquet; do
-  case "$f" in *data*) continue ;; esac
-  "$pam" convert "$f" --format csv -o "${f%.parquet}.csv"
-done
-secs=$(( $(date +%s) - start ))
+# One arm and seed: ARM SEED -> a row per run and joint.
+sweep_job() {
+  local arm=$1 s=$2 args
+  case "$arm" in nodelay) args=(--without delay) ;; ideal) args=(--preset ideal) ;; esac
+  cd "$SWEEP_WORK"
+  local ref="${TRAIN_REF:-triangle-from-rest.csv}" d="$SWEEP_WORK/$arm-$s"
+  run_seed "$arm" "$s" "$ref" "$d" "${args[@]}"
+  for f in "$d"/*.parquet; do
+    case "$f" in *data*) continue ;; esac
+    "$PAM" convert "$f" --format csv -o "${f%.parquet}.csv"
+  done
+  python3 - "$d" "$arm" "$s" <<'PY'
+import csv, math, sys
+d, arm, s = sys.argv[1:]
+runs = [("vrc-triangle", "triangle"), ("pid-triangle", "triangle"), ("bo-pid-triangle", "triangle"),
+        ("ablation-triangle", "triangle"), ("vrc6-triangle", "triangle"), ("vrc-sine0.1", "sine0.1"),
+        ("vrc6-sine0.1", "sine0.1"), ("pid-sine0.1", "sine0.1")]
+for key, ref in runs:
+    rows = list(csv.DictReader(open(f"{d}/{key}.csv")))
+    for j in range(4):
+        e = [math.degrees(float(r[f"q_{j}"]) - float(r[f"q_ref_{j}"])) for r in rows]
+        rmse = math.sqrt(sum(v * v for v in e) / len(e))
+        within = sum(abs(v) <= 1.0 for v in e) / len(e)
+        # Return after the edges: the longest stretch outside +-1 deg (s).
+        longest = cur = 0
+        for v in e:
+            cur = cur + 1 if abs(v) > 1.0 else 0
+            longest = max(longest, cur)
+        print(f"{arm},{s},{key},{ref},{j},{rmse:.4f},{within:.4f},{longest * 0.01:.2f}")
+PY
+}
 
-python3 - "$work" "$out" "$secs" "$ref" $seeds <<'PY'
+# Per arm and seed: the data, the model, and every controller's 30 s (see the header).
+run_seed() {
+  local arm=$1 s=$2 ref=$3 d=$4
+  shift 4
+  mkdir -p "$d"
+  "$PAM" -q record "$@" --excite "pid:$ref" --duration 120 --seed "$s" -o "$d/data.parquet"
+  "$PAM" -q filter "$d/data.parquet" --suffix _f -o "$d/data-f.parquet"
+  "$PAM" -q fit-gp "$d/data-f.parquet" --features s4 --select kmeans -n 300 --target-suffix _f \
+    --seed "$s" -o "$d/gp.json"
+  local plant_seed=$((100 + s))
+  "$PAM" -q record "$@" --excite "pid:$ref" --duration 30 --seed "$plant_seed" \
+    -o "$d/pid-triangle.parquet"
+  "$PAM" -q record "$@" --excite "pid:$ref" --gains "$gains" --duration 30 \
+    --seed "$plant_seed" -o "$d/bo-pid-triangle.parquet"
+  "$PAM" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --no-variance \
+    --duration 30 --seed "$plant_seed" -o "$d/ablation-triangle.parquet"
+  # Beyond the thesis: a horizon of 6 steps (60 ms) with the rolled-out model.
+  "$PAM" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
+    --horizon 6 --seed "$plant_seed" -o "$d/vrc6-triangle.parquet"
+  # The figure: the first seed on the triangle.
+  local plot=()
+  if [ "$s" = "${seeds%% *}" ]; then
+    plot=(--plot "$out/fig-3-4-$arm.svg"
+      --compare "VRC, horizon 6=$d/vrc6-triangle.parquet"
+      --compare "data's PID=$d/pid-triangle.parquet"
+      --compare "BO-tuned PID=$d/bo-pid-triangle.parquet"
+      --compare "without variance=$d/ablation-triangle.parquet")
+  fi
+  "$PAM" -q track-vrc "$@" --model "$d/gp.json" --reference "$ref" --duration 30 \
+    --seed "$plant_seed" -o "$d/vrc-triangle.parquet" "${plot[@]}"
+  "$PAM" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
+    --seed "$plant_seed" -o "$d/vrc-sine0.1.parquet"
+  "$PAM" -q track-vrc "$@" --model "$d/gp.json" --reference sine0.1 --duration 30 \
+    --horizon 6 --seed "$plant_seed" -o "$d/vrc6-sine0.1.parquet"
+  "$PAM" -q record "$@" --excite pid:sine0.1 --duration 30 --seed "$plant_seed" \
+    -o "$d/pid-sine0.1.parquet"
+}
+
+sweep_summarise() {
+python3 - "$sweep_runs" "$out" "$sweep_timings" "${TRAIN_REF:-triangle-from-rest.csv}" <<'PY'
 import csv, glob, math, os, statistics, sys
-work, out, secs, ref_name, seeds = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
+runs_f, out, timings, ref_name = sys.argv[1:]
+secs = f"{sum(float(r['seconds']) for r in csv.DictReader(open(timings))):.0f}"
+have = list(csv.DictReader(open(runs_f)))
+seeds = sorted({r["seed"] for r in have}, key=int)
+got = {(r["arm"], r["seed"], r["run"], int(r["joint"])): (float(r["rmse_deg"]), float(r["within_1deg"]), float(r["longest_outside_s"])) for r in have}
 arms = {"nodelay": "realistic preset without its valve delay (`--without delay`)",
         "ideal": "ideal preset (`--preset ideal`)"}
 runs = [("vrc-triangle", "VRC (Eq. 3.19)", "triangle"),
@@ -117,24 +155,11 @@ runs = [("vrc-triangle", "VRC (Eq. 3.19)", "triangle"),
         ("vrc6-sine0.1", "VRC, horizon 6, reference not trained on", "sine0.1"),
         ("pid-sine0.1", "the data's PID", "sine0.1")]
 
-def stats(path):
-    rows = list(csv.DictReader(open(path)))
-    res = []
-    for j in range(4):
-        e = [math.degrees(float(r[f"q_{j}"]) - float(r[f"q_ref_{j}"])) for r in rows]
-        rmse = math.sqrt(sum(v * v for v in e) / len(e))
-        within = sum(abs(v) <= 1.0 for v in e) / len(e)
-        # Return after the edges: the longest stretch outside +-1 deg (s).
-        longest = cur = 0
-        for v in e:
-            cur = cur + 1 if abs(v) > 1.0 else 0
-            longest = max(longest, cur)
-        res.append((rmse, within, longest * 0.01))
-    return res
+def stats(arm, s, key):
+    return [got[(arm, s, key, j)] for j in range(4)]
 
-all_rows = [("arm", "seed", "run", "reference", "joint", "rmse_deg", "within_1deg", "longest_outside_s")]
 lines = ["# Fig. 3.4 on the simulated arm (issue 15)", "",
-         f"Made by `scripts/fig-3-4.sh` in {secs} s, seeds {' '.join(seeds)}, reference `{ref_name}`",
+         f"Made by `scripts/fig-3-4.sh` ({secs} s of runs), seeds {' '.join(seeds)}, reference `{ref_name}`",
          "(`triangle` in the table). Per seed S: 120 s of the",
          "hand-tuned PID on it (plant seed S) make the data; an s4 GP of 300",
          "k-means points with filtered targets; then 30 s of each controller (plant seed 100 + S). RMSE",
@@ -145,10 +170,7 @@ for arm, title in arms.items():
     lines += [f"## {title}", "", "| controller | reference | joint 0 | joint 1 | joint 2 | joint 3 |",
               "| --- | --- | --- | --- | --- | --- |"]
     for key, label, ref in runs:
-        per_seed = [stats(f"{work}/{arm}-{s}/{key}.csv") for s in seeds]
-        for s, st in zip(seeds, per_seed):
-            for j, (r, w, l) in enumerate(st):
-                all_rows.append((arm, s, key, ref, j, f"{r:.4f}", f"{w:.4f}", f"{l:.2f}"))
+        per_seed = [stats(arm, s, key) for s in seeds]
         cells = []
         for j in range(4):
             r = [st[j][0] for st in per_seed]
@@ -171,7 +193,8 @@ for arm, title in arms.items():
                  f"{beats6 if beats6 else 'none'}.")
 lines.append("")
 open(os.path.join(out, "table.md"), "w").write("\n".join(lines))
-with open(os.path.join(out, "runs.csv"), "w", newline="") as f:
-    csv.writer(f).writerows(all_rows)
 print("\n".join(lines))
 PY
+}
+
+sweep_main "$@"

@@ -15,8 +15,9 @@
 # interrupted run goes on where it stopped. About 2.5 min per policy on 2 cores.
 #
 # A sweep, one job per task and seed (scripts/lib/sweep.sh): `part I/N` runs a shard,
-# `merge` the table; `scripts/slurm-sweep.sh scripts/table-4-2.sh 6` on Slurm (OUT must be
-# on the file system every node sees).
+# `merge` the table; `scripts/slurm-sweep.sh scripts/table-4-2.sh 6 --cpus-per-task=2` on
+# Slurm (OUT must be on the file system every node sees). JOBS is the cores to use (default
+# 1 policy at a time), each policy trains on THREADS of them.
 #
 # Environment: PAM (default: built here), OUT (default results/table-4-2), SEEDS (default
 # "1 2 3"), STEPS (default 1500000), THREADS (default 2), EPISODES (evaluation episodes on the
@@ -31,6 +32,8 @@ STEPS=${STEPS:-1500000}
 THREADS=${THREADS:-2}
 EPISODES=${EPISODES:-100}
 TRAIN_FLAGS=${TRAIN_FLAGS:-}
+# JOBS counts cores (as a Slurm task's CPUs do): each policy trains on THREADS of them.
+export JOBS=$(( ${JOBS:-1} > THREADS ? ${JOBS:-1} / THREADS : 1 ))
 sweep_name=table-4-2
 sweep_header=""
 sweep_runs="$OUT/runs.jsonl"

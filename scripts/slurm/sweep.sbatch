@@ -6,5 +6,7 @@
 # of the sweep script given (scripts/table-3-1.sh, fig-3-3.sh, ...), written to $PARTS.
 # Submitted by scripts/slurm-sweep.sh, which passes the environment (PAM, PARTS, the
 # sweep's own settings) and merges the parts when every task is done.
+# Jobs at once within the task: the CPUs Slurm gave it (sbatch --cpus-per-task=C).
 set -euo pipefail
+export JOBS="${SLURM_CPUS_PER_TASK:-1}"
 exec "$1" part
