@@ -20,7 +20,7 @@ TARGET_DIR ?= $(or $(CARGO_TARGET_DIR),target)
 PAM ?= $(TARGET_DIR)/release/pam
 SIM2 ?= $(TARGET_DIR)/release/pam-sim2
 SHARDS ?= 1
-SWEEP := scripts/lib/sweep.sh
+SWEEP := $(wildcard scripts/lib/*.sh)
 export PAM
 
 .PHONY: all quick help FORCE table-2-2 fig-2-11 fig-2-12 table-3-1 fig-3-3 fig-3-4 \
@@ -44,7 +44,7 @@ endef
 
 P := results/parts
 
-# Table 2.2, Figs. 2.11 and 2.12: Algorithm 1 on the hitting motion, one seed (about 1 min).
+# Table 2.2, Figs. 2.11 and 2.12: Algorithm 1 on the hitting motion, one seed (under 1 min).
 TUNE_BO := results/tune-bo/table-2-2.txt results/tune-bo/fig-2-12.svg \
 	results/tune-bo/fig-2-11.svg results/tune-bo/pareto.txt results/tune-bo/trials.parquet \
 	results/tune-bo/tuned-gains.toml
@@ -53,17 +53,17 @@ $(TUNE_BO) &: scripts/tune-bo.sh $(PAM)
 	t=$$(date +%s); scripts/tune-bo.sh > /dev/null; echo $$(( $$(date +%s) - t )) > results/times/tune-bo.s
 table-2-2 fig-2-11 fig-2-12: $(TUNE_BO)
 
-# Table 3.1 (225 jobs, about 15 s) and Fig. 3.3 (270 jobs, about 4 min).
+# Table 3.1 (225 jobs, under 1 min) and Fig. 3.3 (270 jobs, about 10 min of jobs).
 $(eval $(call sweep,t31,scripts/table-3-1.sh,$(P)/table-3-1,results/table-3-1.md results/table-3-1-runs.csv))
 table-3-1: results/table-3-1.md
 $(eval $(call sweep,f33,scripts/fig-3-3.sh,$(P)/fig-3-3,results/fig-3-3/fig-3-3.md results/fig-3-3/fig-3-3.svg results/fig-3-3/runs.csv))
 fig-3-3: results/fig-3-3/fig-3-3.md
 
-# Fig. 3.4: VRC against the PIDs, with the BO-tuned gains of Table 2.2 (6 jobs, about 12 min).
+# Fig. 3.4: VRC against the PIDs, with the BO-tuned gains of Table 2.2 (6 jobs, about 5 min).
 $(eval $(call sweep,f34,scripts/fig-3-4.sh,$(P)/fig-3-4,results/fig-3-4/table.md results/fig-3-4/runs.csv,,results/tune-bo/tuned-gains.toml))
 fig-3-4: results/fig-3-4/table.md
 
-# BO against its own space-filling design, seeds 1-10 (issue 14, about 5 min).
+# BO against its own space-filling design, seeds 1-10 (issue 14, 40 jobs, about 2 min).
 $(eval $(call sweep,bvd,scripts/bo-vs-design.sh,$(P)/bo-vs-design,results/bo-vs-design.md results/bo-vs-design-runs.csv))
 bo-vs-design: results/bo-vs-design.md
 

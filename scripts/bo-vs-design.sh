@@ -4,7 +4,7 @@
 # seeds 1..10: BO with 200 trials (10 Latin-hypercube points, then BO), and the design alone
 # (`--initial N --trials N`) at N = 30, 60, 200. Writes the best loss of each at 30, 60 and
 # 200 trials, per seed and as geometric means, to results/bo-vs-design.md (the runs in
-# results/bo-vs-design-runs.csv). About 5 minutes on 2 cores. Needs python3.
+# results/bo-vs-design-runs.csv). About 2 minutes on 2 cores (JOBS=2). Needs python3.
 #
 # A sweep of 40 jobs (scripts/lib/sweep.sh): `part I/N` runs a shard, `merge` the table from
 # every shard's part; `scripts/slurm-sweep.sh scripts/bo-vs-design.sh N` on Slurm.

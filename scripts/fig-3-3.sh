@@ -12,6 +12,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 . "$root/scripts/lib/sweep.sh"
+. "$root/scripts/lib/table-3-1-data.sh"
 out="${OUT:-$root/results/fig-3-3}"
 mkdir -p "$out"
 sweep_name=fig-3-3
@@ -22,18 +23,7 @@ SETS="${SETS:-slow fast mixed}"
 SIZES="${SIZES:-25 50 100 200 400 800}"
 REPS="${REPS:-5}"
 
-# The data of Table 3.1 (scripts/table-3-1.sh): 60 s per set, training seed 11, test seed 22.
-sweep_prepare() {
-  local filt=(--columns 'q_*' --order 10 --cutoff 4 --suffix _f) set role name seed w=$SWEEP_WORK
-  for set in $SETS; do
-    for role in train:11 test:22; do
-      name=${role%%:*}; seed=${role##*:}
-      "$PAM" -q record --excite "$set" --duration 60 --seed "$seed" -o "$w/$set-$name-raw.parquet"
-      "$PAM" -q filter "$w/$set-$name-raw.parquet" --columns 'q_*' --derivatives-only -o "$w/$set-$name-d.parquet"
-      "$PAM" -q filter "$w/$set-$name-d.parquet" "${filt[@]}" -o "$w/$set-$name.parquet"
-    done
-  done
-}
+sweep_prepare() { table_3_1_data "$SWEEP_WORK"; }
 
 sweep_list() {
   local set sel n rep

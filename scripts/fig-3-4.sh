@@ -20,7 +20,7 @@
 #
 # Writes OUT/table.md (RMSE and time within +-1 deg per joint, mean and spread over the seeds),
 # OUT/fig-3-4-<arm>.svg (seed 1 on the triangle) and OUT/runs.csv (every run). Beyond the
-# thesis, VRC with a 6-step horizon (`--horizon 6`) on both references. About 12 minutes on 2
+# thesis, VRC with a 6-step horizon (`--horizon 6`) on both references. About 3-5 minutes on 2
 # cores (the horizon's runs are most of it). Needs python3.
 #
 #   scripts/fig-3-4.sh                (OUT=results/fig-3-4 by default; SEEDS="1 2 3" to change seeds)
@@ -94,7 +94,7 @@ for key, ref in runs:
         for v in e:
             cur = cur + 1 if abs(v) > 1.0 else 0
             longest = max(longest, cur)
-        print(f"{arm},{s},{key},{ref},{j},{rmse:.4f},{within:.4f},{longest * 0.01:.2f}")
+        print(f"{arm},{s},{key},{ref},{j},{rmse!r},{within!r},{round(longest * 0.01, 2)!r}")
 PY
 }
 

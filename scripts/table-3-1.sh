@@ -12,6 +12,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 . "$root/scripts/lib/sweep.sh"
+. "$root/scripts/lib/table-3-1-data.sh"
 out="${OUT:-$root/results}"
 mkdir -p "$out"
 sweep_name=table-3-1
@@ -22,17 +23,7 @@ SETS="${SETS:-slow fast mixed}"
 STATES="${STATES:-s1 s2 s3 s4 s5}"
 REPS="${REPS:-5}"
 
-sweep_prepare() {
-  local filt=(--columns 'q_*' --order 10 --cutoff 4 --suffix _f) set role name seed w=$SWEEP_WORK
-  for set in $SETS; do
-    for role in train:11 test:22; do
-      name=${role%%:*}; seed=${role##*:}
-      "$PAM" -q record --excite "$set" --duration 60 --seed "$seed" -o "$w/$set-$name-raw.parquet"
-      "$PAM" -q filter "$w/$set-$name-raw.parquet" --columns 'q_*' --derivatives-only -o "$w/$set-$name-d.parquet"
-      "$PAM" -q filter "$w/$set-$name-d.parquet" "${filt[@]}" -o "$w/$set-$name.parquet"
-    done
-  done
-}
+sweep_prepare() { table_3_1_data "$SWEEP_WORK"; }
 
 sweep_list() {
   local set s sel rep

@@ -178,6 +178,33 @@ impl Env for TableTennis<'_> {
     }
 }
 
+/// For tests: a flight at 4 m/s straight along -y at the height of the resting arm's racket,
+/// `dx` beside it, with a vertical velocity `vz` (recorded, so it is replayed as it is).
+#[cfg(test)]
+pub(crate) fn straight_at_the_racket(
+    cfg: &EpisodeConfig,
+    plant: &PlantConfig,
+    dx: f64,
+    vz: f64,
+) -> RecordedFlight {
+    use crate::world::ball::BallState;
+    let arm = SimArm::new(plant, 0);
+    let r0 = cfg
+        .arm
+        .racket(&crate::plant::Plant::observe(&arm).q, &[0.0; 4])
+        .p;
+    RecordedFlight {
+        states: (0..80)
+            .map(|k| BallState {
+                p: [r0[0] + dx, r0[1] + 1.0 - 0.04 * k as f64, r0[2]],
+                v: [0.0, -4.0, vz],
+            })
+            .collect(),
+        dropped: 0,
+        skipped: 0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,24 +214,9 @@ mod tests {
     /// (the held arm is the one a zero action leaves alone).
     #[test]
     fn holding_after_the_hit_ends_the_agents_episode_at_the_contact() {
-        use crate::world::ball::BallState;
         let cfg = EpisodeConfig::recorded(crate::world::episode::Task::Return);
         let plant = PlantConfig::preset("ideal").unwrap();
-        let arm = SimArm::new(&plant, 0);
-        let r0 = cfg
-            .arm
-            .racket(&crate::plant::Plant::observe(&arm).q, &[0.0; 4])
-            .p;
-        let flights = vec![RecordedFlight {
-            states: (0..80)
-                .map(|k| BallState {
-                    p: [r0[0], r0[1] + 1.0 - 0.04 * k as f64, r0[2]],
-                    v: [0.0, -4.0, 0.0],
-                })
-                .collect(),
-            dropped: 0,
-            skipped: 0,
-        }];
+        let flights = vec![straight_at_the_racket(&cfg, &plant, 0.0, 0.0)];
         let run = |hold: bool| {
             let mut env = TableTennis::new(&cfg, plant.clone(), &flights).hold_after_hit(hold);
             let mut rng = Rng::new(7);

@@ -230,7 +230,6 @@ mod tests {
     use super::*;
     use crate::rl::envs::TableTennis;
     use crate::rl::train::PpoConfig;
-    use crate::world::ball::BallState;
     use crate::world::episode::Task;
 
     fn norm(v: &[f64; 3]) -> f64 {
@@ -264,21 +263,7 @@ mod tests {
     fn an_evaluation_reports_what_its_episodes_did() {
         let cfg = EpisodeConfig::recorded(Task::Return);
         let plant = PlantConfig::preset("ideal").unwrap();
-        let arm = SimArm::new(&plant, 0);
-        let r0 = cfg
-            .arm
-            .racket(&crate::plant::Plant::observe(&arm).q, &[0.0; 4])
-            .p;
-        let flight = |dx: f64, vz: f64| RecordedFlight {
-            states: (0..80)
-                .map(|k| BallState {
-                    p: [r0[0] + dx, r0[1] + 1.0 - 0.04 * k as f64, r0[2]],
-                    v: [0.0, -4.0, vz],
-                })
-                .collect(),
-            dropped: 0,
-            skipped: 0,
-        };
+        let flight = |dx, vz| crate::rl::envs::straight_at_the_racket(&cfg, &plant, dx, vz);
         let flights = vec![flight(0.0, 0.0), flight(0.0, 0.1), flight(1.0, 0.0)];
         let env = TableTennis::new(&cfg, plant.clone(), &flights);
         let pc = PpoConfig {
