@@ -71,7 +71,7 @@ bo-vs-design: results/bo-vs-design.md
 # their headers name.
 CONF_PERTURBED := SIM=perturbed STRENGTHS=1 SEEDS="1 2" CONTROLS=16 OUT=results/confusion-perturbed.md
 CONF_SIM2 := SIM=sim2 OUT=results/confusion-sim2.md
-CONF_SIM2_50 := SIM=sim2 RATE=50 EFFECTS="delay hysteresis friction thermal" STRENGTHS=1 \
+CONF_SIM2_50 := SIM=sim2 RATE=50 EFFECTS="delay hysteresis friction thermal" STRENGTHS=1 SEEDS="1 2" \
 	CONTROLS=4 PAIRS= OUT=results/confusion-sim2-50hz.md
 $(eval $(call sweep,cp,scripts/confusion.sh,$(P)/confusion-perturbed,results/confusion-perturbed.md results/confusion-perturbed-runs.jsonl,$(CONF_PERTURBED)))
 $(eval $(call sweep,cs,scripts/confusion.sh,$(P)/confusion-sim2,results/confusion-sim2.md results/confusion-sim2-runs.jsonl,$(CONF_SIM2),$(SIM2)))
