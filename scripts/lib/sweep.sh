@@ -24,7 +24,8 @@
 # PAM=path runs that binary (default: built here, target/release/pam); JOBS=P runs P jobs
 # at once within a shard (default 1); PARTS=dir puts the parts elsewhere; WORK=dir keeps
 # the shard's work files there (a job may then reuse what an earlier run left, see the
-# script) instead of a fresh temporary directory.
+# script) instead of a fresh temporary directory: one shard at a time, since shards side by
+# side in one WORK would prepare the same files at once.
 
 sweep_pam() {
   if [ -z "${PAM:-}" ]; then
